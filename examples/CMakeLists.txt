@@ -1,0 +1,5 @@
+file(GLOB example_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(source IN LISTS example_sources)
+  get_filename_component(name ${source} NAME_WE)
+  racetick_add_executable(${name} ${source})
+endforeach()

@@ -1,0 +1,39 @@
+// Fuser (IGPP): filters the target gate's pose relative to the drone.
+//   void propagate(const ImuSample&) noexcept;                 // every IMU sample, between frames
+//   void vision_update(const VisionMeasurement&) noexcept;     // once per frame with a pose
+//   FusedGate estimate(double t_s) const noexcept;             // prediction at time t
+//   void reset() noexcept;                                     // new target (gate passed)
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <concepts>
+
+#include "racetick/core/fused_gate.hpp"
+#include "racetick/core/gate.hpp"
+#include "racetick/core/telemetry.hpp"
+
+namespace racetick {
+
+struct VisionMeasurement {
+  GatePose pose_cam;  ///< p_cam_gate (after SAMD when it refined) and R_cam_gate
+  Eigen::Isometry3d T_body_cam = Eigen::Isometry3d::Identity();
+  double confidence = 1.0;     ///< detection confidence [0, 1]; lowers the weight
+  bool depth_refined = false;  ///< range came from SAMD rather than raw PnP
+  double t_s = 0.0;
+};
+
+template <class T>
+concept Fuser = requires(T& fuser, const T& const_fuser, const ImuSample& imu,
+                         const VisionMeasurement& vision, double t_s) {
+  { fuser.propagate(imu) }
+  noexcept;
+  { fuser.vision_update(vision) }
+  noexcept;
+  { const_fuser.estimate(t_s) }
+  noexcept->std::same_as<FusedGate>;
+  { fuser.reset() }
+  noexcept;
+};
+
+}  // namespace racetick

@@ -1,0 +1,30 @@
+// racetick: the light core of the race loop — types, stage concepts, the race state machine,
+// the command guard and RaceTick. No OpenCV here: the OpenCV-based policies (perception, sim,
+// log) are included on purpose from their own headers.
+#pragma once
+
+#include "racetick/concepts/controller.hpp"
+#include "racetick/concepts/depth_refiner.hpp"
+#include "racetick/concepts/detector.hpp"
+#include "racetick/concepts/fuser.hpp"
+#include "racetick/concepts/keypoint_model.hpp"
+#include "racetick/concepts/logger.hpp"
+#include "racetick/concepts/pose_solver.hpp"
+#include "racetick/concepts/target_selector.hpp"
+#include "racetick/core/assert.hpp"
+#include "racetick/core/camera.hpp"
+#include "racetick/core/command.hpp"
+#include "racetick/core/command_guard.hpp"
+#include "racetick/core/detection.hpp"
+#include "racetick/core/fused_gate.hpp"
+#include "racetick/core/gate.hpp"
+#include "racetick/core/image_view.hpp"
+#include "racetick/core/stage.hpp"
+#include "racetick/core/telemetry.hpp"
+#include "racetick/core/tick_record.hpp"
+#include "racetick/perception/target_selector.hpp"
+#include "racetick/runtime/race_tick.hpp"
+#include "racetick/state/race_state.hpp"
+#include "racetick/state/race_state_machine.hpp"
+#include "racetick/state/state_behaviours.hpp"
+#include "racetick/version.hpp"

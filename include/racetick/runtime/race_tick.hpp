@@ -1,0 +1,280 @@
+// RaceTick: one camera frame + telemetry in, one guarded command out, in the seed's order:
+//   1. perception: detect -> select target -> corners -> square PnP -> SAMD (if it has an
+//      estimate, it replaces the PnP position) -> IGPP vision update (IGPP has already been
+//      propagated with the IMU samples since the previous frame);
+//   2. state transition (logic only);
+//   3. command: the Controller in APPROACH/TRANSIT, fixed behaviours elsewhere; then the guard;
+//   4. log hand-off (never blocks).
+// Every stage is timed with a steady clock; the times come back in the TickRecord.
+// tick() is noexcept and does not allocate: stages that fail return nothing and the loop degrades.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <optional>
+#include <span>
+#include <type_traits>
+#include <utility>
+
+#include "racetick/concepts/controller.hpp"
+#include "racetick/concepts/depth_refiner.hpp"
+#include "racetick/concepts/detector.hpp"
+#include "racetick/concepts/fuser.hpp"
+#include "racetick/concepts/keypoint_model.hpp"
+#include "racetick/concepts/logger.hpp"
+#include "racetick/concepts/pose_solver.hpp"
+#include "racetick/concepts/target_selector.hpp"
+#include "racetick/core/camera.hpp"
+#include "racetick/core/command_guard.hpp"
+#include "racetick/core/gate.hpp"
+#include "racetick/core/image_view.hpp"
+#include "racetick/core/telemetry.hpp"
+#include "racetick/core/tick_record.hpp"
+#include "racetick/perception/target_selector.hpp"
+#include "racetick/state/race_state_machine.hpp"
+#include "racetick/state/state_behaviours.hpp"
+
+namespace racetick {
+
+struct RaceTickConfig {
+  Camera camera = Camera::ai_grand_prix();
+  GateModel gate;
+  RaceStateConfig state;
+  StateBehaviourConfig behaviours;
+  CommandLimits limits;
+};
+
+/// One frame's input. The IMU samples are those taken after the previous frame, up to this one.
+struct TickInput {
+  ImageView frame;
+  Telemetry telemetry;
+  std::span<const ImuSample> imu_since_last_frame{};
+};
+
+template <class DetectorT, class KeypointModelT, class PoseSolverT, class FuserT, class ControllerT,
+          class DepthRefinerT = NullDepthRefiner, class LoggerT = NullLogger,
+          class TargetSelectorT = ContinuitySelector>
+class RaceTick {
+  // One readable line per missing piece, rather than a page of template noise.
+  static_assert(
+      Detector<DetectorT>,
+      "racetick::RaceTick: the Detector policy needs `Detections detect(const ImageView&) noexcept`");
+  static_assert(KeypointModel<KeypointModelT>,
+                "racetick::RaceTick: the KeypointModel policy needs `std::optional<GateCorners> "
+                "locate(const ImageView&, const Detection&) noexcept`");
+  static_assert(PoseSolver<PoseSolverT>,
+                "racetick::RaceTick: the PoseSolver policy needs `std::optional<GatePose> solve(const "
+                "PoseQuery&) noexcept`");
+  static_assert(Fuser<FuserT>,
+                "racetick::RaceTick: the Fuser policy needs `propagate(const ImuSample&)`, "
+                "`vision_update(const VisionMeasurement&)`, `FusedGate estimate(double) const` and "
+                "`reset()`, all noexcept");
+  static_assert(Controller<ControllerT>,
+                "racetick::RaceTick: the Controller policy needs `Command compute(const ControlInput&) "
+                "noexcept` and `reset() noexcept`");
+  static_assert(DepthRefiner<DepthRefinerT>,
+                "racetick::RaceTick: the DepthRefiner policy needs `observe(const DepthObservation&)`, "
+                "`bool has_estimate() const`, `Eigen::Vector3d estimate() const` and `reset()`, all "
+                "noexcept");
+  static_assert(Logger<LoggerT>,
+                "racetick::RaceTick: the Logger policy needs `bool submit(const TickRecord&, const "
+                "ImageView&) noexcept`");
+  static_assert(TargetSelector<TargetSelectorT>,
+                "racetick::RaceTick: the TargetSelector policy needs `std::optional<std::size_t> "
+                "select(const Detections&, const SelectionContext&) noexcept`, `on_gate_passed()` and "
+                "`reset()`, all noexcept");
+
+ public:
+  using clock = std::chrono::steady_clock;
+
+  explicit RaceTick(RaceTickConfig config, DetectorT detector = DetectorT(),
+                    KeypointModelT keypoints = KeypointModelT(), PoseSolverT solver = PoseSolverT(),
+                    FuserT fuser = FuserT(), ControllerT controller = ControllerT(),
+                    DepthRefinerT refiner = DepthRefinerT(), LoggerT logger = LoggerT(),
+                    TargetSelectorT selector = TargetSelectorT())
+      : config_(std::move(config)),
+        detector_(std::move(detector)),
+        keypoints_(std::move(keypoints)),
+        solver_(std::move(solver)),
+        fuser_(std::move(fuser)),
+        controller_(std::move(controller)),
+        refiner_(std::move(refiner)),
+        logger_(std::move(logger)),
+        selector_(std::move(selector)),
+        state_machine_(config_.state),
+        behaviours_(config_.behaviours),
+        guard_(with_hover(config_.limits, config_.behaviours.hover_throttle)) {}
+
+  /// Runs one tick. Never throws; the returned command is finite and inside the limits.
+  TickRecord tick(const TickInput& in) noexcept {
+    TickRecord rec;
+    rec.sequence = sequence_++;
+    rec.frame_id = in.frame.frame_id;
+    rec.t_s = in.telemetry.t_s;
+    rec.telemetry = in.telemetry;
+    const auto t_tick = clock::now();
+    const Camera& camera = config_.camera;
+
+    // IGPP propagation with the IMU samples since the previous frame (or this frame's telemetry).
+    auto t0 = clock::now();
+    if (in.imu_since_last_frame.empty()) {
+      fuser_.propagate(ImuSample{in.telemetry.t_s, in.telemetry.omega_frd_radps, in.telemetry.accel_frd_mps2,
+                                 in.telemetry.q_wb});
+    } else {
+      for (const ImuSample& s : in.imu_since_last_frame) fuser_.propagate(s);
+    }
+    double igpp_s = seconds_since(t0);
+
+    // 1. Perception.
+    t0 = clock::now();
+    if (!in.frame.empty()) rec.detections = detector_.detect(in.frame);
+    rec.times.set(Stage::detector, seconds_since(t0));
+
+    const FusedGate prior = fuser_.estimate(in.telemetry.t_s);
+    rec.target_index = selector_.select(
+        rec.detections, SelectionContext{prior, camera, state_machine_.gates_passed(), prev_gate_id_});
+    if (rec.target_index && rec.detections[*rec.target_index].gate_id >= 0) {
+      target_gate_id_ = rec.detections[*rec.target_index].gate_id;
+    }
+
+    if (rec.target_index) {
+      t0 = clock::now();
+      rec.corners = keypoints_.locate(in.frame, rec.detections[*rec.target_index]);
+      rec.times.set(Stage::keypoints, seconds_since(t0));
+    }
+    if (rec.corners && rec.corners->complete()) {
+      t0 = clock::now();
+      rec.pnp_pose =
+          solver_.solve(PoseQuery{*rec.corners, camera, config_.gate, previous_pose_, in.telemetry.t_s});
+      rec.times.set(Stage::pnp, seconds_since(t0));
+    }
+    if (rec.pnp_pose) {
+      GatePose pose = *rec.pnp_pose;
+      t0 = clock::now();
+      refiner_.observe(DepthObservation{*rec.corners, *rec.pnp_pose, camera, config_.gate, in.telemetry,
+                                        prior, in.telemetry.t_s});
+      if (refiner_.has_estimate()) {
+        const Eigen::Vector3d refined = refiner_.estimate();
+        if (refined.allFinite() && refined.z() > 0.0) {
+          pose.p_cam_gate_m = refined;
+          rec.depth_refined = true;
+        }
+      }
+      rec.times.set(Stage::samd, seconds_since(t0));
+      rec.gate_cam_m = pose.p_cam_gate_m;
+      previous_pose_ = pose;
+
+      t0 = clock::now();
+      const double conf = rec.detections[*rec.target_index].confidence;
+      fuser_.vision_update(
+          VisionMeasurement{pose, camera.T_body_cam, conf, rec.depth_refined, in.telemetry.t_s});
+      igpp_s += seconds_since(t0);
+    }
+    t0 = clock::now();
+    rec.fused = fuser_.estimate(in.telemetry.t_s);
+    rec.times.set(Stage::igpp, igpp_s + seconds_since(t0));
+    if (rec.fused.valid && std::isfinite(rec.fused.p_body_gate_m.y())) {
+      behaviours_.set_last_bearing_sign(rec.fused.p_body_gate_m.y());
+    }
+
+    // 2. State transition.
+    t0 = clock::now();
+    const bool detected = rec.target_index.has_value();
+    std::optional<double> distance;
+    if (rec.fused.valid && std::isfinite(rec.fused.range_m())) distance = rec.fused.range_m();
+    rec.transition = state_machine_.step(StateInput{detected, distance, &in.telemetry});
+    rec.state = rec.transition.to;
+    if (rec.transition.gate_passed) on_gate_passed();
+    if (rec.transition.changed()) {
+      controller_.reset();
+      behaviours_.on_enter(rec.state, in.telemetry);
+    }
+    rec.times.set(Stage::state, seconds_since(t0));
+
+    // 3. Command.
+    t0 = clock::now();
+    const double dt = guarded_dt(in.telemetry.t_s);
+    if (rec.state == RaceState::approach || rec.state == RaceState::transit) {
+      rec.command_raw =
+          controller_.compute(ControlInput{in.telemetry, rec.fused, rec.corners, camera, last_command_,
+                                           rec.state, detected, rec.transition.gates_passed, dt});
+    } else {
+      rec.command_raw = behaviours_.command(rec.state, in.telemetry);
+    }
+    rec.command = guard_.apply(rec.command_raw, dt);
+    last_command_ = rec.command;
+    last_t_s_ = in.telemetry.t_s;
+    rec.times.set(Stage::controller, seconds_since(t0));
+
+    // 4. Log hand-off. The record carries every stage but its own log time and the total.
+    t0 = clock::now();
+    rec.times.set(Stage::total, seconds_since(t_tick));
+    if (!logger_.submit(rec, in.frame)) ++log_rejections_;
+    rec.times.set(Stage::log, seconds_since(t0));
+    rec.times.set(Stage::total, seconds_since(t_tick));
+    return rec;
+  }
+
+  [[nodiscard]] RaceState state() const noexcept { return state_machine_.state(); }
+  [[nodiscard]] int gates_passed() const noexcept { return state_machine_.gates_passed(); }
+  [[nodiscard]] std::uint64_t log_rejections() const noexcept { return log_rejections_; }
+  [[nodiscard]] const RaceTickConfig& config() const noexcept { return config_; }
+  [[nodiscard]] const CommandGuard& guard() const noexcept { return guard_; }
+
+  DetectorT& detector() noexcept { return detector_; }
+  KeypointModelT& keypoints() noexcept { return keypoints_; }
+  PoseSolverT& pose_solver() noexcept { return solver_; }
+  FuserT& fuser() noexcept { return fuser_; }
+  ControllerT& controller() noexcept { return controller_; }
+  DepthRefinerT& depth_refiner() noexcept { return refiner_; }
+  LoggerT& logger() noexcept { return logger_; }
+  TargetSelectorT& selector() noexcept { return selector_; }
+
+ private:
+  static double seconds_since(clock::time_point t0) noexcept {
+    return std::chrono::duration<double>(clock::now() - t0).count();
+  }
+  static CommandLimits with_hover(CommandLimits limits, double hover) noexcept {
+    limits.hover_throttle = hover;
+    return limits;
+  }
+
+  double guarded_dt(double t_s) const noexcept {
+    if (!last_t_s_ || !std::isfinite(t_s)) return config_.limits.nominal_dt_s;
+    const double dt = t_s - *last_t_s_;
+    if (!std::isfinite(dt) || dt <= 0.0) return config_.limits.nominal_dt_s;
+    return std::min(dt, config_.limits.max_dt_s);
+  }
+
+  void on_gate_passed() noexcept {
+    prev_gate_id_ = target_gate_id_;
+    target_gate_id_ = -1;
+    fuser_.reset();
+    refiner_.reset();
+    selector_.on_gate_passed();
+    previous_pose_.reset();
+  }
+
+  RaceTickConfig config_;
+  DetectorT detector_;
+  KeypointModelT keypoints_;
+  PoseSolverT solver_;
+  FuserT fuser_;
+  ControllerT controller_;
+  DepthRefinerT refiner_;
+  LoggerT logger_;
+  TargetSelectorT selector_;
+  RaceStateMachine state_machine_;
+  StateBehaviours behaviours_;
+  CommandGuard guard_;
+
+  std::optional<GatePose> previous_pose_;
+  std::optional<double> last_t_s_;
+  Command last_command_{};
+  int prev_gate_id_ = -1;    ///< id of the last passed gate (-1: unknown)
+  int target_gate_id_ = -1;  ///< id of the current target when detections carry ids
+  std::uint64_t sequence_ = 0;
+  std::uint64_t log_rejections_ = 0;
+};
+
+}  // namespace racetick

@@ -1,0 +1,35 @@
+// The six race states and their names (as written in the log).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+namespace racetick {
+
+enum class RaceState : std::uint8_t { idle = 0, seek, approach, transit, recover, done };
+inline constexpr std::size_t race_state_count = 6;
+
+inline constexpr std::array<const char*, race_state_count> race_state_names{"IDLE",    "SEEK",    "APPROACH",
+                                                                            "TRANSIT", "RECOVER", "DONE"};
+
+inline constexpr const char* to_string(RaceState s) noexcept {
+  return race_state_names[static_cast<std::size_t>(s)];
+}
+
+inline std::optional<RaceState> race_state_from_string(std::string_view name) noexcept {
+  for (std::size_t i = 0; i < race_state_count; ++i) {
+    if (name == race_state_names[i]) return static_cast<RaceState>(i);
+  }
+  return std::nullopt;
+}
+
+/// True in the states where the drone is expected to be flying (crash detection applies).
+inline constexpr bool is_flying(RaceState s) noexcept {
+  return s == RaceState::seek || s == RaceState::approach || s == RaceState::transit ||
+         s == RaceState::recover;
+}
+
+}  // namespace racetick

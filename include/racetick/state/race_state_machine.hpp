@@ -1,0 +1,256 @@
+// RaceStateMachine: the six-state race logic of DESIGN.md, deterministic (a pure function of its
+// inputs and its own counters; no clocks, no I/O).
+//
+//   IDLE     --first gate detected------------------------------> APPROACH
+//   SEEK     --gate reacquired----------------------------------> APPROACH
+//   APPROACH --dist < 2.5 m AND closing > 0.1 m/frame, 3 frames--> TRANSIT
+//   APPROACH --no gate detected for N frames--------------------> SEEK
+//   TRANSIT  --dist increasing after commit (passed)------------> APPROACH (next gate) | DONE (last)
+//   TRANSIT  --no pass within the transit timeout---------------> SEEK
+//   SEEK/APPROACH/TRANSIT --crash (collision, accel spike, attitude or altitude excursion)--> RECOVER
+//   RECOVER  --level attitude regained AND gate in frame---------> APPROACH
+//   RECOVER  --level attitude regained, no gate for N frames-----> SEEK   (SEEK's own entry rule)
+//   DONE     terminal.
+//
+// The pass-through rule is the seed's: a plain distance threshold false-triggers on PnP noise at
+// close range, so commitment needs closing motion over several consecutive frames.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+#include "racetick/core/telemetry.hpp"
+#include "racetick/state/race_state.hpp"
+
+namespace racetick {
+
+struct RaceStateConfig {
+  /// Gates to pass in the run (gates per lap x laps); DONE after the last. 0: never DONE.
+  int gate_count = 0;
+
+  // Pass-through rule (seed defaults).
+  double transit_distance_m = 2.5;   ///< close_enough = dist < this
+  double closing_per_frame_m = 0.1;  ///< closing = prev_dist - dist > this
+  int commit_frames = 3;             ///< consecutive close_enough AND closing frames to commit
+  /// After commit, the distance must rise this far above its minimum to count as "increasing";
+  /// it keeps one noisy frame at the closest point from ending TRANSIT before the gate is behind.
+  double pass_margin_m = 0.15;
+  int transit_timeout_frames = 90;  ///< TRANSIT without a pass for this long -> SEEK (3 s at 30 Hz)
+
+  int seek_after_missed_frames = 12;  ///< N of "no gate detected for N frames"
+  int reacquire_frames = 1;           ///< consecutive detections to leave SEEK
+
+  // RECOVER triggers (in SEEK, APPROACH, TRANSIT; a collision in RECOVER restarts it).
+  double crash_accel_mps2 = 6.0 * gravity_mps2;             ///< |specific force| spike (max thrust is ~4.5 g)
+  double crash_tilt_rad = 80.0 * std::numbers::pi / 180.0;  ///< attitude excursion
+  double min_altitude_m = 0.25;  ///< when altitude is known and the drone has been airborne
+  double max_altitude_m = 60.0;
+  double airborne_altitude_m = 0.6;  ///< altitude that arms the low-altitude trigger
+
+  // RECOVER exit.
+  double level_tilt_rad = 15.0 * std::numbers::pi / 180.0;
+  double level_rate_radps = 1.5;
+  int recover_min_frames = 6;  ///< level-off is held at least this long
+};
+
+enum class RecoverCause : std::uint8_t { none = 0, collision, accel_spike, attitude, altitude };
+
+inline constexpr const char* to_string(RecoverCause c) noexcept {
+  switch (c) {
+    case RecoverCause::collision: return "collision";
+    case RecoverCause::accel_spike: return "accel_spike";
+    case RecoverCause::attitude: return "attitude";
+    case RecoverCause::altitude: return "altitude";
+    case RecoverCause::none: break;
+  }
+  return "none";
+}
+
+/// What the state machine sees each frame.
+struct StateInput {
+  bool target_detected = false;          ///< perception found the target gate in this frame
+  std::optional<double> distance_m;      ///< fused range to the target gate, when it has an estimate
+  const Telemetry* telemetry = nullptr;  ///< may be null (no crash checks then)
+};
+
+/// What happened in one step.
+struct StateStep {
+  RaceState from = RaceState::idle;
+  RaceState to = RaceState::idle;
+  bool gate_passed = false;  ///< a gate was passed this frame (counted once)
+  int gates_passed = 0;      ///< total after this step
+  RecoverCause recover_cause = RecoverCause::none;
+
+  [[nodiscard]] bool changed() const noexcept { return from != to; }
+};
+
+/// Tilt of the body z axis from the world down axis, radians.
+inline double tilt_rad(const Eigen::Quaterniond& q_wb) noexcept {
+  const Eigen::Vector3d z_body_in_world = q_wb * Eigen::Vector3d::UnitZ();
+  return std::acos(std::clamp(z_body_in_world.z(), -1.0, 1.0));
+}
+
+class RaceStateMachine {
+ public:
+  explicit RaceStateMachine(RaceStateConfig config = {}) noexcept : config_(config) {}
+
+  [[nodiscard]] RaceState state() const noexcept { return state_; }
+  [[nodiscard]] int gates_passed() const noexcept { return gates_passed_; }
+  [[nodiscard]] int missed_frames() const noexcept { return missed_frames_; }
+  [[nodiscard]] int commit_streak() const noexcept { return commit_streak_; }
+  [[nodiscard]] bool committed() const noexcept { return state_ == RaceState::transit; }
+  [[nodiscard]] RecoverCause last_recover_cause() const noexcept { return recover_cause_; }
+  [[nodiscard]] const RaceStateConfig& config() const noexcept { return config_; }
+
+  /// Back to IDLE with no gates passed.
+  void reset() noexcept { *this = RaceStateMachine(config_); }
+
+  StateStep step(const StateInput& in) noexcept {
+    StateStep out;
+    out.from = state_;
+    ++frames_in_state_;  // frames since this state was entered (the entering frame is 0)
+    missed_frames_ = in.target_detected ? 0 : missed_frames_ + 1;
+    detected_streak_ = in.target_detected ? detected_streak_ + 1 : 0;
+    update_airborne(in.telemetry);
+
+    if (state_ != RaceState::idle && state_ != RaceState::done) {
+      const RecoverCause cause = crash_cause(in.telemetry);
+      if (cause != RecoverCause::none && (state_ != RaceState::recover || cause == RecoverCause::collision)) {
+        recover_cause_ = cause;
+        out.recover_cause = cause;
+        enter(RaceState::recover);
+        finish(out, in);
+        return out;
+      }
+    }
+
+    switch (state_) {
+      case RaceState::idle:
+        if (in.target_detected) enter(RaceState::approach);
+        break;
+      case RaceState::seek:
+        if (detected_streak_ >= std::max(1, config_.reacquire_frames)) enter(RaceState::approach);
+        break;
+      case RaceState::approach:
+        if (commit_rule(in.distance_m)) {
+          enter(RaceState::transit);
+        } else if (missed_frames_ >= config_.seek_after_missed_frames) {
+          enter(RaceState::seek);
+        }
+        break;
+      case RaceState::transit:
+        if (in.distance_m) min_distance_since_commit_ = std::min(min_distance_since_commit_, *in.distance_m);
+        if (in.distance_m && *in.distance_m > min_distance_since_commit_ + config_.pass_margin_m) {
+          ++gates_passed_;
+          out.gate_passed = true;
+          const bool last = config_.gate_count > 0 && gates_passed_ >= config_.gate_count;
+          enter(last ? RaceState::done : RaceState::approach);
+        } else if (frames_in_state_ >= config_.transit_timeout_frames) {
+          enter(RaceState::seek);
+        }
+        break;
+      case RaceState::recover:
+        if (frames_in_state_ >= config_.recover_min_frames && is_level(in.telemetry)) {
+          if (in.target_detected) {
+            enter(RaceState::approach);
+          } else if (missed_frames_ >= config_.seek_after_missed_frames) {
+            enter(RaceState::seek);
+          }
+        }
+        break;
+      case RaceState::done: break;
+    }
+    finish(out, in);
+    return out;
+  }
+
+ private:
+  void enter(RaceState next) noexcept {
+    state_ = next;
+    frames_in_state_ = 0;
+    commit_streak_ = 0;
+    closest_m_ = std::numeric_limits<double>::infinity();
+    previous_distance_m_.reset();
+    min_distance_since_commit_ = std::numeric_limits<double>::infinity();
+  }
+
+  void finish(StateStep& out, const StateInput& in) noexcept {
+    // On the frame of a pass the distance is still the passed gate's: it says nothing of the next.
+    if (in.distance_m && !out.gate_passed) {
+      previous_distance_m_ = *in.distance_m;
+      closest_m_ = std::min(closest_m_, *in.distance_m);
+    }
+    out.to = state_;
+    out.gates_passed = gates_passed_;
+  }
+
+  // close_enough AND closing for commit_frames consecutive frames (seed rule). A closing frame must
+  // also reach a new closest approach to this gate: noise that jitters inside a band can step
+  // down three times in a row, but it cannot keep beating its own minimum.
+  bool commit_rule(const std::optional<double>& distance_m) noexcept {
+    if (!distance_m || !previous_distance_m_) {
+      commit_streak_ = 0;
+      return false;
+    }
+    const bool close_enough = *distance_m < config_.transit_distance_m;
+    const bool closing =
+        (*previous_distance_m_ - *distance_m) > config_.closing_per_frame_m && *distance_m < closest_m_;
+    commit_streak_ = (close_enough && closing) ? commit_streak_ + 1 : 0;
+    return commit_streak_ >= config_.commit_frames;
+  }
+
+  void update_airborne(const Telemetry* tel) noexcept {
+    if (tel != nullptr && tel->altitude_m && *tel->altitude_m > config_.airborne_altitude_m) {
+      airborne_ = true;
+    }
+  }
+
+  [[nodiscard]] RecoverCause crash_cause(const Telemetry* tel) const noexcept {
+    if (tel == nullptr) return RecoverCause::none;
+    if (tel->collision) return RecoverCause::collision;
+    const double a = tel->accel_frd_mps2.norm();
+    if (std::isfinite(a) && a > config_.crash_accel_mps2) return RecoverCause::accel_spike;
+    const double tilt = tilt_rad(tel->q_wb);
+    if (std::isfinite(tilt) && tilt > config_.crash_tilt_rad) return RecoverCause::attitude;
+    if (tel->altitude_m && std::isfinite(*tel->altitude_m)) {
+      const double alt = *tel->altitude_m;
+      if ((airborne_ && alt < config_.min_altitude_m) || alt > config_.max_altitude_m) {
+        return RecoverCause::altitude;
+      }
+    }
+    return RecoverCause::none;
+  }
+
+  [[nodiscard]] bool is_level(const Telemetry* tel) const noexcept {
+    if (tel == nullptr) return true;
+    const double tilt = tilt_rad(tel->q_wb);
+    const double rate = tel->omega_frd_radps.norm();
+    bool ok = std::isfinite(tilt) && tilt < config_.level_tilt_rad && std::isfinite(rate) &&
+              rate < config_.level_rate_radps;
+    if (tel->altitude_m && std::isfinite(*tel->altitude_m) && airborne_) {
+      ok = ok && *tel->altitude_m >= config_.min_altitude_m;
+    }
+    return ok;
+  }
+
+  RaceStateConfig config_;
+  RaceState state_ = RaceState::idle;
+  int gates_passed_ = 0;
+  int frames_in_state_ = 0;
+  int missed_frames_ = 0;
+  int detected_streak_ = 0;
+  int commit_streak_ = 0;
+  bool airborne_ = false;
+  RecoverCause recover_cause_ = RecoverCause::none;
+  std::optional<double> previous_distance_m_;
+  double closest_m_ = std::numeric_limits<double>::infinity();  ///< closest approach in this state
+  double min_distance_since_commit_ = std::numeric_limits<double>::infinity();
+};
+
+}  // namespace racetick

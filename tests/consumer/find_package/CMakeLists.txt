@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.21)
+project(racetick_consumer_find_package LANGUAGES CXX)
+find_package(racetick 0.1 CONFIG REQUIRED)
+add_executable(consumer ../consumer_main.cpp)
+target_link_libraries(consumer PRIVATE racetick::racetick)

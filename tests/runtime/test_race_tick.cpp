@@ -1,0 +1,171 @@
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "support/catch.hpp"
+#include "support/fake_policies.hpp"
+
+using namespace racetick;
+using namespace racetick::test;
+
+namespace {
+
+using FakeTick = RaceTick<FakeDetector, FakeKeypoints, FakeSolver, FakeFuser, FakeController, FakeRefiner,
+                          RecordingLogger>;
+
+struct Rig {
+  CallLog log;
+  Script script;
+  std::vector<TickRecord> records;
+  std::vector<std::uint8_t> pixels = std::vector<std::uint8_t>(64 * 48 * 3, 0);
+  FakeTick tick;
+  double t = 0.0;
+  std::int64_t frame = 0;
+
+  explicit Rig(int gate_count = 2)
+      : tick(config(gate_count), FakeDetector{&log, &script}, FakeKeypoints{&log}, FakeSolver{&log, &script},
+             FakeFuser{&log}, FakeController{&log, &script}, FakeRefiner{&log},
+             RecordingLogger{&log, &records}) {}
+
+  static RaceTickConfig config(int gate_count) {
+    RaceTickConfig c;
+    c.state.gate_count = gate_count;
+    c.limits.attitude_slew_per_s = 0.0;  // no slew: tests see the raw commands
+    c.limits.throttle_slew_per_s = 0.0;
+    return c;
+  }
+
+  TickRecord step(std::span<const ImuSample> imu = {}) {
+    TickInput in;
+    in.frame = ImageView{pixels.data(), 64, 48, 64 * 3, frame++, t};
+    in.telemetry.t_s = t;
+    in.imu_since_last_frame = imu;
+    t += 1.0 / 30.0;
+    return tick.tick(in);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("a tick runs the seed's stages in order") {
+  Rig rig;
+  rig.script.gate_visible = true;
+  rig.tick.depth_refiner().refined = Eigen::Vector3d(0.0, 0.0, 9.0);
+  rig.step();
+  const std::vector<std::string> expected{"detect",        "locate",  "solve", "observe",
+                                          "vision_update", "compute", "submit"};
+  CHECK(rig.log.calls == expected);
+}
+
+TEST_CASE("with no detection, corners, PnP and SAMD do not run and their times are absent") {
+  Rig rig;
+  const TickRecord r = rig.step();
+  CHECK(rig.log.calls == std::vector<std::string>{"detect", "submit"});
+  CHECK_FALSE(r.times.ran[static_cast<std::size_t>(Stage::keypoints)]);
+  CHECK_FALSE(r.times.ran[static_cast<std::size_t>(Stage::pnp)]);
+  CHECK(r.times.ran[static_cast<std::size_t>(Stage::detector)]);
+  CHECK(r.times.ran[static_cast<std::size_t>(Stage::state)]);
+  CHECK(r.state == RaceState::idle);
+  CHECK(r.command.throttle == 0.0);  // IDLE: zero throttle
+}
+
+TEST_CASE("every stage that ran is timed, and the total covers them") {
+  Rig rig;
+  rig.script.gate_visible = true;
+  const TickRecord r = rig.step();
+  double sum = 0.0;
+  for (std::size_t i = 0; i + 1 < stage_count; ++i) {
+    CHECK(r.times.seconds[i] >= 0.0);
+    sum += r.times.seconds[i];
+  }
+  CHECK(r.times[Stage::total] >= sum * 0.999);
+  CHECK(r.times[Stage::total] < 1.0);
+}
+
+TEST_CASE("SAMD's estimate replaces the PnP position in gate_cam_m and the fuser") {
+  Rig rig;
+  rig.script.gate_visible = true;
+  rig.script.p_cam_gate_m = {0.0, 0.0, 20.0};
+  rig.tick.depth_refiner().refined = Eigen::Vector3d(0.0, 0.0, 18.0);
+  const TickRecord r = rig.step();
+  REQUIRE(r.gate_cam_m);
+  CHECK(r.gate_cam_m->z() == Approx(18.0));
+  CHECK(r.pnp_pose->p_cam_gate_m.z() == Approx(20.0));
+  CHECK(r.depth_refined);
+  CHECK(r.fused.range_m() == Approx(18.0));
+}
+
+TEST_CASE("IMU samples between frames all reach the fuser; without them the telemetry does") {
+  Rig rig;
+  std::vector<ImuSample> imu(4);
+  rig.step(imu);
+  CHECK(rig.tick.fuser().imu_samples == 4);
+  rig.step();
+  CHECK(rig.tick.fuser().imu_samples == 5);
+}
+
+TEST_CASE("the controller flies APPROACH; a NaN from it leaves as the safe command") {
+  Rig rig;
+  rig.script.gate_visible = true;
+  TickRecord r = rig.step();
+  REQUIRE(r.state == RaceState::approach);
+  CHECK(r.command.roll == Approx(0.1));
+  CHECK(r.command.pitch == Approx(-0.2));
+  rig.script.controller_command.roll = std::numeric_limits<double>::quiet_NaN();
+  r = rig.step();
+  CHECK(r.command.roll == 0.0);
+  CHECK(r.command.throttle == Approx(rig.tick.config().behaviours.hover_throttle));
+  CHECK(std::isnan(r.command_raw.roll));
+  CHECK(rig.tick.guard().stats().non_finite == 1);
+}
+
+TEST_CASE("a gate pass resets the fuser and is logged with the new count") {
+  Rig rig(3);
+  rig.script.gate_visible = true;
+  for (double z = 8.0; z > 1.0; z -= 0.3) {
+    rig.script.p_cam_gate_m = {0.0, 0.0, z};
+    rig.step();
+  }
+  REQUIRE(rig.tick.state() == RaceState::transit);
+  // The gate recedes (seen through vision by the pass-through fake fuser).
+  int passes = 0;
+  for (double z = 1.0; z < 3.0; z += 0.3) {
+    rig.script.p_cam_gate_m = {0.0, 0.0, z};
+    if (rig.step().transition.gate_passed) ++passes;
+  }
+  CHECK(passes == 1);
+  CHECK(rig.tick.gates_passed() == 1);
+  CHECK(rig.tick.fuser().resets == 1);
+  CHECK(rig.records.back().transition.gates_passed == 1);
+}
+
+TEST_CASE("the logger receives every tick's record with its sequence and frame id") {
+  Rig rig;
+  for (int i = 0; i < 5; ++i) rig.step();
+  REQUIRE(rig.records.size() == 5);
+  for (std::size_t i = 0; i < 5; ++i) {
+    CHECK(rig.records[i].sequence == i);
+    CHECK(rig.records[i].frame_id == static_cast<std::int64_t>(i));
+  }
+}
+
+TEST_CASE("an empty frame degrades to no detection, not a crash") {
+  Rig rig;
+  rig.script.gate_visible = true;
+  TickInput in;
+  in.telemetry.t_s = 0.0;
+  const TickRecord r = rig.tick.tick(in);
+  CHECK(r.detections.empty());
+  CHECK(r.state == RaceState::idle);
+}
+
+TEST_CASE("the controller is reset on every state change") {
+  Rig rig;
+  rig.script.gate_visible = true;
+  rig.step();  // IDLE -> APPROACH
+  CHECK(rig.tick.controller().resets == 1);
+  rig.script.gate_visible = false;
+  for (int i = 0; i < 30; ++i) rig.step();  // -> SEEK
+  CHECK(rig.tick.state() == RaceState::seek);
+  CHECK(rig.tick.controller().resets == 2);
+}
