@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # scripts/test.sh: installs what is missing, builds, and runs the whole ctest suite.
 #   RACETICK_SANITIZERS=0  skip the ASan+UBSan pass (default: run it after the main pass)
-#   RACETICK_TSAN=0        skip the ThreadSanitizer pass over the threaded tests (default: run it)
+#   RACETICK_TSAN=0        skip the ThreadSanitizer pass over the threaded (runtime, log) tests (default: run it)
 # Exits non-zero on any failure.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
@@ -27,6 +27,6 @@ if [ "${RACETICK_TSAN:-1}" != "0" ]; then
   log "running the threaded tests under ThreadSanitizer"
   TSAN_OPTIONS=halt_on_error=1 \
     ctest --test-dir build/tsan --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-      --label-regex 'threads'
+      --label-regex 'runtime|log'
 fi
 log "all tests passed in $(( $(date +%s) - start )) s"
