@@ -1,0 +1,243 @@
+#include <cmath>
+#include <numbers>
+#include <opencv2/calib3d.hpp>
+#include <set>
+#include <string>
+
+#include "racetick/sim/renderer.hpp"
+#include "support/catch.hpp"
+
+using racetick::Camera;
+using racetick::GateModel;
+using namespace racetick::sim;
+
+namespace {
+Track one_gate_track(double north = 8.0, double down = -2.0, double yaw = 0.0) {
+  Track t;
+  t.name = "one";
+  t.gates.push_back(GateSpec{3, Eigen::Vector3d(north, 0.0, down), yaw, 0.0, 0.0});
+  t.start_p_world_ned_m = Eigen::Vector3d(0, 0, -2);
+  return t;
+}
+
+// Body pose at p, yaw, pitch (FRD: + nose up).
+Eigen::Isometry3d body_pose(const Eigen::Vector3d& p, double yaw, double pitch = 0.0, double roll = 0.0) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() =
+      (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
+  T.translation() = p;
+  return T;
+}
+
+bool is_orange(const cv::Vec3b& c) {
+  return c[2] > 190 && c[1] > 90 && c[1] < 200 && c[0] < 90;
+}
+
+double orange_fraction(const cv::Mat& img, const cv::Rect& roi) {
+  int n = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y) {
+    for (int x = roi.x; x < roi.x + roi.width; ++x) n += is_orange(img.at<cv::Vec3b>(y, x)) ? 1 : 0;
+  }
+  return static_cast<double>(n) / roi.area();
+}
+
+RenderOptions quiet(Look look = Look::vq1) {
+  RenderOptions o;
+  o.look = look;
+  o.noise_sigma = 0.0;
+  return o;
+}
+}  // namespace
+
+TEST_CASE("ground-truth corners match cv::projectPoints, with and without distortion") {
+  for (bool distort : {false, true}) {
+    INFO("distortion " << distort);
+    Camera cam = Camera::ai_grand_prix();
+    if (distort) cam.intrinsics.distortion = {-0.18, 0.04, 0.001, -0.0015, -0.002};
+    Renderer r(cam, GateModel{}, quiet(), 1);
+    const Track t = one_gate_track(7.0, -2.6, 0.25);
+    const Eigen::Isometry3d T_wb = body_pose(Eigen::Vector3d(0.4, -0.8, -1.9), 0.1, -0.2, 0.15);
+    cv::Mat img;
+    const FrameTruth truth = r.render(t, T_wb, 0, img);
+    REQUIRE(truth.gates.size() == 1);
+    const GateTruth& g = truth.gates[0];
+    CHECK(g.gate_id == 3);
+    CHECK(g.in_front);
+    CHECK(g.fully_visible);
+
+    // Independent projection: world -> camera by hand, then OpenCV.
+    const Eigen::Isometry3d T_cam_world = (T_wb * cam.T_body_cam).inverse();
+    const Eigen::Isometry3d T_cam_gate = T_cam_world * t.T_world_gate(0);
+    CHECK((T_cam_gate.translation() - g.p_cam_gate_m).norm() < 1e-9);
+    CHECK((T_cam_gate.linear() - g.R_cam_gate).norm() < 1e-9);
+    std::vector<cv::Point3d> obj;
+    for (const auto& c : racetick::GATE_3D) {
+      const Eigen::Vector3d p = T_cam_gate * c;
+      obj.emplace_back(p.x(), p.y(), p.z());
+    }
+    const auto& in = cam.intrinsics;
+    const cv::Matx33d K(in.fx_px, 0, in.cx_px, 0, in.fy_px, in.cy_px, 0, 0, 1);
+    std::vector<double> dist(in.distortion.begin(), in.distortion.end());
+    std::vector<cv::Point2d> px;
+    cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, dist, px);
+    for (std::size_t k = 0; k < 4; ++k) {
+      CHECK(std::abs(px[k].x - g.inner_corners_px[k].x()) < 0.5);
+      CHECK(std::abs(px[k].y - g.inner_corners_px[k].y()) < 0.5);
+      CHECK(g.corner_in_image[k]);
+    }
+    // TL is up-left of BR.
+    CHECK(g.inner_corners_px[0].x() < g.inner_corners_px[2].x());
+    CHECK(g.inner_corners_px[0].y() < g.inner_corners_px[2].y());
+    // The bbox is the corners' box.
+    double x0 = 1e9, x1 = -1e9;
+    for (const auto& p : px) {
+      x0 = std::min(x0, p.x);
+      x1 = std::max(x1, p.x);
+    }
+    CHECK(std::abs(g.bbox.w * in.width_px - (x1 - x0)) < 1.5);
+    CHECK(std::abs(g.bbox.cx * in.width_px - 0.5 * (x0 + x1)) < 1.0);
+  }
+}
+
+TEST_CASE("vq1 gate pixels are orange where the truth says the bar is, and the opening is not") {
+  Renderer r(Camera::ai_grand_prix(), GateModel{}, quiet(Look::vq1), 5);
+  const Track t = one_gate_track(6.0, -2.0);
+  // Camera looks level (body pitched down by the mount's 20 deg).
+  const Eigen::Isometry3d T_wb = body_pose(Eigen::Vector3d(0, 0, -2), 0.0, -20.0 * std::numbers::pi / 180.0);
+  cv::Mat img;
+  const FrameTruth truth = r.render(t, T_wb, 0, img);
+  REQUIRE(truth.gates.size() == 1);
+  const GateTruth& g = truth.gates[0];
+  REQUIRE(g.fully_visible);
+  const Camera cam = Camera::ai_grand_prix();
+  const Eigen::Isometry3d T_cam_gate = Eigen::Translation3d(g.p_cam_gate_m) * Eigen::Isometry3d(g.R_cam_gate);
+  // Points on the near face (gate z = -depth/2) in the middle of each bar.
+  const double mid = 0.5 * (0.75 + 1.35);
+  for (const Eigen::Vector3d& p_gate : {Eigen::Vector3d(0, -mid, -0.13), Eigen::Vector3d(0, mid, -0.13),
+                                        Eigen::Vector3d(-mid, 0, -0.13), Eigen::Vector3d(mid, 0, -0.13)}) {
+    const Eigen::Vector2d px = cam.project(T_cam_gate * p_gate);
+    const cv::Vec3b c =
+        img.at<cv::Vec3b>(static_cast<int>(std::lround(px.y())), static_cast<int>(std::lround(px.x())));
+    INFO("px " << px.transpose() << " bgr " << int(c[0]) << " " << int(c[1]) << " " << int(c[2]));
+    CHECK(is_orange(c));
+  }
+  const Eigen::Vector2d centre = cam.project(g.p_cam_gate_m);
+  CHECK_FALSE(is_orange(img.at<cv::Vec3b>(static_cast<int>(centre.y()), static_cast<int>(centre.x()))));
+  // Far from the gate, no orange.
+  CHECK(orange_fraction(img, cv::Rect(0, 0, 120, 360)) == 0.0);
+}
+
+TEST_CASE("a gate straddling the camera plane renders its visible side only, and is not fully visible") {
+  Renderer r(Camera::ai_grand_prix(), GateModel{}, quiet(Look::vq1), 9);
+  const Track t = one_gate_track(0.0, -2.0, 0.0);  // gate at the origin, facing north, bars along east-west
+  // Drone 0.5 m south of the gate plane, heading east, camera level: the gate plane runs along the
+  // camera's left, the gate's west half is behind the camera.
+  const Eigen::Isometry3d T_wb =
+      body_pose(Eigen::Vector3d(-0.5, -0.2, -2.0), std::numbers::pi / 2, -20.0 * std::numbers::pi / 180.0);
+  cv::Mat img;
+  const FrameTruth truth = r.render(t, T_wb, 0, img);
+  REQUIRE(img.rows == 360);
+  REQUIRE(truth.gates.size() == 1);
+  const GateTruth& g = truth.gates[0];
+  CHECK_FALSE(g.in_front);
+  CHECK_FALSE(g.fully_visible);
+  CHECK_FALSE(g.corner_in_image[0]);  // TL (west) is behind
+  CHECK_FALSE(g.corner_in_image[3]);
+  // The visible (east) bars are on the left of the image; nothing leaks into the right half (a
+  // polygon projected without near-plane clipping would flip behind-camera corners over there).
+  CHECK(orange_fraction(img, cv::Rect(0, 0, 320, 360)) > 0.05);
+  CHECK(orange_fraction(img, cv::Rect(330, 0, 310, 360)) == 0.0);
+  // The gate's right bar (east end, 1.05 m ahead) is drawn where it projects.
+  const Eigen::Isometry3d T_cam_gate = Eigen::Translation3d(g.p_cam_gate_m) * Eigen::Isometry3d(g.R_cam_gate);
+  const Eigen::Vector3d p_cam = T_cam_gate * Eigen::Vector3d(1.05, 0.0, -0.13);
+  REQUIRE(p_cam.z() > 0.5);
+  const Eigen::Vector2d px = Camera::ai_grand_prix().project(p_cam);
+  CHECK(is_orange(img.at<cv::Vec3b>(static_cast<int>(px.y()), static_cast<int>(px.x()))));
+  // The bbox is clipped to the image and finite.
+  CHECK(std::isfinite(g.bbox.cx));
+  CHECK(g.bbox.cx - 0.5 * g.bbox.w >= -1e-9);
+  CHECK(g.bbox.cx + 0.5 * g.bbox.w <= 1.0 + 1e-9);
+}
+
+TEST_CASE("a camera inside the gate opening at many attitudes renders without garbage") {
+  Renderer r(Camera::ai_grand_prix(), GateModel{}, quiet(Look::vq1), 2);
+  const Track t = one_gate_track(0.0, -2.0, 0.0);
+  cv::Mat img;
+  for (int k = 0; k < 36; ++k) {
+    const double yaw = k * 10.0 * std::numbers::pi / 180.0;
+    const FrameTruth truth = r.render(t, body_pose(Eigen::Vector3d(0.0, 0.1, -2.1), yaw, -0.3), 0, img);
+    for (const auto& g : truth.gates) {
+      CHECK_FALSE(g.fully_visible);  // inside the opening, never all four corners in view
+      CHECK(std::isfinite(g.bbox.w));
+    }
+  }
+}
+
+TEST_CASE("frames are bitwise deterministic for a seed and differ for another seed or frame") {
+  const Track t = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
+  RenderOptions o;
+  o.look = Look::vq2;
+  o.exposure_jitter = 0.1;
+  o.motion_blur = true;
+  const Eigen::Isometry3d T_wb = body_pose(Eigen::Vector3d(2, 0.5, -2), 0.1, -0.3);
+  const Eigen::Vector3d omega(0.5, 2.0, 1.0);
+  cv::Mat a, b, c, d;
+  Renderer r1(Camera::ai_grand_prix(), GateModel{}, o, 42);
+  Renderer r2(Camera::ai_grand_prix(), GateModel{}, o, 42);
+  Renderer r3(Camera::ai_grand_prix(), GateModel{}, o, 43);
+  (void)r1.render(t, T_wb, 10, a, omega);
+  (void)r2.render(t, T_wb, 10, b, omega);
+  (void)r3.render(t, T_wb, 10, c, omega);
+  (void)r2.render(t, T_wb, 11, d, omega);
+  CHECK(cv::norm(a, b, cv::NORM_INF) == 0.0);
+  CHECK(cv::norm(a, c, cv::NORM_INF) > 0.0);
+  CHECK(cv::norm(a, d, cv::NORM_INF) > 0.0);
+  // Same renderer, same frame again: identical (no hidden state).
+  (void)r1.render(t, T_wb, 11, c, omega);
+  CHECK(cv::norm(c, d, cv::NORM_INF) == 0.0);
+}
+
+TEST_CASE("vq2 distractors appear in the truth only as boxes, never as gates") {
+  const Track t = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json");
+  std::set<int> ids;
+  for (const auto& g : t.gates) ids.insert(g.id);
+  RenderOptions o = quiet(Look::vq2);
+  Renderer r(Camera::ai_grand_prix(), GateModel{}, o, 11);
+  cv::Mat img;
+  std::size_t distractor_boxes = 0;
+  for (int k = 0; k < 24; ++k) {
+    const double yaw = k * 15.0 * std::numbers::pi / 180.0;
+    const FrameTruth truth = r.render(t, body_pose(Eigen::Vector3d(5, 8, -3), yaw, -0.25), 0, img);
+    distractor_boxes += truth.distractors.size();
+    std::set<int> seen;
+    for (const auto& g : truth.gates) {
+      CHECK(ids.count(g.gate_id) == 1);
+      CHECK(seen.insert(g.gate_id).second);  // each gate once
+    }
+    CHECK(truth.gates.size() <= t.gates.size());
+  }
+  REQUIRE(r.distractors().size() == 12);
+  CHECK(distractor_boxes > 10);
+  // Distractors keep clear of the gates (a detector trained on this truth must not learn them as gates).
+  for (const auto& d : r.distractors()) {
+    for (const auto& g : t.gates) CHECK((d.centre_world_ned_m - g.p_world_ned_m).head<2>().norm() > 3.0);
+  }
+}
+
+TEST_CASE("a nearer gate hiding a corner makes the farther gate not fully visible") {
+  Track t;
+  t.gates.push_back(GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
+  // A nearer gate shifted so that its frame covers the far gate's top-left corner.
+  t.gates.push_back(GateSpec{1, Eigen::Vector3d(5.0, -0.55, -2.55), 0.0, 0.0, 0.0});
+  Renderer r(Camera::ai_grand_prix(), GateModel{}, quiet(), 3);
+  cv::Mat img;
+  const FrameTruth truth =
+      r.render(t, body_pose(Eigen::Vector3d(0, 0, -2), 0.0, -20.0 * std::numbers::pi / 180.0), 0, img);
+  REQUIRE(truth.gates.size() == 2);
+  CHECK(truth.gates[0].in_front);
+  CHECK(truth.gates[0].corner_in_image[0]);
+  CHECK_FALSE(truth.gates[0].fully_visible);
+  CHECK(truth.gates[1].fully_visible);
+}
