@@ -230,8 +230,8 @@ TEST_CASE("pid_pilot: shipped config loads; a bad field is named in the error") 
   CHECK(back.vertical.kd == cfg.vertical.kd);
 
   CHECK(error_of(write_file("p1.json", R"({"pid": {"yaw": {"kp": "fast"}}})")) ==
-        std::string(RACETICK_TEST_OUTPUT_DIR) +
-            "/p1.json: field 'pid.yaw.kp': expected a number, got " + "string \"fast\"");
+        std::string(RACETICK_TEST_OUTPUT_DIR) + "/p1.json: field 'pid.yaw.kp': expected a number, got " +
+            "string \"fast\"");
   RACETICK_CHECK_CONTAINS(error_of(write_file("p2.json", R"({"pid": {"yaw": {"kpp": 1.0}}})")),
                           "field 'pid.yaw.kpp': expected no such field");
   RACETICK_CHECK_CONTAINS(error_of(write_file("p3.json", R"({"hover_throttle": 1.5})")),
