@@ -169,3 +169,22 @@ TEST_CASE("the controller is reset on every state change") {
   CHECK(rig.tick.state() == RaceState::seek);
   CHECK(rig.tick.controller().resets == 2);
 }
+
+TEST_CASE("the budget monitor records every stage that ran in each tick, and only those") {
+  Rig rig;
+  for (int i = 0; i < 3; ++i) rig.step();  // no gate: no keypoints, no PnP
+  rig.script.gate_visible = true;
+  TickRecord last;
+  for (int i = 0; i < 2; ++i) last = rig.step();
+  const BudgetMonitor& m = rig.tick.budget_monitor();
+  CHECK(m.ticks() == 5);
+  CHECK(m.histogram(Stage::detector).count() == 5);
+  CHECK(m.histogram(Stage::total).count() == 5);
+  CHECK(m.histogram(Stage::keypoints).count() == 2);
+  CHECK(m.histogram(Stage::pnp).count() == 2);
+  CHECK(m.histogram(Stage::total).max() >= last.times[Stage::total]);
+  // With a 0-second-ish budget every total overruns; the host can set budgets.
+  rig.tick.budget_monitor().set_budget(Stage::total, 1e-12);
+  rig.step();
+  CHECK(m.overruns(Stage::total) >= 1);
+}

@@ -5,7 +5,8 @@
 //   2. state transition (logic only);
 //   3. command: the Controller in APPROACH/TRANSIT, fixed behaviours elsewhere; then the guard;
 //   4. log hand-off (never blocks).
-// Every stage is timed with a steady clock; the times come back in the TickRecord.
+// Every stage is timed with a steady clock; the times come back in the TickRecord and feed the
+// BudgetMonitor (per-stage histograms and overrun counters, budget_monitor()).
 // tick() is noexcept and does not allocate: stages that fail return nothing and the loop degrades.
 #pragma once
 
@@ -31,6 +32,7 @@
 #include "racetick/core/telemetry.hpp"
 #include "racetick/core/tick_record.hpp"
 #include "racetick/perception/target_selector.hpp"
+#include "racetick/runtime/budget_monitor.hpp"
 #include "racetick/state/race_state_machine.hpp"
 #include "racetick/state/state_behaviours.hpp"
 
@@ -212,6 +214,7 @@ class RaceTick {
     if (!logger_.submit(rec, in.frame)) ++log_rejections_;
     rec.times.set(Stage::log, seconds_since(t0));
     rec.times.set(Stage::total, seconds_since(t_tick));
+    budget_monitor_.record(rec.times);
     return rec;
   }
 
@@ -220,6 +223,10 @@ class RaceTick {
   [[nodiscard]] std::uint64_t log_rejections() const noexcept { return log_rejections_; }
   [[nodiscard]] const RaceTickConfig& config() const noexcept { return config_; }
   [[nodiscard]] const CommandGuard& guard() const noexcept { return guard_; }
+  /// Per-stage latency histograms and overrun counts of every tick so far (seed budgets unless set
+  /// otherwise). Read it from the thread that ticks, or between ticks.
+  [[nodiscard]] const BudgetMonitor& budget_monitor() const noexcept { return budget_monitor_; }
+  BudgetMonitor& budget_monitor() noexcept { return budget_monitor_; }
 
   DetectorT& detector() noexcept { return detector_; }
   KeypointModelT& keypoints() noexcept { return keypoints_; }
@@ -267,6 +274,7 @@ class RaceTick {
   RaceStateMachine state_machine_;
   StateBehaviours behaviours_;
   CommandGuard guard_;
+  BudgetMonitor budget_monitor_;
 
   std::optional<GatePose> previous_pose_;
   std::optional<double> last_t_s_;
