@@ -1,0 +1,80 @@
+// GateColor: the colour model shared by the colour gate detector and the corner keypoint model.
+// A fast integer BGR test equivalent to an HSV box (hue range, minimum saturation and value) for the
+// binary mask, and a continuous linear "gate-ness" score for sub-pixel edge location.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+
+#include <opencv2/core.hpp>
+
+#include "racetick/core/image_view.hpp"
+
+namespace racetick {
+
+/// HSV box on hue in degrees (0 = red, 60 = yellow, negative = towards magenta), saturation
+/// (max - min) / max and value max, all evaluated with integers. The defaults accept the saturated
+/// orange of highlighted (VQ1) gates and reject red, yellow, white, grey and the sky.
+struct GateColor {
+  double hue_min_deg = 8.0;
+  double hue_max_deg = 48.0;
+  double saturation_min = 0.45;  ///< (max - min) / max
+  int value_min = 90;            ///< max(b, g, r) in [0, 255]
+  /// Score weights for the continuous edge profile: score = wb*b + wg*g + wr*r. The default (r - b)
+  /// is large on orange and near zero on grey, dark or white surroundings.
+  double score_wb = -1.0;
+  double score_wg = 0.0;
+  double score_wr = 1.0;
+};
+
+namespace detail {
+
+/// Precomputed integer form of a GateColor (hue test as cross-multiplication, no division).
+struct ColorTest {
+  int hue_lo_x60 = 0;  // hue_min_deg (degrees); compared against 60 * (g - b) / chroma
+  int hue_hi_x60 = 0;
+  int sat_q8 = 0;  // saturation * 256
+  int value_min = 0;
+
+  explicit ColorTest(const GateColor& c) noexcept
+      : hue_lo_x60(static_cast<int>(c.hue_min_deg)),
+        hue_hi_x60(static_cast<int>(c.hue_max_deg)),
+        sat_q8(static_cast<int>(c.saturation_min * 256.0)),
+        value_min(c.value_min) {}
+
+  // The orange test: red is the maximum channel, hue = 60 * (g - b) / (r - min) degrees within
+  // [lo, hi], saturation and value above their minimums.
+  [[nodiscard]] bool operator()(int b, int g, int r) const noexcept {
+    if (r < value_min || r < g || r < b) return false;
+    const int mn = std::min(g, b);
+    const int chroma = r - mn;
+    if (chroma * 256 < sat_q8 * r || chroma <= 0) return false;
+    const int h60 = 60 * (g - b);  // hue * chroma, degrees
+    return h60 >= hue_lo_x60 * chroma && h60 <= hue_hi_x60 * chroma;
+  }
+};
+
+}  // namespace detail
+
+/// Writes 255 where `bgr` (CV_8UC3) passes the colour test, 0 elsewhere, into `mask` (CV_8UC1, same
+/// size; the caller allocates it once).
+inline void gate_color_mask(const cv::Mat& bgr, cv::Mat& mask, const GateColor& color) noexcept {
+  const detail::ColorTest test(color);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const std::uint8_t* src = bgr.ptr<std::uint8_t>(y);
+    std::uint8_t* dst = mask.ptr<std::uint8_t>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      dst[x] = test(src[3 * x], src[3 * x + 1], src[3 * x + 2]) ? std::uint8_t{255} : std::uint8_t{0};
+    }
+  }
+}
+
+/// A cv::Mat header over an ImageView (no copy). OpenCV's Mat takes a non-const pointer; the
+/// policies only ever read through it.
+inline cv::Mat as_mat(const ImageView& frame) noexcept {
+  return cv::Mat(frame.height_px, frame.width_px, CV_8UC3,
+                 const_cast<std::uint8_t*>(frame.data),  // NOLINT: read-only use
+                 frame.stride_bytes);
+}
+
+}  // namespace racetick
