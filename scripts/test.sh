@@ -23,7 +23,15 @@ if [ "${RACETICK_SANITIZERS:-1}" != "0" ]; then
 fi
 
 if [ "${RACETICK_TSAN:-1}" != "0" ]; then
-  build_preset tsan
+  # Only the threaded areas run under TSan, so only their test executables are built.
+  tsan_targets=()
+  for source in tests/runtime/test_*.cpp tests/log/test_*.cpp; do
+    [ -e "$source" ] || continue
+    area=$(basename "$(dirname "$source")")
+    thing=$(basename "$source" .cpp)
+    tsan_targets+=(--target "test_${area}_${thing#test_}")
+  done
+  build_preset tsan "${tsan_targets[@]}"
   log "running the threaded tests under ThreadSanitizer"
   TSAN_OPTIONS=halt_on_error=1 \
     ctest --test-dir build/tsan --output-on-failure --parallel "$(nproc)" --timeout 1800 \

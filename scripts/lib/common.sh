@@ -30,12 +30,25 @@ ensure_packages() {
     >/dev/null || die "apt-get install failed for: ${missing[*]}"
 }
 
-# build PRESET [cmake -D args...]: configures and builds one CMake preset.
+# build_preset PRESET [-D... configure args] [--target T ...]: configures and builds one CMake
+# preset; with --target, only those targets are built.
 build_preset() {
   local preset="$1"
   shift
+  local configure_args=() build_args=()
+  while [ $# -gt 0 ]; do
+    if [ "$1" = "--target" ]; then
+      build_args+=(--target "$2")
+      shift 2
+    else
+      configure_args+=("$1")
+      shift
+    fi
+  done
   log "configuring preset '$preset'"
-  cmake -S "$RACETICK_ROOT" --preset "$preset" "$@" >/dev/null || die "configure ($preset) failed"
+  cmake -S "$RACETICK_ROOT" --preset "$preset" "${configure_args[@]}" >/dev/null ||
+    die "configure ($preset) failed"
   log "building preset '$preset' (jobs: $(nproc))"
-  cmake --build "$RACETICK_ROOT/build/$preset" --parallel "$(nproc)" || die "build ($preset) failed"
+  cmake --build "$RACETICK_ROOT/build/$preset" --parallel "$(nproc)" "${build_args[@]}" ||
+    die "build ($preset) failed"
 }
