@@ -5,7 +5,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
 ensure_packages "${RACETICK_BUILD_PACKAGES[@]}"
 cd "$RACETICK_ROOT"
-build_preset default -DRACETICK_BUILD_TESTS=OFF -DRACETICK_BUILD_BENCHMARKS=OFF
+build_preset demo
 
 log "composing RaceTick with a host's own policies (kinematic toy world)"
 build/default/examples/compose_race_tick
