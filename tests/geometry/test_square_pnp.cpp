@@ -46,7 +46,8 @@ TEST_CASE("exact corners give the exact pose, in the TL TR BR BL / gate-y-down c
   CHECK(pose->reprojection_error_px < 1e-6);
 
   // Oblique poses, all methods.
-  for (PnpMethod m : {PnpMethod::ippe_square, PnpMethod::iterative, PnpMethod::sqpnp}) {
+  for (PnpMethod m :
+       {PnpMethod::ippe_square_eigen, PnpMethod::ippe_square, PnpMethod::iterative, PnpMethod::sqpnp}) {
     SquarePnpSolver s(SquarePnpConfig{m});
     for (double yaw : {-50.0, -20.0, 35.0}) {
       for (double pitch : {-20.0, 15.0}) {
@@ -89,7 +90,7 @@ TEST_CASE("position error stays within 3% of range up to 15 m with 0.4 px corner
   const Camera cam;
   std::mt19937 rng(20261213);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (PnpMethod m : {PnpMethod::ippe_square, PnpMethod::sqpnp}) {
+  for (PnpMethod m : {PnpMethod::ippe_square_eigen, PnpMethod::ippe_square, PnpMethod::sqpnp}) {
     SquarePnpSolver solver(SquarePnpConfig{m});
     std::vector<double> rel;
     int solved = 0;
@@ -225,4 +226,51 @@ TEST_CASE("degenerate corner sets are rejected") {
   not_square.px = {Eigen::Vector2d(300, 170), Eigen::Vector2d(340, 172), Eigen::Vector2d(420, 260),
                    Eigen::Vector2d(250, 190)};
   CHECK_FALSE(solve(solver, not_square, cam));
+}
+
+TEST_CASE("the Eigen IPPE gives OpenCV's IPPE_SQUARE solutions, both branches") {
+  const Camera cam = distorted_camera();
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  SquarePnpSolver eigen_ippe(SquarePnpConfig{PnpMethod::ippe_square_eigen});
+  SquarePnpSolver cv_ippe(SquarePnpConfig{PnpMethod::ippe_square});
+  int compared = 0;
+  double worst_t = 0.0;
+  double worst_r = 0.0;
+  for (int k = 0; k < 300; ++k) {
+    const GatePose truth = test::gate_pose(2.0 + 28.0 * 0.5 * (u(rng) + 1.0), deg(25.0) * u(rng),
+                                           deg(12.0) * u(rng), deg(50.0) * u(rng), deg(20.0) * u(rng));
+    const GateCorners c = test::project_corners(cam, GateModel{}, truth, 0.5, rng);
+    if (!c.complete()) continue;
+    const auto a = solve(eigen_ippe, c, cam);
+    const auto b = solve(cv_ippe, c, cam);
+    REQUIRE(a.has_value() == b.has_value());
+    if (!a) continue;
+    ++compared;
+    const auto& da = eigen_ippe.diagnostics();
+    const auto& db = cv_ippe.diagnostics();
+    REQUIRE(da.solutions == 2);
+    REQUIRE(db.solutions == 2);
+    // Same two solutions (in either order), so the same choice.
+    for (std::size_t i = 0; i < 2; ++i) {
+      double best_t = 1e9;
+      double best_r = 1e9;
+      for (std::size_t j = 0; j < 2; ++j) {
+        const double dt = (da.candidates[i].p_cam_gate_m - db.candidates[j].p_cam_gate_m).norm();
+        if (dt < best_t) {
+          best_t = dt;
+          best_r = (da.candidates[i].R_cam_gate - db.candidates[j].R_cam_gate).norm();
+        }
+      }
+      worst_t = std::max(worst_t, best_t / truth.range_m());
+      worst_r = std::max(worst_r, best_r);
+    }
+    CHECK((a->p_cam_gate_m - b->p_cam_gate_m).norm() < 1e-6 * truth.range_m());
+  }
+  std::printf(
+      "Eigen vs OpenCV IPPE_SQUARE over %d noisy poses: max rel. translation diff %.2e, max |dR| %.2e\n",
+      compared, worst_t, worst_r);
+  CHECK(compared > 250);
+  CHECK(worst_t < 1e-7);
+  CHECK(worst_r < 1e-7);
 }

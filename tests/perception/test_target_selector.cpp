@@ -1,4 +1,6 @@
+#include <limits>
 #include "racetick/perception/target_selector.hpp"
+
 #include "support/catch.hpp"
 
 using namespace racetick;
@@ -80,4 +82,86 @@ TEST_CASE("low-confidence candidates are not targets") {
   Detections d;
   d.push_back(det(0.5, 0.5, 0.3, 0.1));
   CHECK_FALSE(s.select(d, SelectionContext{none, cam, 0, -1}).has_value());
+}
+
+TEST_CASE("at the start, with ids, the first gate of the sequence is the target") {
+  ContinuitySelector s;
+  const Camera cam;
+  const FusedGate none;
+  Detections d;
+  d.push_back(det(0.5, 0.5, 0.25, 0.9, 1));  // gate 1, nearer / bigger
+  d.push_back(det(0.3, 0.5, 0.08, 0.9, 0));  // gate 0, the first to fly
+  CHECK(s.select(d, SelectionContext{none, cam, 0, -1}) == std::optional<std::size_t>(1));
+  CHECK(s.target_id() == 0);
+}
+
+TEST_CASE("with ids, the current target's id is kept even when another gate sits on the prediction") {
+  ContinuitySelector s;
+  const Camera cam;
+  const FusedGate none;
+  Detections first;
+  first.push_back(det(0.4, 0.5, 0.1, 0.9, 2));
+  REQUIRE(s.select(first, SelectionContext{none, cam, 2, 1}) == std::optional<std::size_t>(0));
+  Detections next;
+  next.push_back(det(0.41, 0.5, 0.1, 0.9, 5));  // where the target was
+  next.push_back(det(0.7, 0.5, 0.1, 0.9, 2));   // the target, after a jump of the image
+  CHECK(s.select(next, SelectionContext{none, cam, 2, 1}) == std::optional<std::size_t>(1));
+}
+
+TEST_CASE("right after a pass a border-cut box is not the new target; later it may be") {
+  ContinuitySelector s;
+  const Camera cam;
+  const FusedGate none;
+  s.on_gate_passed();
+  Detections d;
+  d.push_back(det(0.04, 0.5, 0.07));  // cut by the left border: what is left of the passed gate
+  CHECK_FALSE(s.select(d, SelectionContext{none, cam, 1, -1}).has_value());
+  Detections d2;
+  d2.push_back(det(0.04, 0.5, 0.07));
+  d2.push_back(det(0.55, 0.45, 0.05));  // the next gate, small and ahead
+  CHECK(s.select(d2, SelectionContext{none, cam, 1, -1}) == std::optional<std::size_t>(1));
+  ContinuitySelector later;
+  later.on_gate_passed();
+  for (int i = 0; i < ContinuitySelectorConfig{}.frames_after_pass; ++i) {
+    CHECK_FALSE(later.select(d, SelectionContext{none, cam, 1, -1}).has_value());
+  }
+  CHECK(later.select(d, SelectionContext{none, cam, 1, -1}) == std::optional<std::size_t>(0));
+}
+
+TEST_CASE("while the fused track is valid, a lost target is not swapped for another gate") {
+  ContinuitySelector s;
+  const Camera cam;
+  FusedGate fused;
+  fused.valid = true;
+  fused.p_body_gate_m = cam.T_body_cam * Eigen::Vector3d(0.0, 0.0, 12.0);  // straight ahead
+  Detections d;
+  d.push_back(det(0.9, 0.3, 0.06));  // another gate, far from the prediction
+  CHECK_FALSE(s.select(d, SelectionContext{fused, cam, 0, -1}).has_value());
+  d.push_back(det(0.51, 0.5, 0.07));  // the target reappears where predicted
+  CHECK(s.select(d, SelectionContext{fused, cam, 0, -1}) == std::optional<std::size_t>(1));
+}
+
+TEST_CASE("a brief miss keeps the target; a long one lets a new target be acquired") {
+  ContinuitySelector s;
+  const Camera cam;
+  const FusedGate none;
+  Detections target;
+  target.push_back(det(0.3, 0.5, 0.1));
+  REQUIRE(s.select(target, SelectionContext{none, cam, 0, -1}));
+  Detections other;
+  other.push_back(det(0.8, 0.5, 0.1));  // far from the target's box
+  for (int i = 0; i < ContinuitySelectorConfig{}.max_missed_frames; ++i) {
+    CHECK_FALSE(s.select(other, SelectionContext{none, cam, 0, -1}).has_value());
+  }
+  CHECK(s.select(other, SelectionContext{none, cam, 0, -1}) == std::optional<std::size_t>(0));
+}
+
+TEST_CASE("non-finite boxes are never targets") {
+  ContinuitySelector s;
+  const Camera cam;
+  const FusedGate none;
+  Detections d;
+  d.push_back(det(std::numeric_limits<double>::quiet_NaN(), 0.5, 0.3));
+  d.push_back(det(0.5, 0.5, 0.05));
+  CHECK(s.select(d, SelectionContext{none, cam, 0, -1}) == std::optional<std::size_t>(1));
 }

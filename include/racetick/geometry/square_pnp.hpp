@@ -23,14 +23,19 @@
 namespace racetick {
 
 enum class PnpMethod : std::uint8_t {
-  ippe_square,  ///< cv::SOLVEPNP_IPPE_SQUARE: closed form, two solutions (the default)
+  /// IPPE (Collins & Bartoli 2014) in fixed-size Eigen: the algorithm of SOLVEPNP_IPPE_SQUARE
+  /// (homography, its Jacobian at the gate centre, the two closed-form rotations, least-squares
+  /// translations) without OpenCV's heap allocations. The default; matches OpenCV to ~1e-9.
+  ippe_square_eigen,
+  ippe_square,  ///< cv::solvePnPGeneric with SOLVEPNP_IPPE_SQUARE: closed form, two solutions
   iterative,    ///< cv::SOLVEPNP_ITERATIVE: homography init + Levenberg-Marquardt, one solution
   sqpnp,        ///< cv::SOLVEPNP_SQPNP: globally optimal, one solution
 };
 
 [[nodiscard]] inline const char* to_string(PnpMethod m) noexcept {
   switch (m) {
-    case PnpMethod::ippe_square: return "IPPE_SQUARE";
+    case PnpMethod::ippe_square_eigen: return "IPPE_SQUARE (Eigen)";
+    case PnpMethod::ippe_square: return "IPPE_SQUARE (OpenCV)";
     case PnpMethod::iterative: return "ITERATIVE";
     case PnpMethod::sqpnp: return "SQPNP";
   }
@@ -38,7 +43,7 @@ enum class PnpMethod : std::uint8_t {
 }
 
 struct SquarePnpConfig {
-  PnpMethod method = PnpMethod::ippe_square;
+  PnpMethod method = PnpMethod::ippe_square_eigen;
   /// Corners may lie this far outside the image (px) before the set is rejected: keypoints at the
   /// border are sub-pixel estimates and can land a little outside.
   double image_margin_px = 2.0;
@@ -97,44 +102,50 @@ class SquarePnpSolver {
     const auto outcome = check_corners(q.corners, q.camera);
     if (outcome != SquarePnpDiagnostics::Outcome::ok) return fail(outcome);
 
-    // Undistorted pixel coordinates (pinhole with the same K): every method then sees a pinhole.
+    // Undistorted normalised coordinates: every method then sees a pinhole.
     const CameraIntrinsics& in = q.camera.intrinsics;
-    std::array<Eigen::Vector2d, corner_count> undist;
-    for (int i = 0; i < corner_count; ++i) {
-      const Eigen::Vector2d n = undistort_normalized(q.camera, q.corners.px[static_cast<std::size_t>(i)]);
-      undist[static_cast<std::size_t>(i)] = {in.fx_px * n.x() + in.cx_px, in.fy_px * n.y() + in.cy_px};
+    std::array<Eigen::Vector2d, corner_count> norm;
+    for (std::size_t i = 0; i < norm.size(); ++i) {
+      norm[i] = undistort_normalized(q.camera, q.corners.px[i]);
+      if (!norm[i].allFinite()) return fail(SquarePnpDiagnostics::Outcome::not_finite);
     }
-
-    // IPPE_SQUARE wants object points (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2). In the
-    // gate frame (y down) those are BL, BR, TR, TL: feeding the corners in that order makes OpenCV's
-    // solution R_cam_gate / p_cam_gate directly, with no change of frame.
-    static constexpr std::array<int, corner_count> ippe_order{3, 2, 1, 0};
     const std::array<Eigen::Vector3d, corner_count> model = q.gate.inner_corners_gate();
-    for (int k = 0; k < corner_count; ++k) {
-      const auto src = static_cast<std::size_t>(ippe_order[static_cast<std::size_t>(k)]);
-      const auto dst = static_cast<std::size_t>(k);
-      object_[dst] = cv::Point3d(model[src].x(), model[src].y(), 0.0);
-      image_[dst] = cv::Point2d(undist[src].x(), undist[src].y());
-    }
-    const cv::Matx33d K(in.fx_px, 0.0, in.cx_px, 0.0, in.fy_px, in.cy_px, 0.0, 0.0, 1.0);
-
-    int count = 0;
-    try {
-      const cv::Mat object(corner_count, 1, CV_64FC3, object_.data());
-      const cv::Mat image(corner_count, 1, CV_64FC2, image_.data());
-      count = cv::solvePnPGeneric(object, image, K, cv::noArray(), rvecs_, tvecs_, false,
-                                  cv_flag(config_.method));
-    } catch (...) {
-      return fail(SquarePnpDiagnostics::Outcome::solver_failed);
-    }
-    if (count <= 0) return fail(SquarePnpDiagnostics::Outcome::solver_failed);
-    count = std::min(count, 2);
-    diag_.solutions = count;
 
     std::array<GatePose, 2> cand;
-    for (int s = 0; s < count; ++s) {
-      const auto si = static_cast<std::size_t>(s);
-      cand[si] = to_pose(rvecs_[si], tvecs_[si], q.t_s);
+    int count = 0;
+    if (config_.method == PnpMethod::ippe_square_eigen) {
+      count = ippe_planar(model, norm, cand);
+    } else {
+      // IPPE_SQUARE wants object points (-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2). In the
+      // gate frame (y down) those are BL, BR, TR, TL: feeding the corners in that order makes
+      // OpenCV's solution R_cam_gate / p_cam_gate directly, with no change of frame.
+      static constexpr std::array<int, corner_count> ippe_order{3, 2, 1, 0};
+      for (int k = 0; k < corner_count; ++k) {
+        const auto src = static_cast<std::size_t>(ippe_order[static_cast<std::size_t>(k)]);
+        const auto dst = static_cast<std::size_t>(k);
+        object_[dst] = cv::Point3d(model[src].x(), model[src].y(), 0.0);
+        image_[dst] = cv::Point2d(in.fx_px * norm[src].x() + in.cx_px, in.fy_px * norm[src].y() + in.cy_px);
+      }
+      const cv::Matx33d K(in.fx_px, 0.0, in.cx_px, 0.0, in.fy_px, in.cy_px, 0.0, 0.0, 1.0);
+      try {
+        const cv::Mat object(corner_count, 1, CV_64FC3, object_.data());
+        const cv::Mat image(corner_count, 1, CV_64FC2, image_.data());
+        count = cv::solvePnPGeneric(object, image, K, cv::noArray(), rvecs_, tvecs_, false,
+                                    cv_flag(config_.method));
+      } catch (...) {
+        return fail(SquarePnpDiagnostics::Outcome::solver_failed);
+      }
+      count = std::min(count, 2);
+      for (int k = 0; k < count; ++k) {
+        cand[static_cast<std::size_t>(k)] =
+            to_pose(rvecs_[static_cast<std::size_t>(k)], tvecs_[static_cast<std::size_t>(k)], q.t_s);
+      }
+    }
+    if (count <= 0) return fail(SquarePnpDiagnostics::Outcome::solver_failed);
+    diag_.solutions = count;
+    for (int k = 0; k < count; ++k) {
+      const auto si = static_cast<std::size_t>(k);
+      cand[si].t_s = q.t_s;
       cand[si].reprojection_error_px = reprojection_rms(cand[si], q.corners, q.camera, q.gate);
       diag_.reprojection_px[si] = cand[si].reprojection_error_px;
       diag_.candidates[si] = cand[si];
@@ -248,11 +259,85 @@ class SquarePnpSolver {
  private:
   static cv::SolvePnPMethod cv_flag(PnpMethod m) noexcept {
     switch (m) {
+      case PnpMethod::ippe_square_eigen: return cv::SOLVEPNP_IPPE_SQUARE;
       case PnpMethod::ippe_square: return cv::SOLVEPNP_IPPE_SQUARE;
       case PnpMethod::iterative: return cv::SOLVEPNP_ITERATIVE;
       case PnpMethod::sqpnp: return cv::SOLVEPNP_SQPNP;
     }
     return cv::SOLVEPNP_IPPE_SQUARE;
+  }
+
+  // Planar IPPE on normalised image points; the model's origin (the gate centre) must be inside
+  // the square, its points on z = 0. Returns the number of solutions (2, or 0 on failure).
+  static int ippe_planar(const std::array<Eigen::Vector3d, corner_count>& model,
+                         const std::array<Eigen::Vector2d, corner_count>& img,
+                         std::array<GatePose, 2>& out) noexcept {
+    // Homography model (x, y) -> image (u, v), h22 = 1: the 8x8 DLT of four correspondences.
+    Eigen::Matrix<double, 8, 8> A;
+    Eigen::Matrix<double, 8, 1> b;
+    for (int i = 0; i < corner_count; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      const double x = model[k].x(), y = model[k].y(), u = img[k].x(), v = img[k].y();
+      A.row(2 * i) << x, y, 1.0, 0.0, 0.0, 0.0, -u * x, -u * y;
+      A.row(2 * i + 1) << 0.0, 0.0, 0.0, x, y, 1.0, -v * x, -v * y;
+      b(2 * i) = u;
+      b(2 * i + 1) = v;
+    }
+    const Eigen::Matrix<double, 8, 1> h = A.fullPivLu().solve(b);
+    if (!h.allFinite()) return 0;
+    // Image of the model origin and the homography's Jacobian there.
+    const double p0 = h(2), p1 = h(5);
+    const double j00 = h(0) - h(6) * p0, j01 = h(1) - h(7) * p0;
+    const double j10 = h(3) - h(6) * p1, j11 = h(4) - h(7) * p1;
+    // Rv rotates the optical axis onto the ray through the origin's image.
+    const Eigen::Vector3d t = Eigen::Vector3d(p0, p1, 1.0).normalized();
+    Eigen::Matrix3d Rv = Eigen::Matrix3d::Identity();
+    const double s_axis = std::hypot(t.x(), t.y());
+    if (s_axis > 1e-14) {
+      const Eigen::Vector3d axis(-t.y() / s_axis, t.x() / s_axis, 0.0);
+      Rv = Eigen::AngleAxisd(std::atan2(s_axis, t.z()), axis).toRotationMatrix();
+    }
+    // B = [I | -p] Rv(:, 0:1); A = B^-1 J; R22 = A / its largest singular value.
+    Eigen::Matrix2d B;
+    B << Rv(0, 0) - p0 * Rv(2, 0), Rv(0, 1) - p0 * Rv(2, 1), Rv(1, 0) - p1 * Rv(2, 0),
+        Rv(1, 1) - p1 * Rv(2, 1);
+    Eigen::Matrix2d J;
+    J << j00, j01, j10, j11;
+    if (!(std::abs(B.determinant()) > 1e-14)) return 0;
+    const Eigen::Matrix2d Am = B.inverse() * J;
+    const Eigen::Matrix2d AtA = Am.transpose() * Am;
+    const double tr = AtA.trace();
+    const double disc = std::max(0.0, tr * tr - 4.0 * AtA.determinant());
+    const double gamma = std::sqrt(0.5 * (tr + std::sqrt(disc)));
+    if (!(gamma > 1e-14)) return 0;
+    const Eigen::Matrix2d R22 = Am / gamma;
+    const double b0 = std::sqrt(std::max(0.0, 1.0 - R22(0, 0) * R22(0, 0) - R22(1, 0) * R22(1, 0)));
+    double b1 = std::sqrt(std::max(0.0, 1.0 - R22(0, 1) * R22(0, 1) - R22(1, 1) * R22(1, 1)));
+    if (-R22(0, 0) * R22(0, 1) - R22(1, 0) * R22(1, 1) < 0.0) b1 = -b1;
+    for (int sgn = 0; sgn < 2; ++sgn) {
+      const double s = sgn == 0 ? 1.0 : -1.0;
+      const Eigen::Vector3d c0(R22(0, 0), R22(1, 0), s * b0);
+      const Eigen::Vector3d c1(R22(0, 1), R22(1, 1), s * b1);
+      Eigen::Matrix3d R;
+      R.col(0) = c0;
+      R.col(1) = c1;
+      R.col(2) = c0.cross(c1);
+      R = Rv * R;
+      // Translation: linear least squares of x_i (R X_i + t)_z = (R X_i + t)_xy over the corners.
+      Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < model.size(); ++i) {
+        Eigen::Matrix<double, 2, 3> M;
+        M << 1.0, 0.0, -img[i].x(), 0.0, 1.0, -img[i].y();
+        N += M.transpose() * M;
+        rhs -= M.transpose() * (M * (R * model[i]));
+      }
+      const Eigen::Vector3d tr_vec = N.ldlt().solve(rhs);
+      GatePose& pose = out[static_cast<std::size_t>(sgn)];
+      pose.R_cam_gate = R;
+      pose.p_cam_gate_m = tr_vec;
+    }
+    return out[0].R_cam_gate.allFinite() && out[1].R_cam_gate.allFinite() ? 2 : 0;
   }
 
   static GatePose to_pose(const cv::Mat& rvec, const cv::Mat& tvec, double t_s) noexcept {

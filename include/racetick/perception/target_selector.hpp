@@ -1,9 +1,10 @@
 // ContinuitySelector: the default TargetSelector.
 // - Keeps the current target across frames: the candidate nearest to where the fused estimate
-//   projects (or to last frame's target box) wins, inside a gate that scales with the box size.
+//   projects (or to last frame's target box) wins, inside a gate that scales with the box size;
+//   with gate ids, the current target's id wins outright.
 // - Never re-targets the gate just passed: detections carrying its id are skipped, and for a few
-//   frames after a pass a box that is still huge (the passed gate's frame at the image border)
-//   is not taken as the new target.
+//   frames after a pass a box that is still huge or cut by the image border (the passed gate's
+//   frame beside the drone) is not taken as the new target.
 // - A new target is the next gate in sequence when detections carry ids, else the most
 //   prominent candidate (largest box weighted by confidence): in a race the next gate is the
 //   nearest one ahead.
@@ -23,8 +24,13 @@ struct ContinuitySelectorConfig {
   double min_confidence = 0.3;
   /// Continuity gate: a candidate within this many box sizes of the prediction keeps the target.
   double continuity_gate_boxes = 1.5;
-  int frames_after_pass = 8;         ///< window in which large boxes are not taken
+  int frames_after_pass = 8;         ///< window in which large or border-cut boxes are not taken
   double max_box_after_pass = 0.55;  ///< normalised box side above which they are skipped
+  double border_margin = 0.01;       ///< a box edge this close (normalised) to the border is "cut"
+  double gate_size_m = 1.5;          ///< the opening's side, for the predicted box size
+  /// Frames the target may go undetected (without a fused track) before any candidate may become
+  /// the new target; the last box is the continuity reference meanwhile.
+  int max_missed_frames = 3;
 };
 
 class ContinuitySelector {
@@ -32,9 +38,15 @@ class ContinuitySelector {
   explicit ContinuitySelector(ContinuitySelectorConfig config = {}) noexcept : config_(config) {}
 
   std::optional<std::size_t> select(const Detections& detections, const SelectionContext& context) noexcept {
-    ++frames_since_pass_;
+    if (frames_since_pass_ < std::numeric_limits<int>::max() / 2) ++frames_since_pass_;
+    if (!context.fused.valid && missed_ >= config_.max_missed_frames) {
+      // Without a fused track a box lost for this long is not worth keeping: re-acquire.
+      previous_.reset();
+      target_id_ = -1;
+    }
     std::optional<BBoxNorm> predicted = predicted_box(context);
     if (!predicted && previous_) predicted = previous_;
+    const int expected_id = context.prev_gate_id >= 0 ? context.prev_gate_id + 1 : context.gates_passed;
 
     std::optional<std::size_t> best;
     double best_score = -std::numeric_limits<double>::infinity();
@@ -42,65 +54,101 @@ class ContinuitySelector {
       const Detection& d = detections[i];
       if (!eligible(d, context)) continue;
       double score = 0.0;
-      if (predicted) {
+      if (target_id_ >= 0 && d.gate_id >= 0) {
+        // Ids known: identity is continuity; otherwise the next gate in sequence.
+        if (d.gate_id == target_id_) {
+          score = 100.0;
+        } else if (d.gate_id == expected_id) {
+          score = 50.0;
+        } else {
+          score = prominence(d);
+        }
+      } else if (predicted) {
         const double scale = std::max({predicted->w, predicted->h, d.bbox.w, d.bbox.h, 0.02});
         const double dist = std::hypot(d.bbox.cx - predicted->cx, d.bbox.cy - predicted->cy) / scale;
         if (dist > config_.continuity_gate_boxes) continue;
         score = -dist + 0.1 * d.confidence;
       } else {
-        score = std::sqrt(d.bbox.w * d.bbox.h) * d.confidence;
-        if (d.gate_id >= 0 && context.prev_gate_id >= 0 && d.gate_id == context.prev_gate_id + 1) {
-          score += 10.0;  // the next gate in sequence, when ids are known
-        }
+        score = prominence(d);
+        if (d.gate_id >= 0 && d.gate_id == expected_id) score += 10.0;  // next in sequence
       }
       if (score > best_score) {
         best_score = score;
         best = i;
       }
     }
-    // Without a fused track, a lost box is not worth keeping: re-acquire as a new target.
     if (best) {
       previous_ = detections[*best].bbox;
-    } else if (!context.fused.valid) {
-      previous_.reset();
+      target_id_ = detections[*best].gate_id;
+      missed_ = 0;
+    } else {
+      ++missed_;
     }
     return best;
   }
 
   void on_gate_passed() noexcept {
     previous_.reset();
+    target_id_ = -1;
+    missed_ = 0;
     frames_since_pass_ = 0;
   }
   void reset() noexcept {
     previous_.reset();
+    target_id_ = -1;
+    missed_ = 0;
     frames_since_pass_ = std::numeric_limits<int>::max() / 2;
   }
 
+  /// Id of the current target (-1 when unknown).
+  [[nodiscard]] int target_id() const noexcept { return target_id_; }
+
  private:
+  [[nodiscard]] static double prominence(const Detection& d) noexcept {
+    return std::sqrt(std::max(0.0, d.bbox.w * d.bbox.h)) * d.confidence;
+  }
+
   [[nodiscard]] bool eligible(const Detection& d, const SelectionContext& context) const noexcept {
     if (!(d.confidence >= config_.min_confidence)) return false;
-    if (d.gate_id >= 0 && context.prev_gate_id >= 0 && d.gate_id == context.prev_gate_id) return false;
-    if (frames_since_pass_ <= config_.frames_after_pass &&
-        std::max(d.bbox.w, d.bbox.h) > config_.max_box_after_pass) {
+    if (!std::isfinite(d.bbox.cx) || !std::isfinite(d.bbox.cy) || !std::isfinite(d.bbox.w) ||
+        !std::isfinite(d.bbox.h)) {
       return false;
+    }
+    if (d.gate_id >= 0 && context.prev_gate_id >= 0 && d.gate_id == context.prev_gate_id) return false;
+    if (frames_since_pass_ <= config_.frames_after_pass) {
+      // Right after a pass the passed gate is beside or behind: what is left of it in view is
+      // huge or cut by the border. A gate id that says otherwise is believed.
+      const bool known_other = d.gate_id >= 0 && context.prev_gate_id >= 0;
+      if (!known_other &&
+          (std::max(d.bbox.w, d.bbox.h) > config_.max_box_after_pass || touches_border(d.bbox))) {
+        return false;
+      }
     }
     return true;
   }
 
+  [[nodiscard]] bool touches_border(const BBoxNorm& b) const noexcept {
+    const double m = config_.border_margin;
+    return b.cx - 0.5 * b.w < m || b.cy - 0.5 * b.h < m || b.cx + 0.5 * b.w > 1.0 - m ||
+           b.cy + 0.5 * b.h > 1.0 - m;
+  }
+
   // Where the fused estimate says the target is in the image, with its expected size.
-  [[nodiscard]] static std::optional<BBoxNorm> predicted_box(const SelectionContext& c) noexcept {
-    if (!c.fused.valid) return std::nullopt;
+  [[nodiscard]] std::optional<BBoxNorm> predicted_box(const SelectionContext& c) const noexcept {
+    if (!c.fused.valid || !c.fused.p_body_gate_m.allFinite()) return std::nullopt;
     const Eigen::Vector3d p_cam = c.camera.T_body_cam.inverse() * c.fused.p_body_gate_m;
     if (p_cam.z() < 0.5) return std::nullopt;
     const Eigen::Vector2d px = c.camera.project_pinhole(p_cam);
     const auto& in = c.camera.intrinsics;
-    const double side_px = in.fx_px * 1.5 / p_cam.z();
+    const double side_px = in.fx_px * config_.gate_size_m / p_cam.z();
     return BBoxNorm{px.x() / in.width_px, px.y() / in.height_px, side_px / in.width_px,
                     side_px / in.height_px};
   }
 
   ContinuitySelectorConfig config_;
   std::optional<BBoxNorm> previous_;
+  int target_id_ = -1;
+  int missed_ = 0;
   int frames_since_pass_ = std::numeric_limits<int>::max() / 2;
 };
 
