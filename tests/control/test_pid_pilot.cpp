@@ -113,14 +113,16 @@ TEST_CASE("pid_pilot: errors are measured in the level heading frame, not the ti
   rig.gate.p_body_gate_m = rig.telemetry.q_wb.inverse() * p_world;
   rig.gate.n_body_gate = rig.telemetry.q_wb.inverse() * Eigen::Vector3d::UnitX();
   rig.telemetry.v_world_ned_mps = Eigen::Vector3d(4.0, 0.0, 0.0);
-  PidPilot pilot;
+  PidPilotConfig cfg;
+  cfg.low_offset_m = 0.0;  // aim exactly at the centre for this check
+  PidPilot pilot(cfg);
   const Command c = rig.run(pilot);
   CHECK(pilot.debug().vertical_error_m == Approx(0.0).margin(1e-9));
   CHECK(c.throttle == Approx(pilot.config().hover_throttle / std::cos(pitch)).epsilon(1e-6));
   CHECK(std::abs(c.yaw) < 1e-9);
 }
 
-TEST_CASE("pid_pilot: the aim point leads the gate along its through-axis at range, not close in") {
+TEST_CASE("pid_pilot: the aim point pursues the gate's through-axis at range, the centre close in") {
   Rig rig;
   // Gate 10 m ahead, 0 lateral, but its axis is rotated 45 deg: the approach should line up.
   rig.gate.p_body_gate_m = {10.0, 0.0, 0.0};
@@ -128,7 +130,9 @@ TEST_CASE("pid_pilot: the aim point leads the gate along its through-axis at ran
   PidPilot pilot;
   const Command c = rig.run(pilot);
   CHECK(pilot.debug().aim_heading_m.y() < -1.0);  // aim before the gate on its axis: to the left
-  CHECK(c.yaw < 0.0);
+  CHECK(pilot.debug().aim_heading_m.z() > 0.3);   // and a little low, to keep the gate in view
+  CHECK(c.roll < 0.0);                            // the velocity heads for the aim: roll left
+  CHECK(std::abs(c.yaw) < 1e-9);                  // the nose (camera) stays on the gate centre
   // A flipped through-axis (pointing at the drone) gives the same aim point.
   rig.gate.n_body_gate = -rig.gate.n_body_gate;
   PidPilot flipped;
@@ -138,7 +142,8 @@ TEST_CASE("pid_pilot: the aim point leads the gate along its through-axis at ran
   rig.gate.p_body_gate_m = {2.0, 0.0, 0.0};
   PidPilot close;
   rig.run(close);
-  CHECK(close.debug().aim_heading_m.isApprox(Eigen::Vector3d(2.0, 0.0, 0.0)));
+  const double low = close.config().low_offset_m * 2.0 / close.config().low_fade_m;
+  CHECK(close.debug().aim_heading_m.isApprox(Eigen::Vector3d(2.0, 0.0, low)));
 }
 
 TEST_CASE("pid_pilot: extreme errors saturate inside the configured loop limits") {

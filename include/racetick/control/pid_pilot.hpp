@@ -38,15 +38,32 @@ struct PidPilotConfig {
   /// Normalised pitch per m/s of desired speed (drag trim), added nose-down.
   double speed_ff_pitch_per_mps = 0.02;
 
-  /// Aim point = gate centre - lead * through-axis, so the drone crosses the plane square on.
-  /// The lead grows from 0 at lead_start_m to lead_max_m at lead_full_m (horizontal range).
-  double lead_max_m = 2.0;
-  double lead_start_m = 2.5;
-  double lead_full_m = 7.0;
+  /// Aim point: pure pursuit of the gate's through-axis line. The drone's position along the axis is
+  /// tau (negative before the gate); the aim ("carrot") sits on the axis, lookahead
+  /// L = max(lookahead_min_m, lookahead_gain * |tau|) ahead of the drone's projection, never past the
+  /// gate and at most max_carrot_m before it. The drone converges onto the axis and crosses the
+  /// plane square on; within lookahead_min_m the aim is the gate centre.
+  double lookahead_min_m = 2.0;
+  double lookahead_gain = 0.5;
+  double max_carrot_m = 8.0;
+  /// The aim sits this far below the gate centre (m) at range, fading linearly to zero at the gate
+  /// over low_fade_m: the camera is tilted up, so a drone level with a close gate loses its bottom
+  /// corners (the frame's lower edge is ~9 deg below the horizon) long before TRANSIT; coming in
+  /// slightly low keeps all four corners in view down to ~2 m.
+  double low_offset_m = 0.4;
+  double low_fade_m = 5.0;
 
-  /// Desired lateral velocity per metre of lateral offset of the aim point (1/s), and its cap.
-  double lateral_velocity_gain = 1.2;
+  /// Desired lateral velocity (heading frame): speed * sin(heading error), so the velocity vector
+  /// points at the aim while the yaw loop brings the nose round, plus this gain (1/s) times the aim
+  /// point's lateral offset; capped at max_lateral_velocity_mps.
+  double lateral_velocity_gain = 0.3;
   double max_lateral_velocity_mps = 4.0;
+
+  /// Vertical cascade: desired climb rate = position_gain (1/s) x vertical error, capped; the
+  /// vertical PID then acts on the climb-rate error (a dive cannot run away into the ground).
+  double vertical_position_gain = 1.5;
+  double max_climb_mps = 3.0;
+  double max_descent_mps = 2.5;
 
   // TRANSIT: committed.
   double transit_yaw_scale = 0.2;    ///< yaw gain multiplier
@@ -55,9 +72,9 @@ struct PidPilotConfig {
 
   // Loops (output units: normalised command). Signs: all four outputs are "positive = towards the
   // target" and are mapped to FRD signs by the pilot (pitch is negated: nose down = faster).
-  PidGains speed{0.08, 0.02, 0.0, 0.0, 5.0, 0.1, -0.35, 0.6, 0.1};      ///< forward speed error (m/s)
+  PidGains speed{0.15, 0.02, 0.0, 0.0, 5.0, 0.1, -0.35, 0.6, 0.1};      ///< forward speed error (m/s)
   PidGains yaw{1.2, 0.0, 0.08, 0.0, 8.0, 0.0, -1.0, 1.0, 0.1};          ///< heading error (rad)
-  PidGains lateral{0.09, 0.02, 0.0, 0.0, 5.0, 0.1, -0.5, 0.5, 0.1};     ///< lateral velocity error (m/s)
+  PidGains lateral{0.3, 0.02, 0.0, 0.0, 5.0, 0.1, -0.5, 0.5, 0.1};      ///< lateral velocity error (m/s)
   PidGains vertical{0.10, 0.03, 0.09, 0.0, 8.0, 0.1, -0.3, 0.35, 0.1};  ///< vertical error (m), D on v_up
 
   /// Loads a config: every field optional (defaults above), unknown fields rejected; errors name
@@ -72,7 +89,7 @@ struct PidPilotConfig {
     jf::object(j, file, "");
     jf::only_keys(j, file, "",
                   {"format", "version", "description", "hover_throttle", "max_compensated_tilt_rad",
-                   "speed_schedule", "aim", "lateral", "transit", "pid"});
+                   "speed_schedule", "aim", "lateral", "vertical", "transit", "pid"});
     if (j.contains("format") && jf::string(j["format"], file, "format") != "racetick.pid_pilot") {
       jf::fail(file, "format", "\"racetick.pid_pilot\"", jf::describe(j["format"]));
     }
@@ -100,19 +117,26 @@ struct PidPilotConfig {
     }
     if (j.contains("aim")) {
       const auto& a = jf::object(j["aim"], file, "aim");
-      jf::only_keys(a, file, "aim", {"lead_max_m", "lead_start_m", "lead_full_m"});
-      jf::optional_number(a, file, "aim", "lead_max_m", c.lead_max_m, 0.0, 20.0);
-      jf::optional_number(a, file, "aim", "lead_start_m", c.lead_start_m, 0.0, 100.0);
-      jf::optional_number(a, file, "aim", "lead_full_m", c.lead_full_m, 0.0, 100.0);
-      if (c.lead_full_m <= c.lead_start_m) {
-        jf::fail(file, "aim.lead_full_m", "a value > aim.lead_start_m", std::to_string(c.lead_full_m));
-      }
+      jf::only_keys(a, file, "aim",
+                    {"lookahead_min_m", "lookahead_gain", "max_carrot_m", "low_offset_m", "low_fade_m"});
+      jf::optional_number(a, file, "aim", "low_offset_m", c.low_offset_m, 0.0, 0.7);
+      jf::optional_number(a, file, "aim", "low_fade_m", c.low_fade_m, 0.1, 100.0);
+      jf::optional_number(a, file, "aim", "lookahead_min_m", c.lookahead_min_m, 0.0, 100.0);
+      jf::optional_number(a, file, "aim", "lookahead_gain", c.lookahead_gain, 0.0, 1.0);
+      jf::optional_number(a, file, "aim", "max_carrot_m", c.max_carrot_m, 0.0, 100.0);
     }
     if (j.contains("lateral")) {
       const auto& l = jf::object(j["lateral"], file, "lateral");
       jf::only_keys(l, file, "lateral", {"velocity_gain", "max_velocity_mps"});
       jf::optional_number(l, file, "lateral", "velocity_gain", c.lateral_velocity_gain, 0.0, 20.0);
       jf::optional_number(l, file, "lateral", "max_velocity_mps", c.max_lateral_velocity_mps, 0.0, 50.0);
+    }
+    if (j.contains("vertical")) {
+      const auto& v = jf::object(j["vertical"], file, "vertical");
+      jf::only_keys(v, file, "vertical", {"position_gain", "max_climb_mps", "max_descent_mps"});
+      jf::optional_number(v, file, "vertical", "position_gain", c.vertical_position_gain, 0.0, 20.0);
+      jf::optional_number(v, file, "vertical", "max_climb_mps", c.max_climb_mps, 0.0, 30.0);
+      jf::optional_number(v, file, "vertical", "max_descent_mps", c.max_descent_mps, 0.0, 30.0);
     }
     if (j.contains("transit")) {
       const auto& t = jf::object(j["transit"], file, "transit");
@@ -161,9 +185,18 @@ struct PidPilotConfig {
           {"near_speed_mps", near_speed_mps},
           {"min_turn_speed_scale", min_turn_speed_scale},
           {"ff_pitch_per_mps", speed_ff_pitch_per_mps}}},
-        {"aim", {{"lead_max_m", lead_max_m}, {"lead_start_m", lead_start_m}, {"lead_full_m", lead_full_m}}},
+        {"aim",
+         {{"lookahead_min_m", lookahead_min_m},
+          {"lookahead_gain", lookahead_gain},
+          {"max_carrot_m", max_carrot_m},
+          {"low_offset_m", low_offset_m},
+          {"low_fade_m", low_fade_m}}},
         {"lateral",
          {{"velocity_gain", lateral_velocity_gain}, {"max_velocity_mps", max_lateral_velocity_mps}}},
+        {"vertical",
+         {{"position_gain", vertical_position_gain},
+          {"max_climb_mps", max_climb_mps},
+          {"max_descent_mps", max_descent_mps}}},
         {"transit",
          {{"yaw_scale", transit_yaw_scale},
           {"pitch_min", transit_pitch_min},
@@ -236,6 +269,7 @@ class PidPilot {
     lateral_.reset();
     vertical_.reset();
     held_pitch_.reset();
+    computed_since_reset_ = false;
   }
 
   Command compute(const ControlInput& in) noexcept {
@@ -271,17 +305,29 @@ class PidPilot {
     } else {
       n_h = p_gate_h.normalized();
     }
-    const double horizontal_range = std::hypot(p_gate_h.x(), p_gate_h.y());
-
-    // Aim on the through-axis, before the gate at range; at the gate itself when close.
-    double lead = 0.0;
-    if (!transit) {
-      const double s =
-          (horizontal_range - config_.lead_start_m) / (config_.lead_full_m - config_.lead_start_m);
-      lead = config_.lead_max_m * std::clamp(s, 0.0, 1.0);
+    // At the tick of a pass the estimate still describes the gate just passed (behind): coast,
+    // holding the pitch, until the next target's estimate arrives.
+    const bool first_after_reset = !computed_since_reset_;
+    computed_since_reset_ = true;
+    if (p_gate_h.x() <= 0.0 && !transit && first_after_reset) {
+      debug_.coasting = true;
+      const double hold =
+          in.last_command.mode == CommandMode::angle && std::isfinite(in.last_command.pitch)
+              ? std::clamp(in.last_command.pitch, config_.transit_pitch_min, config_.transit_pitch_max)
+              : 0.0;
+      return Command{config_.hover_throttle * tilt_comp, 0.0, hold, 0.0, CommandMode::angle};
     }
-    Eigen::Vector3d aim = p_gate_h - lead * n_h;
-    if (aim.x() < 0.5 * p_gate_h.x() || aim.x() <= 0.0) aim = p_gate_h;  // never aim behind the drone
+
+    // Pure pursuit of the through-axis line (see PidPilotConfig): the carrot c metres before the gate.
+    const double tau = -p_gate_h.dot(n_h);  // drone's position along the axis, < 0 before the gate
+    double carrot = 0.0;
+    if (!transit && tau < 0.0) {
+      const double lookahead = std::max(config_.lookahead_min_m, config_.lookahead_gain * -tau);
+      carrot = std::clamp(-tau - lookahead, 0.0, config_.max_carrot_m);
+    }
+    Eigen::Vector3d aim = p_gate_h - carrot * n_h;
+    const double gate_range = p_gate_h.norm();
+    aim.z() += config_.low_offset_m * std::clamp(gate_range / config_.low_fade_m, 0.0, 1.0);  // z down: lower
     debug_.aim_heading_m = aim;
 
     // Velocity in the heading frame: telemetry (VQ1) first, else the fuser's, else closing rate.
@@ -298,29 +344,46 @@ class PidPilot {
     }
     debug_.velocity_known = have_velocity;
 
-    // Yaw: bearing of the aim point.
+    // Desired velocity (heading frame, horizontal): towards the aim, at a speed scheduled by the
+    // distance and reduced when the aim is far off the nose (turn first; none when it is behind).
     const double aim_horizontal = std::hypot(aim.x(), aim.y());
-    const double heading_error = aim_horizontal > 1e-3 ? std::atan2(aim.y(), aim.x()) : 0.0;
+    const double aim_bearing = aim_horizontal > 1e-3 ? std::atan2(aim.y(), aim.x()) : 0.0;
+    const double sched = std::clamp(
+        (aim_horizontal - config_.near_distance_m) / (config_.far_distance_m - config_.near_distance_m), 0.0,
+        1.0);
+    double v_des = config_.near_speed_mps + sched * (config_.far_speed_mps - config_.near_speed_mps);
+    const double c_b = std::cos(aim_bearing);
+    v_des *= c_b > 0.0 ? std::max(config_.min_turn_speed_scale, c_b) : 0.0;
+    if (transit) v_des = std::max(v_h.x(), config_.near_speed_mps);  // committed: keep the speed we have
+    debug_.desired_speed_mps = v_des;
+
+    // Yaw: the nose (and the camera) towards the gate centre; in TRANSIT, a low gain.
+    const double heading_error =
+        std::hypot(p_gate_h.x(), p_gate_h.y()) > 1e-3 ? std::atan2(p_gate_h.y(), p_gate_h.x()) : 0.0;
     debug_.heading_error_rad = heading_error;
     double yaw_cmd = yaw_.update(heading_error, 0.0, dt);
     if (transit) yaw_cmd *= config_.transit_yaw_scale;
 
-    // Roll: lateral velocity towards the aim point's lateral offset (the yaw loop turns the nose;
-    // roll keeps the velocity vector with it, so the turn is coordinated instead of skidding).
-    const double v_lat_des = std::clamp(config_.lateral_velocity_gain * aim.y(),
-                                        -config_.max_lateral_velocity_mps, config_.max_lateral_velocity_mps);
+    // Roll: the lateral component of the desired velocity (the velocity vector follows the aim
+    // directly; yaw only points the camera), plus a pull towards the aim's lateral offset.
+    const double v_lat_des =
+        std::clamp(v_des * std::sin(aim_bearing) + config_.lateral_velocity_gain * aim.y(),
+                   -config_.max_lateral_velocity_mps, config_.max_lateral_velocity_mps);
     debug_.desired_lateral_velocity_mps = v_lat_des;
     debug_.lateral_velocity_mps = v_h.y();
     const double roll_cmd = lateral_.update(v_lat_des, v_h.y(), dt);
 
-    // Throttle: vertical error of the aim point, D on the vertical speed, around hover, tilt-compensated.
+    // Throttle: climb rate from the aim's vertical error (capped), PID on the climb-rate error,
+    // around hover, tilt-compensated.
     const double up_error = -aim.z();
     debug_.vertical_error_m = up_error;
     const double v_up = -v_h.z();
-    const double thr_delta = vertical_.update_with_rate(0.0, -up_error, v_up, dt);
+    const double v_up_des = std::clamp(config_.vertical_position_gain * up_error, -config_.max_descent_mps,
+                                       config_.max_climb_mps);
+    const double thr_delta = vertical_.update(v_up_des, v_up, dt);
     const double throttle = (config_.hover_throttle + thr_delta) * tilt_comp;
 
-    // Pitch: forward speed scheduled by distance, slower for sharp turns; held in TRANSIT.
+    // Pitch: the forward component of the desired velocity; held in TRANSIT.
     double pitch_cmd = 0.0;
     if (transit) {
       if (!held_pitch_) {
@@ -330,16 +393,10 @@ class PidPilot {
         held_pitch_ = std::clamp(last, config_.transit_pitch_min, config_.transit_pitch_max);
       }
       pitch_cmd = *held_pitch_;
-      debug_.desired_speed_mps = v_h.x();
     } else {
-      const double s = std::clamp(
-          (aim_horizontal - config_.near_distance_m) / (config_.far_distance_m - config_.near_distance_m),
-          0.0, 1.0);
-      double v_des = config_.near_speed_mps + s * (config_.far_speed_mps - config_.near_speed_mps);
-      v_des *= std::max(config_.min_turn_speed_scale, std::cos(heading_error));
-      debug_.desired_speed_mps = v_des;
-      const double accel_cmd = speed_.update(v_des, v_h.x(), dt);
-      pitch_cmd = -(accel_cmd + config_.speed_ff_pitch_per_mps * v_des);
+      const double v_fwd_des = v_des * std::max(0.0, c_b);
+      const double accel_cmd = speed_.update(v_fwd_des, v_h.x(), dt);
+      pitch_cmd = -(accel_cmd + config_.speed_ff_pitch_per_mps * v_fwd_des);
     }
     debug_.forward_speed_mps = v_h.x();
     return Command{throttle, roll_cmd, pitch_cmd, yaw_cmd, CommandMode::angle};
@@ -361,6 +418,7 @@ class PidPilot {
   Pid lateral_;
   Pid vertical_;
   std::optional<double> held_pitch_;
+  bool computed_since_reset_ = false;
   PidPilotDebug debug_{};
   std::uint64_t non_finite_estimates_ = 0;
 };
