@@ -7,5 +7,10 @@ ensure_packages "${RACETICK_BUILD_PACKAGES[@]}"
 cd "$RACETICK_ROOT"
 build_preset demo
 
-log "composing RaceTick with a host's own policies (kinematic toy world)"
-build/default/examples/compose_race_tick
+run_dir="$RACETICK_ROOT/build/runs/demo_circuit"
+log "flying data/tracks/circuit.json in the simulator with the whole race loop (renderer -> colour detector ->"
+log "corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot -> simulated flight controller)"
+build/default/examples/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 60 --out "$run_dir"
+log "run log: $run_dir (ticks.jsonl, frames/NNNNNN.png, meta.json)"
+log "the same race with truth-fed perception and fusion (the controller's reference, no log written)"
+build/default/examples/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log

@@ -1,0 +1,140 @@
+// Closed-loop races in the simulator: every shipped track flown by the PID pilot over 10 seeds,
+// the state sequence of a clean race, and SEEK / RECOVER only when provoked (hidden gate, forced
+// crash). Frames are not written; the heavy cases are labelled `slow` (tests/control/extra.cmake).
+#include <algorithm>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "racetick/control/pid_pilot.hpp"
+#include "racetick/geometry/square_pnp.hpp"
+#include "racetick/sim/race_runner.hpp"
+#include "support/catch.hpp"
+
+using namespace racetick;
+
+namespace {
+
+std::string track_file(const std::string& name) {
+  return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
+}
+
+PidPilotConfig pilot_config(const sim::Simulator& s) {
+  PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  c.hover_throttle = s.hover_throttle();
+  return c;
+}
+
+/// One race with the truth-fed pipeline (no rendering) and the shipped pilot config.
+sim::RaceResult fly(const std::string& track, std::uint64_t seed, const sim::RaceRunOptions& opt = {}) {
+  sim::SimConfig sc;
+  sc.seed = seed;
+  sc.render_frames = false;
+  sim::Simulator simulator(sc, sim::Track::load(track_file(track)));
+  sim::TruthSource truth{&simulator};
+  sim::TruthRaceTick<PidPilot, SquarePnpSolver> tick(
+      sim::race_tick_config_for(simulator), sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
+      SquarePnpSolver(), sim::TruthFuser(&truth), PidPilot(pilot_config(simulator)));
+  return sim::run_race(simulator, tick, opt);
+}
+
+std::string describe(const sim::RaceResult& r) {
+  std::string s = "gates " + std::to_string(r.gates_passed) + "/" + std::to_string(r.gates_total) +
+                  " (state machine " + std::to_string(r.state_machine_passes) + "), collisions " +
+                  std::to_string(r.collisions) + ", race " + std::to_string(r.race_time_s) + " s, states:";
+  for (RaceState st : r.state_sequence) s += std::string(" ") + to_string(st);
+  return s;
+}
+
+/// IDLE, then (APPROACH TRANSIT) once per gate, then DONE.
+bool is_clean_sequence(const std::vector<RaceState>& seq, int gates) {
+  std::vector<RaceState> expected{RaceState::idle};
+  for (int g = 0; g < gates; ++g) {
+    expected.push_back(RaceState::approach);
+    expected.push_back(RaceState::transit);
+  }
+  expected.push_back(RaceState::done);
+  return seq == expected;
+}
+
+void check_track(const std::string& track) {
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const sim::RaceResult r = fly(track, seed);
+    INFO(track << " seed " << seed << ": " << describe(r));
+    CHECK(r.finished);
+    CHECK(r.gates_passed == r.gates_total);
+    CHECK(r.state_machine_passes == r.gates_total);
+    CHECK(r.collisions == 0);
+    CHECK(r.guard_non_finite == 0);
+    CHECK(r.success);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("closed_loop: PID pilot flies circuit, every gate in order, no collision, 10 seeds") {
+  check_track("circuit");
+}
+TEST_CASE("closed_loop: PID pilot flies height_turns, every gate in order, no collision, 10 seeds") {
+  check_track("height_turns");
+}
+TEST_CASE("closed_loop: PID pilot flies split_s, every gate in order, no collision, 10 seeds") {
+  check_track("split_s");
+}
+
+TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE") {
+  const sim::RaceResult r = fly("circuit", 3);
+  INFO(describe(r));
+  REQUIRE(r.success);
+  CHECK(is_clean_sequence(r.state_sequence, r.gates_total));
+  CHECK(r.count(RaceState::seek) == 0);
+  CHECK(r.count(RaceState::recover) == 0);
+}
+
+TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, and the race goes on") {
+  // Blind the camera for 1 s, starting 0.5 s after the first gate is passed.
+  double first_pass_t = -1.0;
+  sim::RaceRunOptions opt;
+  opt.blind = [&](std::int64_t, const sim::SimStep& s) {
+    if (first_pass_t < 0.0 && s.gates_passed >= 1) first_pass_t = s.t_s;
+    return first_pass_t >= 0.0 && s.t_s > first_pass_t + 0.5 && s.t_s < first_pass_t + 1.5;
+  };
+  const sim::RaceResult r = fly("circuit", 4, opt);
+  INFO(describe(r));
+  CHECK(r.count(RaceState::seek) >= 1);
+  // SEEK is left for APPROACH (reacquisition), and the race still finishes.
+  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::seek);
+  REQUIRE(it != r.state_sequence.end());
+  REQUIRE(it + 1 != r.state_sequence.end());
+  CHECK(*(it + 1) == RaceState::approach);
+  CHECK(r.finished);
+  CHECK(r.state_machine_passes == r.gates_total);
+  CHECK(r.count(RaceState::recover) == 0);
+}
+
+TEST_CASE("closed_loop: a forced crash gives RECOVER and the race continues to the finish") {
+  // 0.3 s after the second gate, throw the drone at the ground (8 m/s down): a real contact.
+  double second_pass_t = -1.0;
+  bool pushed = false;
+  sim::RaceRunOptions opt;
+  opt.before_step = [&](sim::Simulator& s, const sim::SimStep& step, const TickRecord&) {
+    if (second_pass_t < 0.0 && step.gates_passed >= 2) second_pass_t = step.t_s;
+    if (!pushed && second_pass_t >= 0.0 && step.t_s > second_pass_t + 0.3) {
+      sim::QuadState q = s.state();
+      q.v_world_ned_mps.z() = 8.0;
+      s.set_state(q);
+      pushed = true;
+    }
+  };
+  const sim::RaceResult r = fly("circuit", 5, opt);
+  INFO(describe(r));
+  REQUIRE(pushed);
+  CHECK(r.collisions >= 1);
+  CHECK(r.count(RaceState::recover) >= 1);
+  // After RECOVER the race goes on: more gates are flown (TRANSIT after the first RECOVER) to the end.
+  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::recover);
+  CHECK(std::find(it, r.state_sequence.end(), RaceState::transit) != r.state_sequence.end());
+  CHECK(r.finished);
+  CHECK(r.state_machine_passes == r.gates_total);
+  CHECK(r.state_sequence.back() == RaceState::done);
+}
