@@ -282,13 +282,13 @@ sim::RaceResult run_one(const Options& o, const sim::Track& track, const std::st
   sim::Simulator simulator(sc, track);
   const RaceTickConfig cfg = sim::race_tick_config_for(simulator);
   if (o.pipeline == "vision") {
-    sim::VisionRaceTick<Controller> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-                                         std::move(controller), SamdDepthRefiner());
+    sim::VisionRaceTick<Controller> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
+                                         IgppFuser(), std::move(controller), SamdDepthRefiner());
     return fly(o, simulator, tick, track_file, seed, write_log, out_dir);
   }
   sim::TruthSource truth{&simulator};
-  sim::TruthRaceTick<Controller> tick(cfg, sim::TruthDetector(&truth), sim::TruthKeypoints(&truth), SquarePnpSolver(),
-                                      sim::TruthFuser(&truth), std::move(controller));
+  sim::TruthRaceTick<Controller> tick(cfg, sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
+                                      SquarePnpSolver(), sim::TruthFuser(&truth), std::move(controller));
   return fly(o, simulator, tick, track_file, seed, write_log, out_dir);
 }
 
@@ -369,9 +369,14 @@ int main(int argc, char** argv) {
     if (o.seeds > 1) {
       std::sort(lap_times.begin(), lap_times.end());
       const double median = lap_times.empty() ? -1.0 : lap_times[lap_times.size() / 2];
-      std::printf("track %s, controller %s, look %s, pipeline %s: success %d/%d, median lap %.2f s\n",
-                  track.name.c_str(), o.controller.c_str(), o.look.c_str(), o.pipeline.c_str(), successes,
-                  o.seeds, median);
+      const sim::PointMassBound b = sim::point_mass_bound(track, sim::QuadParams{});
+      const double bound_lap = b.t_min_s / std::max(1, track.laps);
+      std::printf(
+          "track %s, controller %s, look %s, pipeline %s: success %d/%d, median lap %.2f s, point-mass "
+          "bound %.2f s/lap (L %.1f m/lap, v_max %.1f m/s, a_max %.1f m/s^2), ratio %.2f\n",
+          track.name.c_str(), o.controller.c_str(), o.look.c_str(), o.pipeline.c_str(), successes, o.seeds,
+          median, bound_lap, b.path_length_m / std::max(1, track.laps), b.v_max_mps, b.a_max_mps2,
+          median > 0.0 ? median / bound_lap : -1.0);
     }
     return 0;
   } catch (const std::exception& e) {

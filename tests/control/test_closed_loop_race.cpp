@@ -89,6 +89,13 @@ TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE"
   CHECK(is_clean_sequence(r.state_sequence, r.gates_total));
   CHECK(r.count(RaceState::seek) == 0);
   CHECK(r.count(RaceState::recover) == 0);
+  // The point-mass bound is a lower bound, and not a trivial one (circuit: 211.5 m over 2 laps).
+  const sim::PointMassBound b =
+      sim::point_mass_bound(sim::Track::load(track_file("circuit")), sim::QuadParams{});
+  CHECK(b.path_length_m == Approx(211.5).margin(0.1));
+  CHECK(b.v_max_mps == Approx(27.18).margin(0.05));
+  CHECK(b.t_min_s > 5.0);
+  CHECK(r.race_time_s > b.t_min_s);
 }
 
 TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, and the race goes on") {

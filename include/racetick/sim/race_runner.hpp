@@ -363,7 +363,7 @@ inline PointMassBound point_mass_bound(const Track& track, const QuadParams& qua
   b.v_max_mps = lo;
   const double d_acc = b.v_max_mps * b.v_max_mps / (2.0 * b.a_max_mps2);
   b.t_min_s = b.path_length_m >= d_acc ? b.path_length_m / b.v_max_mps + b.v_max_mps / (2.0 * b.a_max_mps2)
-                                        : 2.0 * std::sqrt(b.path_length_m / b.a_max_mps2);
+                                       : 2.0 * std::sqrt(b.path_length_m / b.a_max_mps2);
   return b;
 }
 
