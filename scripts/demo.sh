@@ -7,13 +7,13 @@ ensure_packages "${RACETICK_BUILD_PACKAGES[@]}"
 cd "$RACETICK_ROOT"
 build_preset demo
 
-run_dir="$RACETICK_ROOT/build/runs/demo_circuit"
+run_dir="$RACETICK_ROOT/build/demo/runs/circuit_pid_s1"
 log "flying data/tracks/circuit.json in the simulator with the whole race loop (renderer -> colour detector ->"
 log "corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot -> simulated flight controller)"
 # Frames are ~300 KB of PNG each (30 per second); the demo keeps the log small with --no-frames:
 # drop it to get frames/NNNNNN.png as well.
-build/default/examples/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 90 --no-frames \
+build/demo/examples/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 90 --no-frames \
   --out "$run_dir"
 log "run log: $run_dir (ticks.jsonl, meta.json; frames with race_sim --out DIR and no --no-frames)"
 log "the same race with truth-fed perception and fusion (the controller's reference, no log written)"
-build/default/examples/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log
+build/demo/examples/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log
