@@ -1,0 +1,321 @@
+// run_files: the files of a run directory and how they are written so a crash never tears them:
+// ticks.jsonl lines go out with one write(2) each on an O_APPEND descriptor, frames and meta.json are
+// written under a temporary name and rename(2)d into place. Also PNG/PPM encoding and meta.json.
+#pragma once
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "racetick/core/camera.hpp"
+#include "racetick/core/gate.hpp"
+#include "racetick/runtime/race_tick.hpp"
+#include "racetick/version.hpp"
+
+namespace racetick {
+
+inline constexpr const char* ticks_file_name = "ticks.jsonl";
+inline constexpr const char* meta_file_name = "meta.json";
+inline constexpr const char* summary_file_name = "summary.json";
+inline constexpr const char* frames_dir_name = "frames";
+
+/// PNG settings. Measured on noisy 640x360 frames (docs/logging.md): level 1 with the Huffman-only
+/// strategy encodes about 2-3x faster than OpenCV's default (level 1... 3, default strategy) at a
+/// similar size, which is what lets two encoder threads keep up at 90 Hz.
+struct PngSettings {
+  int compression = 1;                                   ///< cv::IMWRITE_PNG_COMPRESSION, 0..9
+  int strategy = cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY;  ///< cv::IMWRITE_PNG_STRATEGY_*
+
+  [[nodiscard]] std::vector<int> params() const {
+    return {cv::IMWRITE_PNG_COMPRESSION, compression, cv::IMWRITE_PNG_STRATEGY, strategy};
+  }
+};
+
+inline const char* png_strategy_name(int strategy) {
+  switch (strategy) {
+    case cv::IMWRITE_PNG_STRATEGY_DEFAULT: return "default";
+    case cv::IMWRITE_PNG_STRATEGY_FILTERED: return "filtered";
+    case cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY: return "huffman_only";
+    case cv::IMWRITE_PNG_STRATEGY_RLE: return "rle";
+    case cv::IMWRITE_PNG_STRATEGY_FIXED: return "fixed";
+    default: return "unknown";
+  }
+}
+
+/// "000014" for frame 14: six digits at least, more when needed; a frame without an id (< 0) is
+/// named by its sequence number instead, "seq000003".
+inline std::string frame_stem(std::int64_t frame_id, std::uint64_t seq) {
+  char buf[40];
+  if (frame_id >= 0) {
+    std::snprintf(buf, sizeof buf, "%06lld", static_cast<long long>(frame_id));
+  } else {
+    std::snprintf(buf, sizeof buf, "seq%06llu", static_cast<unsigned long long>(seq));
+  }
+  return buf;
+}
+/// "frames/000014.png": the frame's path relative to the run directory.
+inline std::string frame_rel_path(std::int64_t frame_id, std::uint64_t seq, std::string_view ext = ".png") {
+  std::string s = std::string(frames_dir_name) + "/" + frame_stem(frame_id, seq);
+  s += ext;
+  return s;
+}
+
+/// ticks.jsonl: append-only, one write(2) per line. Kernel appends with O_APPEND are atomic with
+/// respect to the file offset, and a line is only ever handed over whole, so a kill -9 can leave at
+/// most a short last line (when the kernel itself was interrupted mid-copy: disk full, signal).
+class LineFile {
+ public:
+  LineFile() = default;
+  explicit LineFile(const std::filesystem::path& path) { open(path); }
+  LineFile(const LineFile&) = delete;
+  LineFile& operator=(const LineFile&) = delete;
+  LineFile(LineFile&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
+  LineFile& operator=(LineFile&& o) noexcept {
+    if (this != &o) {
+      close();
+      fd_ = o.fd_;
+      o.fd_ = -1;
+    }
+    return *this;
+  }
+  ~LineFile() { close(); }
+
+  void open(const std::filesystem::path& path) {
+    close();
+    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd_ < 0) {
+      throw std::runtime_error("racetick log: cannot open " + path.string() +
+                               " for appending: " + std::strerror(errno));
+    }
+  }
+  [[nodiscard]] bool is_open() const noexcept { return fd_ >= 0; }
+
+  /// Writes the whole line (it must end with '\n'). One write(2) in the normal case; a short write
+  /// (disk full, signal) is continued so the line is not left torn when space comes back.
+  bool append(std::string_view line) noexcept {
+    if (fd_ < 0) return false;
+    const char* p = line.data();
+    std::size_t left = line.size();
+    while (left > 0) {
+      const ssize_t n = ::write(fd_, p, left);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        return false;
+      }
+      p += n;
+      left -= static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+  bool sync() noexcept { return fd_ >= 0 && ::fdatasync(fd_) == 0; }
+  void close() noexcept {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+/// Writes `bytes` to dir/name through dir/.name.tmp and rename(2): readers (and a crash) see either
+/// no file or the whole file. Returns false on any error (the temporary is removed).
+inline bool write_file_atomic(const std::filesystem::path& dir, const std::string& name, const void* bytes,
+                              std::size_t size, bool fsync_file = false) noexcept {
+  const std::string final_path = (dir / name).string();
+  const std::string tmp_path = (dir / ("." + name + ".tmp")).string();
+  const int fd = ::open(tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return false;
+  const char* p = static_cast<const char*>(bytes);
+  std::size_t left = size;
+  bool ok = true;
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      ok = false;
+      break;
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (ok && fsync_file) ok = ::fdatasync(fd) == 0;
+  ok = (::close(fd) == 0) && ok;
+  if (ok) ok = ::rename(tmp_path.c_str(), final_path.c_str()) == 0;
+  if (!ok) ::unlink(tmp_path.c_str());
+  return ok;
+}
+inline bool write_file_atomic(const std::filesystem::path& dir, const std::string& name,
+                              std::string_view text, bool fsync_file = false) noexcept {
+  return write_file_atomic(dir, name, text.data(), text.size(), fsync_file);
+}
+
+/// Creates the run directory and its frames/ subdirectory (throws with the path on failure).
+inline void create_run_dir(const std::filesystem::path& run_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(run_dir / frames_dir_name, ec);
+  if (ec) {
+    throw std::runtime_error("racetick log: cannot create run directory " + run_dir.string() + ": " +
+                             ec.message());
+  }
+}
+
+/// UTC wall-clock time, ISO 8601 with milliseconds ("2026-12-13T14:05:09.123Z").
+inline std::string utc_now_iso8601() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t secs = std::chrono::system_clock::to_time_t(now);
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[40];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  char out[48];
+  std::snprintf(out, sizeof out, "%s.%03dZ", buf, static_cast<int>(ms));
+  return out;
+}
+
+/// The parts of meta.json a host provides.
+struct RunMeta {
+  Camera camera = Camera::ai_grand_prix();
+  GateModel gate;
+  nlohmann::json configuration = nlohmann::json::object();  ///< e.g. race_config_to_json(...)
+  std::string host;                                         ///< who wrote the run ("race_sim", ...)
+  nlohmann::json extra = nlohmann::json::object();          ///< any further host facts
+};
+
+inline nlohmann::json camera_to_json(const Camera& c) {
+  nlohmann::json j;
+  const auto& in = c.intrinsics;
+  j["width_px"] = in.width_px;
+  j["height_px"] = in.height_px;
+  j["fx_px"] = in.fx_px;
+  j["fy_px"] = in.fy_px;
+  j["cx_px"] = in.cx_px;
+  j["cy_px"] = in.cy_px;
+  j["distortion"] = in.distortion;
+  j["rate_hz"] = c.rate_hz;
+  nlohmann::json T = nlohmann::json::array();
+  const Eigen::Matrix4d M = c.T_body_cam.matrix();
+  for (int r = 0; r < 4; ++r) {
+    T.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
+  }
+  j["T_body_cam"] = T;  // row-major 4x4, p_body = T_body_cam * p_cam
+  return j;
+}
+
+/// Reads the camera back from meta.json (throws naming the field when it is malformed).
+inline Camera camera_from_json(const nlohmann::json& j, const std::string& file = "meta.json") {
+  Camera c;
+  try {
+    auto& in = c.intrinsics;
+    in.width_px = j.at("width_px").get<int>();
+    in.height_px = j.at("height_px").get<int>();
+    in.fx_px = j.at("fx_px").get<double>();
+    in.fy_px = j.at("fy_px").get<double>();
+    in.cx_px = j.at("cx_px").get<double>();
+    in.cy_px = j.at("cy_px").get<double>();
+    if (j.contains("distortion")) in.distortion = j["distortion"].get<std::array<double, 5>>();
+    if (j.contains("rate_hz")) c.rate_hz = j["rate_hz"].get<double>();
+    if (j.contains("T_body_cam")) {
+      Eigen::Matrix4d M;
+      for (int r = 0; r < 4; ++r) {
+        for (int col = 0; col < 4; ++col)
+          M(r, col) =
+              j["T_body_cam"].at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(col)).get<double>();
+      }
+      c.T_body_cam.matrix() = M;
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file +
+                             ": field 'camera': expected width_px, height_px, fx_px, fy_px, cx_px, cy_px "
+                             "numbers (and optional distortion[5], T_body_cam 4x4): " +
+                             e.what());
+  }
+  return c;
+}
+
+inline nlohmann::json gate_to_json(const GateModel& g) {
+  return {{"inner_size_m", g.inner_size_m}, {"outer_size_m", g.outer_size_m}, {"depth_m", g.depth_m}};
+}
+
+/// The race configuration as meta.json records it.
+inline nlohmann::json race_config_to_json(const RaceTickConfig& c) {
+  nlohmann::json j;
+  const RaceStateConfig& s = c.state;
+  j["state"] = {{"gate_count", s.gate_count},
+                {"transit_distance_m", s.transit_distance_m},
+                {"closing_per_frame_m", s.closing_per_frame_m},
+                {"commit_frames", s.commit_frames},
+                {"pass_margin_m", s.pass_margin_m},
+                {"transit_timeout_frames", s.transit_timeout_frames},
+                {"seek_after_missed_frames", s.seek_after_missed_frames},
+                {"reacquire_frames", s.reacquire_frames},
+                {"crash_accel_mps2", s.crash_accel_mps2},
+                {"crash_tilt_rad", s.crash_tilt_rad},
+                {"min_altitude_m", s.min_altitude_m},
+                {"max_altitude_m", s.max_altitude_m},
+                {"airborne_altitude_m", s.airborne_altitude_m},
+                {"level_tilt_rad", s.level_tilt_rad},
+                {"level_rate_radps", s.level_rate_radps},
+                {"recover_min_frames", s.recover_min_frames}};
+  const StateBehaviourConfig& b = c.behaviours;
+  j["behaviours"] = {{"hover_throttle", b.hover_throttle},
+                     {"seek_pitch", b.seek_pitch},
+                     {"seek_yaw", b.seek_yaw},
+                     {"done_descent_throttle_drop", b.done_descent_throttle_drop},
+                     {"done_landed_altitude_m", b.done_landed_altitude_m},
+                     {"done_descent_max_s", b.done_descent_max_s},
+                     {"altitude_hold_gain", b.altitude_hold_gain}};
+  const CommandLimits& l = c.limits;
+  j["limits"] = {{"max_tilt_rad", l.max_tilt_rad},
+                 {"max_yaw_rate_radps", l.max_yaw_rate_radps},
+                 {"max_roll_rate_radps", l.max_roll_rate_radps},
+                 {"max_pitch_rate_radps", l.max_pitch_rate_radps},
+                 {"max_body_yaw_rate_radps", l.max_body_yaw_rate_radps},
+                 {"throttle_min", l.throttle_min},
+                 {"throttle_max", l.throttle_max},
+                 {"hover_throttle", l.hover_throttle},
+                 {"throttle_slew_per_s", l.throttle_slew_per_s},
+                 {"attitude_slew_per_s", l.attitude_slew_per_s},
+                 {"nominal_dt_s", l.nominal_dt_s},
+                 {"max_dt_s", l.max_dt_s}};
+  return j;
+}
+
+/// meta.json: camera, mount, gate model, configuration, library version, start time, logger settings.
+inline nlohmann::json meta_to_json(const RunMeta& m, const nlohmann::json& logger_settings) {
+  nlohmann::json j;
+  j["format"] = "racetick-run";
+  j["format_version"] = 1;
+  j["library_version"] = version_string;
+  j["start_time_utc"] = utc_now_iso8601();
+  j["host"] = m.host;
+  j["camera"] = camera_to_json(m.camera);
+  j["gate"] = gate_to_json(m.gate);
+  j["configuration"] = m.configuration;
+  j["logger"] = logger_settings;
+  if (!m.extra.empty()) j["extra"] = m.extra;
+  return j;
+}
+
+/// Wraps a tightly packed BGR buffer (no copy).
+inline cv::Mat bgr_mat(const std::uint8_t* data, int width_px, int height_px, std::size_t stride_bytes) {
+  return cv::Mat(height_px, width_px, CV_8UC3, const_cast<std::uint8_t*>(data), stride_bytes);
+}
+
+}  // namespace racetick
