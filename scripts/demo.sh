@@ -3,7 +3,7 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
-ensure_packages "${RACETICK_BUILD_PACKAGES[@]}"
+ensure_packages "${RACETICK_BUILD_PACKAGES[@]}" python3-matplotlib
 cd "$RACETICK_ROOT"
 build_preset demo
 
