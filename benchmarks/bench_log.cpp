@@ -87,13 +87,21 @@ long vm_hwm_kib() {
 
 int png_study(int n_frames) {
   std::vector<cv::Mat> frames;
-  for (int i = 0; i < n_frames; ++i) frames.push_back(noisy_frame(640, 360, static_cast<std::uint32_t>(i + 1)));
+  for (int i = 0; i < n_frames; ++i)
+    frames.push_back(noisy_frame(640, 360, static_cast<std::uint32_t>(i + 1)));
   struct Setting {
     std::string name;
     std::string ext;
     std::vector<int> params;
   };
-  std::vector<Setting> settings{{"OpenCV default (no params: level 1? see docs)", ".png", {}}};
+  // No parameters at all: OpenCV's speed path (zlib level 1, SUB row filter, RLE strategy).
+  std::vector<Setting> settings{{"no params (OpenCV speed path: level 1, SUB filter, rle)", ".png", {}}};
+  // Only a strategy: the speed path is kept (no level given), the strategy replaced.
+  settings.push_back(
+      {"strategy only: default", ".png", {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_DEFAULT}});
+  settings.push_back({"strategy only: huffman_only (racetick's choice)",
+                      ".png",
+                      {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY}});
   const std::pair<const char*, int> strategies[] = {{"default", cv::IMWRITE_PNG_STRATEGY_DEFAULT},
                                                     {"filtered", cv::IMWRITE_PNG_STRATEGY_FILTERED},
                                                     {"huffman_only", cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY},
@@ -101,13 +109,14 @@ int png_study(int n_frames) {
   for (const int level : {0, 1, 3, 6, 9}) {
     for (const auto& [name, value] : strategies) {
       if (level == 0 && value != cv::IMWRITE_PNG_STRATEGY_DEFAULT) continue;
-      settings.push_back({"level " + std::to_string(level) + ", " + name, ".png",
+      settings.push_back({"level " + std::to_string(level) + ", " + name,
+                          ".png",
                           {cv::IMWRITE_PNG_COMPRESSION, level, cv::IMWRITE_PNG_STRATEGY, value}});
     }
   }
   settings.push_back({"raw PPM (the spool)", ".ppm", {}});
-  std::printf("Encode of noisy 640x360 BGR frames (%d frames per setting, one thread), load average %s\n", n_frames,
-              load_average().c_str());
+  std::printf("Encode of noisy 640x360 BGR frames (%d frames per setting, one thread), load average %s\n",
+              n_frames, load_average().c_str());
   std::printf("| setting | CPU p50 ms | CPU p99 ms | wall p50 ms | wall p99 ms | size KiB | ratio |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
   std::vector<uchar> buf;
@@ -123,8 +132,8 @@ int png_study(int n_frames) {
       bytes += buf.size();
     }
     const double kib = static_cast<double>(bytes) / static_cast<double>(frames.size()) / 1024.0;
-    std::printf("| %s | %.2f | %.2f | %.2f | %.2f | %.0f | %.2f |\n", st.name.c_str(), pct(cpu, 0.5), pct(cpu, 0.99),
-                pct(wall, 0.5), pct(wall, 0.99), kib, 640.0 * 360 * 3 / 1024.0 / kib);
+    std::printf("| %s | %.2f | %.2f | %.2f | %.2f | %.0f | %.2f |\n", st.name.c_str(), pct(cpu, 0.5),
+                pct(cpu, 0.99), pct(wall, 0.5), pct(wall, 0.99), kib, 640.0 * 360 * 3 / 1024.0 / kib);
   }
   return 0;
 }

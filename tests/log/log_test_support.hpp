@@ -12,6 +12,17 @@
 #include "racetick/core/image_view.hpp"
 #include "racetick/core/tick_record.hpp"
 
+#if defined(__SANITIZE_THREAD__)
+// OpenCV's imgcodecs registers its GDAL plugin on the first imread/imencode (GDALAllRegister), and
+// GDAL takes its own two internal mutexes in both orders while doing so: ThreadSanitizer reports a
+// lock-order inversion inside libgdal, on whichever single thread runs that one-time init. It is not
+// racetick's locking (AsyncLogger's hand-over is lock-free), so the log tests suppress exactly that.
+// A host that runs AsyncLogger under TSan needs the same line (docs/logging.md).
+extern "C" __attribute__((used)) inline const char* __tsan_default_suppressions() {
+  return "deadlock:libgdal.so\n";
+}
+#endif
+
 namespace racetick::test {
 
 /// A fresh, empty scratch directory under the tests' output directory.

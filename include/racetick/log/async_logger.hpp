@@ -251,6 +251,15 @@ class AsyncLogger {
     }
 
     void start() {
+      // Warm-up on this thread, before any worker exists: OpenCV's codec registry (and the GDAL
+      // plugin it initialises) is set up lazily by the first imencode; doing it here keeps that
+      // one-time work (and its locks) out of the encoder threads.
+      {
+        const cv::Mat probe(8, 8, CV_8UC3, cv::Scalar(1, 2, 3));
+        std::vector<uchar> bytes;
+        cv::imencode(".png", probe, bytes, config.png.params());
+        cv::imencode(".ppm", probe, bytes);
+      }
       writer = std::thread([this] { writer_loop(); });
       for (int i = 0; i < config.encoder_threads; ++i) encoders.emplace_back([this] { encoder_loop(); });
     }
@@ -608,7 +617,7 @@ class AsyncLogger {
       }
       try {
         const std::filesystem::path ppm = frames_dir / (stem + ".ppm");
-        const cv::Mat img = cv::imread(ppm.string(), cv::IMREAD_UNCHANGED);
+        const cv::Mat img = read_ppm(ppm);  // not cv::imread: see read_ppm
         thread_local std::vector<uchar> bytes;
         bytes.clear();
         if (!img.empty() && cv::imencode(".png", img, bytes, config.png.params()) &&

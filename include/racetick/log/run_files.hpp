@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -34,14 +35,17 @@ inline constexpr const char* meta_file_name = "meta.json";
 inline constexpr const char* summary_file_name = "summary.json";
 inline constexpr const char* frames_dir_name = "frames";
 
-/// PNG settings. Measured on noisy 640x360 frames (docs/logging.md): level 1 with the Huffman-only
-/// strategy encodes about 2-3x faster than OpenCV's default (level 1... 3, default strategy) at a
-/// similar size, which is what lets two encoder threads keep up at 90 Hz.
+/// PNG settings. Measured on noisy 640x360 frames (docs/logging.md, bench_log --png-study): giving
+/// OpenCV a compression level switches libpng to adaptive row filtering (five filters tried per row),
+/// which doubles the encode cost; leaving the level out keeps OpenCV's speed path (zlib level 1, the
+/// SUB row filter) and the strategy can still be chosen. Huffman-only on that path is the fastest
+/// lossless setting measured, at a size within a few percent of the best.
 struct PngSettings {
-  int compression = 1;                                   ///< cv::IMWRITE_PNG_COMPRESSION, 0..9
+  int compression = -1;  ///< cv::IMWRITE_PNG_COMPRESSION 0..9; < 0: not passed (OpenCV's speed path)
   int strategy = cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY;  ///< cv::IMWRITE_PNG_STRATEGY_*
 
   [[nodiscard]] std::vector<int> params() const {
+    if (compression < 0) return {cv::IMWRITE_PNG_STRATEGY, strategy};
     return {cv::IMWRITE_PNG_COMPRESSION, compression, cv::IMWRITE_PNG_STRATEGY, strategy};
   }
 };
@@ -311,6 +315,58 @@ inline nlohmann::json meta_to_json(const RunMeta& m, const nlohmann::json& logge
   j["logger"] = logger_settings;
   if (!m.extra.empty()) j["extra"] = m.extra;
   return j;
+}
+
+/// Reads a binary PPM (P6, maxval 255) as written by cv::imencode(".ppm") into a BGR image; empty
+/// on any error. The encoder threads use this rather than cv::imread: imread probes every decoder,
+/// GDAL's among them, whose internal mutexes ThreadSanitizer reports as a lock-order inversion when
+/// two threads decode at once.
+inline cv::Mat read_ppm(const std::filesystem::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return {};
+  std::vector<char> bytes;
+  char chunk[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, chunk, sizeof chunk);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    bytes.insert(bytes.end(), chunk, chunk + n);
+  }
+  ::close(fd);
+  std::size_t pos = 0;
+  auto skip_space = [&] {
+    while (pos < bytes.size()) {
+      if (bytes[pos] == '#') {
+        while (pos < bytes.size() && bytes[pos] != '\n') ++pos;
+      } else if (bytes[pos] == ' ' || bytes[pos] == '\n' || bytes[pos] == '\r' || bytes[pos] == '\t') {
+        ++pos;
+      } else {
+        break;
+      }
+    }
+  };
+  auto number = [&]() -> long {
+    skip_space();
+    long v = 0;
+    bool any = false;
+    while (pos < bytes.size() && bytes[pos] >= '0' && bytes[pos] <= '9') {
+      v = v * 10 + (bytes[pos++] - '0');
+      any = true;
+      if (v > 1000000) return -1;
+    }
+    return any ? v : -1;
+  };
+  if (bytes.size() < 2 || bytes[0] != 'P' || bytes[1] != '6') return {};
+  pos = 2;
+  const long w = number(), h = number(), maxval = number();
+  if (w <= 0 || h <= 0 || maxval != 255 || pos >= bytes.size()) return {};
+  ++pos;  // the single whitespace after maxval
+  const std::size_t need = static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3;
+  if (bytes.size() - pos < need) return {};
+  const cv::Mat rgb(static_cast<int>(h), static_cast<int>(w), CV_8UC3, bytes.data() + pos);
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
 }
 
 /// Wraps a tightly packed BGR buffer (no copy).
