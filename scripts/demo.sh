@@ -15,5 +15,11 @@ log "corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot ->
 build/demo/examples/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 90 --no-frames \
   --out "$run_dir"
 log "run log: $run_dir (ticks.jsonl, meta.json; frames with race_sim --out DIR and no --no-frames)"
+log "plots of the run (state timeline, per-stage latency against the budgets, command traces):"
+if build/demo/tools/racetick_log plots "$run_dir" --out "$run_dir/plots"; then
+  log "plots: $run_dir/plots"
+else
+  log "warning: racetick_log plots failed for $run_dir (see the message above)"
+fi
 log "the same race with truth-fed perception and fusion (the controller's reference, no log written)"
 build/demo/examples/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log
