@@ -233,7 +233,8 @@ class AsyncRuntime {
 
     const double t_publish = clock_.now_s();
     ++published_;
-    latest_.store(PublishedCommand{rec.command, t_capture, t_publish, slot->frame_id, published_, rec.state});
+    latest_.store(PublishedCommand{rec.command, t_capture, t_publish, slot->frame_id, published_, rec.state,
+                                   rec.transition.gates_passed});
 
     const double e2e = t_publish - t_capture;
     worker_stats_.ticks = published_;

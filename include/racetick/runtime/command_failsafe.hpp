@@ -22,6 +22,7 @@ struct PublishedCommand {
   std::int64_t frame_id = -1;
   std::uint64_t sequence = 0;  ///< 1 for the first published command; 0: none yet
   RaceState state = RaceState::idle;
+  int gates_passed = 0;
 };
 
 struct FailsafeConfig {
