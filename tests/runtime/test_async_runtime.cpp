@@ -1,4 +1,5 @@
 #include "racetick/runtime/async_runtime.hpp"
+#include "racetick/runtime/async_runtime_json.hpp"
 
 #include <atomic>
 #include <chrono>
@@ -311,4 +312,24 @@ TEST_CASE("with the real RaceTick the host reads the budget monitor through stat
   CHECK(s.budget.histogram(Stage::pnp).count() == 3);
   CHECK(rt.race_tick().budget_monitor().ticks() == 3);
   CHECK(rt.latest_command().state == RaceState::approach);
+}
+
+TEST_CASE("runtime stats serialise to JSON with the mailbox, failsafe and latency figures") {
+  EchoLog log;
+  ManualClock clock(3.0);
+  ManualRuntime rt(EchoTick{&log}, small_config(), clock);
+  Frames frames;
+  rt.push_frame(frames.at(1, 2.98));
+  rt.push_frame(frames.at(2, 2.99));
+  rt.step_once();
+  rt.command_at(10.0);  // stale: one engagement
+  const nlohmann::json j = rt.stats();
+  CHECK(j["ticks"] == 1);
+  CHECK(j["frames"]["dropped"] == 1);
+  CHECK(j["frames"]["published"] == 2);
+  CHECK(j["failsafe"]["engagements"] == 1);
+  CHECK(j["end_to_end"]["count"] == 1);
+  CHECK(j["end_to_end"]["max_s"].get<double>() == Approx(0.01));
+  CHECK(j["end_to_end"]["budget_s"].get<double>() == 0.05);
+  CHECK(j["budget"]["stages"].size() == stage_count);
 }
