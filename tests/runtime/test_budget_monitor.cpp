@@ -176,3 +176,18 @@ TEST_CASE("the monitor serialises to JSON with every stage, its budget and perce
   CHECK(with_bins["stages"]["total"]["bins"]["counts"].size() == LatencyHistogram::bin_count);
   CHECK(with_bins["stages"]["total"]["bins"]["counts"][LatencyHistogram::bin_index(3e-3)] == 1);
 }
+
+TEST_CASE("monitors merge: samples, overruns and ticks add up") {
+  BudgetMonitor a, b;
+  StageTimes t;
+  t.set(Stage::detector, 6e-3);
+  a.record(t);
+  t.set(Stage::detector, 1e-3);
+  b.record(t);
+  b.record(t);
+  a.merge(b);
+  CHECK(a.ticks() == 3);
+  CHECK(a.histogram(Stage::detector).count() == 3);
+  CHECK(a.overruns(Stage::detector) == 1);
+  CHECK(a.stats(Stage::detector).max_s == 6e-3);
+}

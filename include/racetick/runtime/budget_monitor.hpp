@@ -182,6 +182,16 @@ class BudgetMonitor {
     return StageStats{h.count(), overruns(s), budget_of(s), h.p50(), h.p99(), h.max(), h.mean_s()};
   }
 
+  /// Adds another monitor's samples, overruns and ticks (e.g. several runs). The overruns were
+  /// counted against the other monitor's budgets.
+  void merge(const BudgetMonitor& other) noexcept {
+    for (std::size_t i = 0; i < stage_count; ++i) {
+      histograms_[i].merge(other.histograms_[i]);
+      overruns_[i] += other.overruns_[i];
+    }
+    ticks_ += other.ticks_;
+  }
+
   /// Forgets every sample and counter; keeps the budgets.
   void reset() noexcept {
     for (auto& h : histograms_) h.reset();
