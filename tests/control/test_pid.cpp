@@ -97,7 +97,7 @@ TEST_CASE("pid: conditional integration stops windup while saturated and unwinds
   CHECK(pid.update(-0.5, 0.0, 0.05) < 0.0);
 }
 
-TEST_CASE("pid: dt <= 0 or non-finite skips the update; a large dt is clamped") {
+TEST_CASE("pid: dt <= 0 or non-finite skips the update, then a large dt is clamped") {
   PidGains g = p_only(1.0);
   g.ki = 1.0;
   g.i_limit = 100.0;

@@ -86,7 +86,7 @@ TEST_CASE("pid_pilot: gate above gives more than hover throttle, gate below less
   CHECK(down < other.config().hover_throttle - 0.05);
 }
 
-TEST_CASE("pid_pilot: a far gate pitches nose down, harder than a near one; too fast brakes") {
+TEST_CASE("pid_pilot: a far gate pitches nose down, harder than a near one, then too fast brakes") {
   Rig rig;
   rig.telemetry.v_world_ned_mps = Eigen::Vector3d::Zero();
   PidPilot far_pilot;
@@ -166,7 +166,7 @@ TEST_CASE("pid_pilot: extreme errors saturate inside the configured loop limits"
   }
 }
 
-TEST_CASE("pid_pilot: non-finite estimate coasts level; non-finite velocity or dt stays finite") {
+TEST_CASE("pid_pilot: non-finite estimate coasts level, then non-finite velocity or dt stays finite") {
   constexpr double nan = std::numeric_limits<double>::quiet_NaN();
   Rig rig;
   PidPilot pilot;
@@ -225,7 +225,7 @@ TEST_CASE("pid_pilot: TRANSIT holds the entry pitch and turns the yaw gain down"
   CHECK(rig.run(transit).pitch == Approx(transit.config().transit_pitch_min));
 }
 
-TEST_CASE("pid_pilot: shipped config loads; a bad field is named in the error") {
+TEST_CASE("pid_pilot: shipped config loads, then a bad field is named in the error") {
   const std::string shipped = std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json";
   const PidPilotConfig cfg = PidPilotConfig::from_json(shipped);
   CHECK(cfg.far_speed_mps > cfg.near_speed_mps);

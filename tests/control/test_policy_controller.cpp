@@ -92,7 +92,7 @@ TEST_CASE("observation: layout indices match the documented blocks and the value
   }
 }
 
-TEST_CASE("observation: non-finite inputs become zero and are counted; invalid gate zeroes its block") {
+TEST_CASE("observation: non-finite inputs become zero and are counted, then invalid gate zeroes its block") {
   constexpr double nan = std::numeric_limits<double>::quiet_NaN();
   Rig rig;
   rig.gate.valid = false;

@@ -234,7 +234,7 @@ IgppFuser converged(double& t, const Camera& cam, Eigen::Vector3d& p_cam_true) {
 }
 }  // namespace
 
-TEST_CASE("an outlier measurement is gated out; a persistent one re-initialises the track") {
+TEST_CASE("an outlier measurement is gated out, then a persistent one re-initialises the track") {
   const Camera cam;
   double t = 0.0;
   Eigen::Vector3d p_cam;
@@ -287,7 +287,7 @@ TEST_CASE("vision weight falls with confidence and with range") {
   CHECK((f.estimate(t).p_body_gate_m - before).norm() < 0.5 * moved(1.0));
 }
 
-TEST_CASE("a new target keeps the drone's velocity; estimates before any vision are invalid") {
+TEST_CASE("a new target keeps the drone's velocity, then estimates before any vision are invalid") {
   IgppFuser fuser;
   CHECK_FALSE(fuser.estimate(0.0).valid);
   const Camera cam;

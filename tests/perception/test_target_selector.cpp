@@ -108,7 +108,7 @@ TEST_CASE("with ids, the current target's id is kept even when another gate sits
   CHECK(s.select(next, SelectionContext{none, cam, 2, 1}) == std::optional<std::size_t>(1));
 }
 
-TEST_CASE("right after a pass a border-cut box is not the new target; later it may be") {
+TEST_CASE("right after a pass a border-cut box is not the new target, then later it may be") {
   ContinuitySelector s;
   const Camera cam;
   const FusedGate none;
@@ -141,7 +141,7 @@ TEST_CASE("while the fused track is valid, a lost target is not swapped for anot
   CHECK(s.select(d, SelectionContext{fused, cam, 0, -1}) == std::optional<std::size_t>(1));
 }
 
-TEST_CASE("a brief miss keeps the target; a long one lets a new target be acquired") {
+TEST_CASE("a brief miss keeps the target, then a long one lets a new target be acquired") {
   ContinuitySelector s;
   const Camera cam;
   const FusedGate none;

@@ -95,7 +95,7 @@ TEST_CASE("SAMD's estimate replaces the PnP position in gate_cam_m and the fuser
   CHECK(r.fused.range_m() == Approx(18.0));
 }
 
-TEST_CASE("IMU samples between frames all reach the fuser; without them the telemetry does") {
+TEST_CASE("IMU samples between frames all reach the fuser, then without them the telemetry does") {
   Rig rig;
   std::vector<ImuSample> imu(4);
   rig.step(imu);
@@ -104,7 +104,7 @@ TEST_CASE("IMU samples between frames all reach the fuser; without them the tele
   CHECK(rig.tick.fuser().imu_samples == 5);
 }
 
-TEST_CASE("the controller flies APPROACH; a NaN from it leaves as the safe command") {
+TEST_CASE("the controller flies APPROACH, then a NaN from it leaves as the safe command") {
   Rig rig;
   rig.script.gate_visible = true;
   TickRecord r = rig.step();

@@ -216,7 +216,7 @@ TEST_CASE("mixer: zero-throttle airmode keeps torque, by raising the collective"
   CHECK(wrench[0] > 0.0);
 }
 
-TEST_CASE("quad params load from the shipped JSON; bad files name the file and the field") {
+TEST_CASE("quad params load from the shipped JSON, then bad files name the file and the field") {
   const QuadParams p = QuadParams::from_json(std::string(RACETICK_DATA_DIR) + "/quad/racer_5inch.json");
   const QuadParams d;
   CHECK(p.mass_kg == d.mass_kg);

@@ -71,7 +71,7 @@ TEST_CASE("a clean pass through the opening counts the gate once, in order") {
   CHECK(sim.last().collisions == 0);
 }
 
-TEST_CASE("passing the second gate first does not count; then gate 0 then gate 1 finishes") {
+TEST_CASE("passing the second gate first does not count, then then gate 0 then gate 1 finishes") {
   Simulator sim(dynamics_only(), one_gate());
   int passes = 0, collided = 0;
   coast(sim, Eigen::Vector3d(23.0, 0.0, -3.0), Eigen::Vector3d(6.0, 0.0, 0.0), 20, passes, collided);
