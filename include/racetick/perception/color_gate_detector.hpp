@@ -20,17 +20,28 @@
 
 namespace racetick {
 
+/// The detector's colour: the gate colour including its paler glow (saturation >= 0.45), so the
+/// glow the VQ1 look paints around and on the frame joins the ring instead of cutting holes in it.
+inline GateColor detector_gate_color() noexcept {
+  GateColor c;
+  c.saturation_min = 0.45;
+  return c;
+}
+
 struct ColorGateDetectorConfig {
   /// Detection runs on the frame resized by this factor (0 < scale <= 1). 0.5 halves the work per
   /// pixel stage by 4 and still finds 20 px openings (10 px at half scale) reliably.
   double scale = 0.5;
-  GateColor color;
+  GateColor color = detector_gate_color();
   /// Openings whose longer side is below this (full-resolution px) are ignored.
   double min_opening_px = 10.0;
   /// approxPolyDP tolerance as a fraction of the hole's perimeter.
   double approx_epsilon = 0.045;
   /// Hole area / fitted quadrilateral area must lie in [min_quad_fill, 1 / min_quad_fill].
   double min_quad_fill = 0.82;
+  /// Hole area / its convex hull's area: below this the hole is not an opening (a notch from a
+  /// gate seen through the opening and touching its edge stays above it).
+  double min_solidity = 0.25;
   /// Interior angles of the opening's quadrilateral (perspective of a square) within this range.
   double min_corner_angle_deg = 35.0;
   /// Area of the ring's outer contour over the opening's area when both are seen whole. A
@@ -52,6 +63,7 @@ class ColorGateDetector {
     contours_.reserve(1024);
     hierarchy_.reserve(1024);
     poly_.reserve(64);
+    hull_.reserve(1024);
   }
 
   [[nodiscard]] const ColorGateDetectorConfig& config() const noexcept { return config_; }
@@ -114,7 +126,7 @@ class ColorGateDetector {
       if (++last_holes_ > config_.max_holes) break;
       const std::vector<cv::Point>& hole = contours_[i];
       const cv::Rect r = cv::boundingRect(hole);
-      if (std::max(r.width, r.height) - 1 < min_side || std::min(r.width, r.height) < 3) continue;
+      if (std::max(r.width, r.height) - 1 < min_side || std::min(r.width, r.height) < 5) continue;
       Candidate c;
       if (!evaluate(static_cast<int>(i), r, w, h, c)) continue;
       // Box of the opening in continuous full-resolution coordinates: the hole contour runs on the
@@ -149,14 +161,35 @@ class ColorGateDetector {
     const bool on_border = r.x <= 0 || r.y <= 0 || r.x + r.width >= w || r.y + r.height >= h;
     const double hole_area = cv::contourArea(hole);
     if (hole_area < 4.0) return false;
-    const double eps = std::max(0.8, config_.approx_epsilon * cv::arcLength(hole, true));
-    cv::approxPolyDP(hole, poly_, eps, true);
+    // The polygon is fitted to the hole's convex hull: a gate further away, seen through this
+    // opening and touching its edge, notches the hole, but the opening itself is convex. The
+    // hull must be a good quadrilateral (a round hole is not); the notch costs confidence.
+    cv::convexHull(hole, hull_);
+    const double hull_area = cv::contourArea(hull_);
+    if (hull_area < 4.0) return false;
+    const double solidity = hole_area / hull_area;
+    if (solidity < config_.min_solidity) return false;
+    const double hull_perimeter = cv::arcLength(hull_, true);
+    if (on_border) {
+      cv::approxPolyDP(hull_, poly_, std::max(0.8, config_.approx_epsilon * hull_perimeter), true);
+    } else {
+      // The smallest tolerance that leaves a quadrilateral: on small holes a fixed one may cut
+      // away a whole corner.
+      for (const double f : {0.015, 0.025, 0.035, 0.045, 0.06, 0.08}) {
+        cv::approxPolyDP(hull_, poly_, std::max(0.5, f * hull_perimeter), true);
+        if (poly_.size() <= 4) break;
+      }
+    }
     if (poly_.size() < 3 || !cv::isContourConvex(poly_)) return false;
     const double poly_area = cv::contourArea(poly_);
     if (poly_area <= 0.0) return false;
-    const double fill = hole_area / poly_area;
-    if (fill < config_.min_quad_fill || fill > 1.0 / config_.min_quad_fill) return false;
-    const double quad_score = std::clamp(1.0 - 3.0 * std::abs(1.0 - fill), 0.0, 1.0);
+    const double fill = hull_area / poly_area;
+    // Digitisation: on a hole of a few pixels the quadrilateral misses a larger share of the hull.
+    const double min_fill = config_.min_quad_fill - 2.0 / std::sqrt(hull_area);
+    if (fill < min_fill || fill > 1.0 / min_fill) return false;
+    const double quad_score =
+        std::clamp(1.0 - 3.0 * std::abs(1.0 - fill), 0.0, 1.0) *
+        std::clamp(0.4 + 0.6 * (solidity - config_.min_solidity) / (1.0 - config_.min_solidity), 0.0, 1.0);
 
     if (!on_border) {
       if (poly_.size() != 4) return false;
@@ -183,7 +216,6 @@ class ColorGateDetector {
     // Cut by the border: the polygon's sides along the image border are not gate edges. A cut
     // opening is convex with at least two real (ring) sides; the background outside a gate is
     // either not convex (a ring corner pokes into it) or bounded by a single ring side.
-    // (One pixel of tolerance: the trace cuts the frame's corners diagonally.)
     int real_sides = 0;
     double real_len = 0.0;
     double perimeter = 0.0;
@@ -193,15 +225,34 @@ class ColorGateDetector {
       const cv::Point& b = poly_[(k + 1) % m];
       const double len = std::hypot(a.x - b.x, a.y - b.y);
       perimeter += len;
-      const bool along_border = (a.x <= 1 && b.x <= 1) || (a.y <= 1 && b.y <= 1) ||
-                                (a.x >= w - 2 && b.x >= w - 2) || (a.y >= h - 2 && b.y >= h - 2);
-      if (along_border) continue;
+      if (on_frame(a, b, w, h)) continue;
       ++real_sides;
       real_len += len;
     }
     if (real_sides < 2 || real_sides > 4 || m > 8 || real_len < 0.4 * perimeter) return false;
+    // At least one seen corner of the opening: two consecutive ring sides meeting at a square-ish
+    // angle (two nearly collinear pieces of one outer edge are not a corner).
+    bool corner_seen = false;
+    const double cos_max = std::cos(config_.min_corner_angle_deg * 3.14159265358979323846 / 180.0);
+    for (std::size_t k = 0; k < m && !corner_seen; ++k) {
+      const cv::Point& p0 = poly_[(k + m - 1) % m];
+      const cv::Point& p1 = poly_[k];
+      const cv::Point& p2 = poly_[(k + 1) % m];
+      if (on_frame(p0, p1, w, h) || on_frame(p1, p2, w, h)) continue;
+      const cv::Point2d u = cv::Point2d(p0 - p1), v = cv::Point2d(p2 - p1);
+      const double cos_angle = u.dot(v) / (std::hypot(u.x, u.y) * std::hypot(v.x, v.y) + 1e-12);
+      corner_seen = std::abs(cos_angle) <= cos_max;
+    }
+    if (!corner_seen) return false;
     c.confidence = std::clamp((0.3 + 0.7 * quad_score * 0.85) * config_.border_confidence_factor, 0.0, 1.0);
     return true;
+  }
+
+  // A polygon side along the painted image frame (one pixel of tolerance: the trace cuts the
+  // frame's corners diagonally).
+  static bool on_frame(const cv::Point& a, const cv::Point& b, int w, int h) noexcept {
+    return (a.x <= 1 && b.x <= 1) || (a.y <= 1 && b.y <= 1) || (a.x >= w - 2 && b.x >= w - 2) ||
+           (a.y >= h - 2 && b.y >= h - 2);
   }
 
   [[nodiscard]] bool angles_ok() const noexcept {
@@ -225,6 +276,7 @@ class ColorGateDetector {
   std::vector<std::vector<cv::Point>> contours_;
   std::vector<cv::Vec4i> hierarchy_;
   std::vector<cv::Point> poly_;
+  std::vector<cv::Point> hull_;
   std::array<Candidate, 32> candidates_{};
   std::size_t failures_ = 0;
   std::size_t last_holes_ = 0;

@@ -46,8 +46,8 @@ struct GateCornerModelConfig {
   CornerRefinement refinement = CornerRefinement::edge_lines;
   /// Edge points per side (upper bound; fewer on short sides).
   int samples_per_side = 24;
-  /// Minimum score step across an edge (score units, r - b by default) for an edge point.
-  double min_edge_contrast = 40.0;
+  /// Correct the side of the opening that hides the frame's depth (see compensate_parallax).
+  bool compensate_parallax = true;
   /// Confidence multiplier when a corner is extrapolated (cut by the border).
   double partial_confidence_factor = 0.6;
 };
@@ -58,6 +58,7 @@ class GateCornerModel {
     contours_.reserve(256);
     hierarchy_.reserve(256);
     poly_.reserve(32);
+    hull_.reserve(512);
   }
 
   [[nodiscard]] const GateCornerModelConfig& config() const noexcept { return config_; }
@@ -83,6 +84,8 @@ class GateCornerModel {
   struct Side {
     Eigen::Vector2d a, b;  // polygon vertices, full-resolution px
     Line line;
+    Eigen::Vector2d outward = Eigen::Vector2d::Zero();  // unit normal from the opening into the ring
+    double band_px = 0.0;                               // width of the shaded inner face seen
   };
 
   std::optional<GateCorners> run(const ImageView& frame, const Detection& target) {
@@ -133,9 +136,11 @@ class GateCornerModel {
       }
     }
     if (best < 0) return std::nullopt;
-    const std::vector<cv::Point>& hole = contours_[static_cast<std::size_t>(best)];
-    const double eps = std::max(1.0, config_.approx_epsilon * cv::arcLength(hole, true));
-    cv::approxPolyDP(hole, poly_, eps, true);
+    // The convex hull: a gate behind this one, seen through the opening and touching its edge,
+    // notches the hole; the opening itself is convex.
+    cv::convexHull(contours_[static_cast<std::size_t>(best)], hull_);
+    const double eps = std::max(1.0, config_.approx_epsilon * cv::arcLength(hull_, true));
+    cv::approxPolyDP(hull_, poly_, eps, true);
     const std::size_t m = poly_.size();
     if (m < 4 || m > 10 || !cv::isContourConvex(poly_)) return std::nullopt;
 
@@ -185,6 +190,7 @@ class GateCornerModel {
           if (refine_side(frame, sides_[k], centroid, rms)) rms_sum += rms;
         }
       }
+      if (config_.compensate_parallax) compensate_parallax();
     }
 
     // Corner k joins side k-1 and side k (the polygon's vertex shared by them).
@@ -278,55 +284,56 @@ class GateCornerModel {
     const double ay = y - y0;
     const auto px = [&](int xx, int yy) {
       const std::uint8_t* p = f.row(yy) + 3 * xx;
-      return config_.color.score_wb * p[0] + config_.color.score_wg * p[1] + config_.color.score_wr * p[2];
+      return gate_score(p[0], p[1], p[2], config_.color);
     };
     return (1.0 - ay) * ((1.0 - ax) * px(x0, y0) + ax * px(x0 + 1, y0)) +
            ay * ((1.0 - ax) * px(x0, y0 + 1) + ax * px(x0 + 1, y0 + 1));
   }
 
-  // Moves side s onto the sub-pixel edge: along normals through points of the coarse side, the
-  // crossing of the mid level between the opening's and the ring's score; then a total least
-  // squares line with one pass of outlier rejection. Keeps the coarse line when too few points.
+  // Moves side s onto the sub-pixel edge. Along normals through points of the coarse side, the
+  // profile of the normalised score runs from the opening (0) into the ring's front face (1); the
+  // edge is where a perfect step with the same area would be. A shaded inner side face in between
+  // (score 0.5) puts it at the middle of that face: the gate's mid-plane. The width of that face is
+  // measured too (samples between 0.25 and 0.75). Then a total least squares line with one pass of
+  // outlier rejection. Keeps the coarse line when too few points.
   bool refine_side(const ImageView& f, Side& s, const Eigen::Vector2d& centroid, double& rms) noexcept {
     const Eigen::Vector2d ab = s.b - s.a;
     const double len = ab.norm();
+    s.band_px = 0.0;
     if (len < 3.0) return false;
     const Eigen::Vector2d t = ab / len;
     Eigen::Vector2d n(-t.y(), t.x());
     if (n.dot(0.5 * (s.a + s.b) - centroid) < 0.0) n = -n;  // from the opening into the ring
-    const double half = std::clamp(0.15 * len, 1.5, 4.0);
+    const double half = std::clamp(0.18 * len, 2.0, 11.0);
     constexpr double step = 0.5;
-    const int steps = static_cast<int>(2.0 * half / step) + 1;
+    const int ns = std::min(static_cast<int>(2.0 * half / step) + 1, static_cast<int>(prof_.size()));
     const int count = std::clamp(static_cast<int>(len / 1.5), 3, std::min(config_.samples_per_side, 48));
     std::size_t np = 0;
     for (int i = 0; i < count; ++i) {
       const double u = 0.12 + 0.76 * (i + 0.5) / count;  // stay clear of the corners
       const Eigen::Vector2d c = s.a + u * ab;
-      std::array<double, 24> prof{};
-      const int ns = std::min(steps, static_cast<int>(prof.size()));
       for (int j = 0; j < ns; ++j) {
         const Eigen::Vector2d q = c + n * (-half + j * step);
-        prof[static_cast<std::size_t>(j)] = score_at(f, q.x(), q.y());
+        prof_[static_cast<std::size_t>(j)] = score_at(f, q.x(), q.y());
       }
-      const double inner = 0.5 * (prof[0] + prof[1]);
-      const double outer =
-          0.5 * (prof[static_cast<std::size_t>(ns - 1)] + prof[static_cast<std::size_t>(ns - 2)]);
-      if (outer - inner < config_.min_edge_contrast) continue;
-      const double level = 0.5 * (inner + outer);
+      // The profile must start in the opening and end on the front face.
+      if (prof_[0] > 0.2 || prof_[1] > 0.2 || prof_[static_cast<std::size_t>(ns - 1)] < 0.8) continue;
+      double area = 0.0;  // integral of (1 - score), trapezoids
+      double band = 0.0;
       for (int j = 0; j + 1 < ns; ++j) {
-        const double v0 = prof[static_cast<std::size_t>(j)] - level;
-        const double v1 = prof[static_cast<std::size_t>(j + 1)] - level;
-        if (v0 < 0.0 && v1 >= 0.0) {
-          const double off = -half + step * (j + v0 / (v0 - v1));
-          edge_pts_[np++] = c + n * off;
-          break;
-        }
+        const double v0 = prof_[static_cast<std::size_t>(j)];
+        const double v1 = prof_[static_cast<std::size_t>(j + 1)];
+        area += step * (1.0 - 0.5 * (v0 + v1));
+        if (v0 > 0.25 && v0 < 0.75) band += step;
       }
+      edge_pts_[np] = c + n * (-half + area);
+      band_[np] = band;
+      ++np;
     }
     if (np < 3) return false;
     Line l;
     if (!fit_line(np, nullptr, l, rms)) return false;
-    // One pass of outlier rejection (noise spikes, a neighbouring gate touching the edge).
+    // One pass of outlier rejection (noise spikes, a gate behind this one touching the edge).
     std::size_t kept = 0;
     const double cut = std::max(0.75, 2.5 * rms);
     for (std::size_t i = 0; i < np; ++i) {
@@ -334,8 +341,35 @@ class GateCornerModel {
       if (keep_[i]) ++kept;
     }
     if (kept >= 3 && kept < np) fit_line(np, &keep_, l, rms);
+    // Median band width of the kept profiles (a bilinear step alone reads about 0.5 px).
+    std::size_t nb = 0;
+    for (std::size_t i = 0; i < np; ++i) {
+      if (kept < np && !keep_[i]) continue;
+      band_sorted_[nb++] = band_[i];
+    }
+    std::nth_element(band_sorted_.begin(), band_sorted_.begin() + static_cast<std::ptrdiff_t>(nb / 2),
+                     band_sorted_.begin() + static_cast<std::ptrdiff_t>(nb));
+    s.band_px = std::max(0.0, band_sorted_[nb / 2] - 0.5);
+    s.outward = n;
     s.line = l;
     return true;
+  }
+
+  // Depth parallax: the frame is 0.26 m deep and GATE_3D lies in its mid-plane. Seen off-axis, one
+  // side of the opening shows its shaded inner face (the area edge is then on the mid-plane) while the
+  // opposite side shows only the front face's edge, which lies inside the mid-plane's edge by half the
+  // width of the face seen opposite. Moves that side out by that much.
+  void compensate_parallax() noexcept {
+    for (std::size_t k = 0; k < 2; ++k) {
+      Side& a = sides_[k];
+      Side& b = sides_[k + 2];
+      const double diff = a.band_px - b.band_px;
+      if (std::abs(diff) < 0.3) continue;
+      Side& hidden = diff > 0.0 ? b : a;
+      const double shift = 0.5 * std::abs(diff);
+      // n.p = d; moving the line by `shift` along `outward`.
+      hidden.line.d += shift * hidden.line.n.dot(hidden.outward);
+    }
   }
 
   bool fit_line(std::size_t np, const std::array<bool, 48>* keep, Line& l, double& rms) const noexcept {
@@ -381,9 +415,8 @@ class GateCornerModel {
       const std::uint8_t* p = in.ptr<std::uint8_t>(y);
       std::uint8_t* q = score.ptr<std::uint8_t>(y);
       for (int x = 0; x < roi.width; ++x) {
-        const double v = config_.color.score_wb * p[3 * x] + config_.color.score_wg * p[3 * x + 1] +
-                         config_.color.score_wr * p[3 * x + 2];
-        q[x] = cv::saturate_cast<std::uint8_t>(v);
+        q[x] = cv::saturate_cast<std::uint8_t>(
+            255.0 * gate_score(p[3 * x], p[3 * x + 1], p[3 * x + 2], config_.color));
       }
     }
     pts_.clear();
@@ -445,10 +478,14 @@ class GateCornerModel {
   std::vector<std::vector<cv::Point>> contours_;
   std::vector<cv::Vec4i> hierarchy_;
   std::vector<cv::Point> poly_;
+  std::vector<cv::Point> hull_;
   std::vector<cv::Point2f> pts_;
   std::array<Side, 4> sides_{};
   std::array<Eigen::Vector2d, 48> edge_pts_{};
   std::array<bool, 48> keep_{};
+  std::array<double, 48> band_{};
+  std::array<double, 48> band_sorted_{};
+  std::array<double, 48> prof_{};
   std::size_t failures_ = 0;
   double last_rms_ = 0.0;
 };

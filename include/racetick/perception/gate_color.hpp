@@ -18,13 +18,19 @@ namespace racetick {
 struct GateColor {
   double hue_min_deg = 8.0;
   double hue_max_deg = 48.0;
-  double saturation_min = 0.45;  ///< (max - min) / max
-  int value_min = 90;            ///< max(b, g, r) in [0, 255]
-  /// Score weights for the continuous edge profile: score = wb*b + wg*g + wr*r. The default (r - b)
-  /// is large on orange and near zero on grey, dark or white surroundings.
-  double score_wb = -1.0;
+  /// (max - min) / max. 0.82 keeps the gate's faces (saturation ~1) and leaves out the paler glow
+  /// (halo, 0.73) the VQ1 look paints around the frame and 5 cm into the opening.
+  double saturation_min = 0.82;
+  int value_min = 90;  ///< max(b, g, r) in [0, 255]
+  /// Continuous score for sub-pixel edges: clamp(wb*b + wg*g + wr*r - score_lo, 0, score_hi - score_lo),
+  /// normalised to [0, 1]. The defaults put the VQ1 gate's front face at 1, its shaded side faces
+  /// (0.78 brightness) at 0.5, and the glow, the sky and the ground at 0: the area under a profile
+  /// across an edge then lands on the gate's mid-plane, where GATE_3D's corners are.
+  double score_wb = -3.6;
   double score_wg = 0.0;
   double score_wr = 1.0;
+  double score_lo = 143.0;
+  double score_hi = 255.0;
 };
 
 namespace detail {
@@ -67,6 +73,12 @@ inline void gate_color_mask(const cv::Mat& bgr, cv::Mat& mask, const GateColor& 
       dst[x] = test(src[3 * x], src[3 * x + 1], src[3 * x + 2]) ? std::uint8_t{255} : std::uint8_t{0};
     }
   }
+}
+
+/// The normalised continuous score of one pixel, [0, 1] (see GateColor).
+inline double gate_score(int b, int g, int r, const GateColor& c) noexcept {
+  const double v = c.score_wb * b + c.score_wg * g + c.score_wr * r - c.score_lo;
+  return std::clamp(v / (c.score_hi - c.score_lo), 0.0, 1.0);
 }
 
 /// A cv::Mat header over an ImageView (no copy). OpenCV's Mat takes a non-const pointer; the

@@ -1,0 +1,99 @@
+// Test support: body poses sampled along the shipped tracks (on the line from the previous gate, or the
+// start, to the next gate, looking at the next gate, with seeded random offsets in position, heading,
+// pitch and roll) and frames rendered by racetick::sim at those poses, with the renderer's truth.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "racetick/core/image_view.hpp"
+#include "racetick/sim/random.hpp"
+#include "racetick/sim/renderer.hpp"
+#include "racetick/sim/track.hpp"
+
+namespace racetick::test {
+
+inline std::vector<std::string> shipped_tracks() {
+  const std::string dir = std::string(RACETICK_DATA_DIR) + "/tracks/";
+  return {dir + "circuit.json", dir + "height_turns.json", dir + "split_s.json"};
+}
+
+/// A body pose on the way to gate `next` of `track`: a point on the segment from the previous gate
+/// (or the start) to it, the nose on the gate (camera up-tilt compensated by pitching down) plus
+/// random offsets: +-1.2 m across, +-0.6 m vertically, +-12 deg heading, +-8 deg pitch, +-15 deg roll.
+inline Eigen::Isometry3d pose_towards_gate(const sim::Track& track, std::size_t next, sim::Rng& rng,
+                                           double up_tilt_rad = 20.0 * std::numbers::pi / 180.0) {
+  const Eigen::Vector3d to = track.gates[next].p_world_ned_m;
+  const Eigen::Vector3d from = next == 0 ? track.start_p_world_ned_m : track.gates[next - 1].p_world_ned_m;
+  const double u = rng.uniform(0.05, 0.85);
+  Eigen::Vector3d p = from + u * (to - from);
+  Eigen::Vector3d dir = (to - from).normalized();
+  Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(dir);
+  if (across.norm() < 1e-6) across = Eigen::Vector3d::UnitY();
+  across.normalize();
+  p += rng.uniform(-1.2, 1.2) * across + Eigen::Vector3d(0, 0, rng.uniform(-0.6, 0.6));
+  if (p.z() > -0.4) p.z() = -0.4;  // stay above the ground
+  const Eigen::Vector3d d = to - p;
+  const double yaw = std::atan2(d.y(), d.x()) + rng.uniform(-0.21, 0.21);
+  const double elevation = std::atan2(-d.z(), std::hypot(d.x(), d.y()));
+  const double pitch = elevation - up_tilt_rad + rng.uniform(-0.14, 0.14);
+  const double roll = rng.uniform(-0.26, 0.26);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() =
+      (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
+  T.translation() = p;
+  return T;
+}
+
+struct SimFrame {
+  cv::Mat bgr;
+  sim::FrameTruth truth;
+  [[nodiscard]] ImageView view() const {
+    ImageView v;
+    v.data = bgr.data;
+    v.width_px = bgr.cols;
+    v.height_px = bgr.rows;
+    v.stride_bytes = bgr.step[0];
+    return v;
+  }
+};
+
+/// `per_track` frames on each shipped track, rendered with `options` (noise on by default), seeded.
+inline std::vector<SimFrame> sim_frames(const sim::RenderOptions& options, int per_track,
+                                        std::uint64_t seed) {
+  std::vector<SimFrame> frames;
+  std::uint64_t index = 0;
+  for (const std::string& path : shipped_tracks()) {
+    const sim::Track track = sim::Track::load(path);
+    sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, seed);
+    sim::Rng rng(sim::hash_words(seed, index, 0x70657263ull));
+    for (int i = 0; i < per_track; ++i) {
+      const std::size_t next = static_cast<std::size_t>(i) % track.gates.size();
+      SimFrame f;
+      f.truth = renderer.render(track, pose_towards_gate(track, next, rng), index++, f.bgr);
+      frames.push_back(std::move(f));
+    }
+  }
+  return frames;
+}
+
+inline double iou(const BBoxNorm& a, const BBoxNorm& b) {
+  const double ix =
+      std::min(a.cx + 0.5 * a.w, b.cx + 0.5 * b.w) - std::max(a.cx - 0.5 * a.w, b.cx - 0.5 * b.w);
+  const double iy =
+      std::min(a.cy + 0.5 * a.h, b.cy + 0.5 * b.h) - std::max(a.cy - 0.5 * a.h, b.cy - 0.5 * b.h);
+  if (ix <= 0.0 || iy <= 0.0) return 0.0;
+  const double inter = ix * iy;
+  return inter / (a.w * a.h + b.w * b.h - inter);
+}
+
+}  // namespace racetick::test
