@@ -6,10 +6,13 @@
 // scale, PID vs policy controller, SAMD on/off. Progress goes to stderr, the tables to stdout.
 //
 //   bench_race_tick [--reps 10] [--frames 60] [--json out.json] [--check] [--check-targets]
-//                   [--cpu N] [--cv-threads 1] [--policy weights.json] [--pilot pid_pilot.json]
+//                   [--cpu N] [--rt] [--cv-threads 1] [--policy weights.json] [--pilot pid_pilot.json]
+//                   [--race-frames 300] [--race-track circuit]
 // --check: exit 1 if a stage's p99 (reference pipeline, all scenes) exceeds its seed budget.
 // --check-targets: exit 1 if the targets are missed (total p99 <= 1 ms, every stage p99 <=
-// a tenth of its budget). --cpu N pins the process to CPU N (sched_setaffinity).
+// a tenth of its budget). --cpu N pins the process to CPU N (sched_setaffinity); --rt runs it at
+// SCHED_FIFO priority 10 so the other processes of a shared machine do not preempt the ticks (the
+// way a flight computer runs its race loop); without it a loaded machine's p99 is the scheduler's.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -66,11 +69,14 @@ double time_s(F&& f) {
 struct Options {
   int reps = 10;
   int frames = 60;
+  int race_frames = 300;
+  std::string race_track = "circuit";
   std::string json_path;
   bool check = false;
   bool check_targets = false;
   int cpu = -1;
   int cv_threads = 1;
+  bool realtime = false;
   std::string policy_path = std::string(RACETICK_DATA_DIR) + "/weights/vq2_policy.json";
   std::string pilot_path = std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json";
 };
@@ -97,6 +103,10 @@ Options parse(int argc, char** argv) {
       o.reps = std::max(1, parse_int(a, next()));
     } else if (a == "--frames") {
       o.frames = std::max(4, parse_int(a, next()));
+    } else if (a == "--race-frames") {
+      o.race_frames = std::max(0, parse_int(a, next()));
+    } else if (a == "--race-track") {
+      o.race_track = next();
     } else if (a == "--json") {
       o.json_path = next();
     } else if (a == "--check") {
@@ -105,6 +115,8 @@ Options parse(int argc, char** argv) {
       o.check_targets = true;
     } else if (a == "--cpu") {
       o.cpu = parse_int(a, next());
+    } else if (a == "--rt") {
+      o.realtime = true;
     } else if (a == "--cv-threads") {
       o.cv_threads = parse_int(a, next());
     } else if (a == "--policy") {
@@ -113,11 +125,13 @@ Options parse(int argc, char** argv) {
       o.pilot_path = next();
     } else if (a == "--help" || a == "-h") {
       std::printf(
-          "bench_race_tick [--reps N] [--frames N] [--json out.json] [--check] [--check-targets]\n"
+          "bench_race_tick [--reps N] [--frames N] [--race-frames N] [--race-track NAME] [--json out.json]\n"
+          "                [--check] [--check-targets]\n"
           "                [--cpu N] [--cv-threads N] [--policy weights.json] [--pilot pid_pilot.json]\n"
           "  --check          exit 1 if a stage's p99 exceeds its seed budget (reference pipeline)\n"
           "  --check-targets  exit 1 if total p99 > 1 ms or a stage's p99 > a tenth of its budget\n"
-          "  --cpu N          pin the process to CPU N; --cv-threads N: OpenCV threads (default 1)\n");
+          "  --cpu N          pin the process to CPU N; --cv-threads N: OpenCV threads (default 1)\n"
+          "  --rt             run at SCHED_FIFO priority 10 (root or CAP_SYS_NICE), as a race loop would\n");
       std::exit(0);
     } else {
       throw std::runtime_error("bench_race_tick: unknown option '" + a + "' (see --help)");
@@ -174,6 +188,7 @@ struct Scene {
   std::vector<Telemetry> telemetry;
   std::vector<std::vector<ImuSample>> imu;  ///< samples since the previous frame (simulator rate)
   std::vector<sim::FrameTruth> truth;
+  std::vector<int> target_gate_id;  ///< the gate the race flies next, per frame
 };
 
 /// The target gate 40 m north at 2 m height, facing north; a second one further on (background).
@@ -228,6 +243,7 @@ Scene make_scene(const std::string& range_name, double range_m, sim::Look look, 
                                 0.05 * 1.1 * std::cos(1.1 * t));
     cv::Mat bgr;
     s.truth.push_back(renderer.render(track, T, static_cast<std::uint64_t>(k), bgr, omega));
+    s.target_gate_id.push_back(track.gates[0].id);
     s.frames.push_back(bgr);
 
     Telemetry tel;
@@ -251,10 +267,51 @@ Scene make_scene(const std::string& range_name, double range_m, sim::Look look, 
   return s;
 }
 
-/// The truth of the target gate (id 0) in frame k if all its corners are in front of the camera.
+/// The frames of a race flown by the PID pilot on truth-fed perception (sim::TruthRaceTick: it
+/// passes the gates), rendered in the given look: the views a race really produces (gates through
+/// gates, passes at arm's length, turns). The vision pipeline is then timed on them open loop.
+Scene race_scene(const std::string& track_name, sim::Look look, int n_frames, const PidPilotConfig& pilot) {
+  Scene s;
+  s.name = "race/" + std::string(look == sim::Look::vq1 ? "vq1" : "vq2");
+  s.look = look;
+  sim::SimConfig sc;
+  sc.render.look = look;
+  const sim::Track track =
+      sim::Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/" + track_name + ".json");
+  sim::Simulator simulator(sc, track);
+  sim::TruthSource truth{&simulator};
+  PidPilotConfig pc = pilot;
+  pc.hover_throttle = simulator.hover_throttle();
+  sim::TruthRaceTick<PidPilot> tick(sim::race_tick_config_for(simulator), sim::TruthDetector(&truth),
+                                    sim::TruthKeypoints(&truth), SquarePnpSolver(), sim::TruthFuser(&truth),
+                                    PidPilot(pc));
+  sim::RaceRunOptions ro;
+  ro.max_time_s = (n_frames - 1) / sc.camera.rate_hz;
+  double range_sum = 0.0;
+  ro.on_tick = [&](const sim::SimStep& step, const TickRecord&) {
+    if (static_cast<int>(s.frames.size()) >= n_frames) return;
+    s.frames.push_back(step.frame_bgr.clone());
+    Telemetry tel = step.telemetry;
+    if (look != sim::Look::vq1) {
+      tel.p_world_ned_m.reset();
+      tel.v_world_ned_mps.reset();
+    }
+    s.telemetry.push_back(tel);
+    s.imu.push_back(step.imu_since_last_frame);
+    s.truth.push_back(step.truth);
+    const auto next = static_cast<std::size_t>(step.next_gate_index) % track.gates.size();
+    s.target_gate_id.push_back(track.gates[next].id);
+    range_sum += (track.gates[next].p_world_ned_m - step.state.p_world_ned_m).norm();
+  };
+  sim::run_race(simulator, tick, ro);
+  s.range_m = s.frames.empty() ? 0.0 : range_sum / static_cast<double>(s.frames.size());
+  return s;
+}
+
+/// The truth of the target gate in frame k if all its corners are in front of the camera.
 const sim::GateTruth* target_truth(const Scene& s, std::size_t k) {
   for (const auto& g : s.truth[k].gates) {
-    if (g.gate_id == 0 && g.in_front) return &g;
+    if (g.gate_id == s.target_gate_id[k] && g.in_front) return &g;
   }
   return nullptr;
 }
@@ -594,6 +651,14 @@ int main(int argc, char** argv) {
         throw std::runtime_error("bench_race_tick: cannot pin to cpu " + std::to_string(opt.cpu));
       }
     }
+    if (opt.realtime) {
+      sched_param sp{};
+      sp.sched_priority = 10;
+      if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        throw std::runtime_error(
+            "bench_race_tick: --rt: cannot switch to SCHED_FIFO (needs root or CAP_SYS_NICE)");
+      }
+    }
 #endif
     // One core's worth of work: OpenCV's own thread pool off unless asked for (the race loop runs
     // on one worker thread; the other core belongs to the camera, IMU and logging threads).
@@ -609,6 +674,8 @@ int main(int argc, char** argv) {
     const sim::Simulator simulator(sc, track);
     Setup su;
     su.tick_config = sim::race_tick_config_for(simulator);
+    // The race scenes come from a longer track: the state machine must not finish (DONE) early.
+    su.tick_config.state.gate_count = 1000;
     su.pilot = PidPilotConfig::from_json(opt.pilot_path);
     su.pilot.hover_throttle = simulator.hover_throttle();
     su.policy_config.hover_throttle = simulator.hover_throttle();
@@ -625,6 +692,12 @@ int main(int argc, char** argv) {
         scenes.push_back(make_scene(name, range, look, opt.frames, sc, track));
         progress("rendered %s: %d frames, range %.2f .. %.2f m", scenes.back().name.c_str(), opt.frames,
                  1.25 * range, 0.75 * range);
+      }
+      if (opt.race_frames > 1) {
+        scenes.push_back(race_scene(opt.race_track, look, opt.race_frames, su.pilot));
+        progress("rendered %s: %zu frames of a truth-fed PID race on %s (mean range to the next gate %.1f m)",
+                 scenes.back().name.c_str(), scenes.back().frames.size(), opt.race_track.c_str(),
+                 scenes.back().range_m);
       }
     }
 
@@ -658,13 +731,16 @@ int main(int argc, char** argv) {
 
     // 4. Tables.
     std::printf(
-        "racetick %s bench_race_tick: %dx%d camera, %zu scenes x %d frames x %d reps (first tick of each "
-        "run is warm-up, reported apart)\n",
+        "racetick %s bench_race_tick: %dx%d camera, %zu scenes (approaches %d frames, races %d frames of %s) "
+        "x "
+        "%d reps; the first tick of each run is warm-up, reported apart\n",
         RACETICK_VERSION_STRING, camera.intrinsics.width_px, camera.intrinsics.height_px, scenes.size(),
-        opt.frames, opt.reps);
+        opt.frames, opt.race_frames, opt.race_track.c_str(), opt.reps);
     std::printf("machine: %s, %u hardware threads, OpenCV threads %d, %s; load average %s (start) %s (end)\n",
                 machine_description().c_str(), std::thread::hardware_concurrency(), cv::getNumThreads(),
-                opt.cpu >= 0 ? ("pinned to cpu " + std::to_string(opt.cpu)).c_str() : "not pinned",
+                (opt.cpu >= 0 ? "pinned to cpu " + std::to_string(opt.cpu) : std::string("not pinned"))
+                    .append(opt.realtime ? ", SCHED_FIFO 10" : ", SCHED_OTHER")
+                    .c_str(),
                 load_start.c_str(), load_end.c_str());
     std::printf("pipeline (reference): %s\n\n", variants[0].name.c_str());
     std::printf("%-9s %5s %8s %6s %7s %6s %8s %8s %8s  %s\n", "scene", "ticks", "detected", "posed",
@@ -733,8 +809,10 @@ int main(int argc, char** argv) {
       const StageStats st = ref.all.stats(static_cast<Stage>(i));
       if (st.count == 0) continue;
       if (st.p99_s > st.budget_s) {
-        failures.push_back(std::string(stage_names[i]) + ": p99 " + std::to_string(us(st.p99_s)) +
-                           " us > budget " + std::to_string(us(st.budget_s)) + " us");
+        char line[160];
+        std::snprintf(line, sizeof(line), "%s: p99 %.1f us > budget %.0f us", stage_names[i], us(st.p99_s),
+                      us(st.budget_s));
+        failures.push_back(line);
       }
       const double target = target_of(i, ref.all);
       const bool met = st.p99_s <= target;
@@ -792,9 +870,12 @@ int main(int argc, char** argv) {
           {"hardware_threads", std::thread::hardware_concurrency()},
           {"load_average", {{"start", load_start}, {"end", load_end}}},
           {"cpu_pinned", opt.cpu},
+          {"sched_fifo", opt.realtime},
           {"opencv_threads", cv::getNumThreads()},
           {"camera", {{"width_px", camera.intrinsics.width_px}, {"height_px", camera.intrinsics.height_px}}},
           {"frames_per_scene", opt.frames},
+          {"race_frames", opt.race_frames},
+          {"race_track", opt.race_track},
           {"reps", opt.reps},
           {"reference", budget_monitor_json(ref.all)},
           {"variants", j_variants},
