@@ -57,6 +57,19 @@ double us(double s) {
   return 1e6 * s;
 }
 
+/// Under --rt: the kernel lets SCHED_FIFO tasks run 950 ms per second (sched_rt_runtime_us) and then
+/// stalls them for 50 ms, which would show up as 50 ms maxima. Called between runs (never inside a
+/// timed call), it sleeps 60 ms once 300 ms of work have passed, so the throttle never triggers.
+bool g_realtime = false;
+SteadyClock::time_point g_last_rest = SteadyClock::now();
+void breathe() {
+  if (!g_realtime) return;
+  const auto now = SteadyClock::now();
+  if (now - g_last_rest < std::chrono::milliseconds(300)) return;
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  g_last_rest = SteadyClock::now();
+}
+
 template <class F>
 double time_s(F&& f) {
   const auto t0 = SteadyClock::now();
@@ -462,6 +475,7 @@ std::vector<Alternative> bench_detector(const std::vector<Scene>& scenes, int re
       auto& so = scene_ok[s.name];
       so.resize(alts.size());
       for (std::size_t k = 0; k < s.frames.size(); ++k) {
+        breathe();
         const sim::GateTruth* g = target_truth(s, k);
         const bool scored = g != nullptr && g->fully_visible;
         for (std::size_t i = 0; i < alts.size(); ++i) {
@@ -531,6 +545,7 @@ std::vector<Alternative> bench_pnp(const std::vector<Scene>& scenes, int reps, c
   for (int rep = 0; rep < reps; ++rep) {
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
       const Case& cs = cases[ci];
+      breathe();
       for (std::size_t i = 0; i < methods.size(); ++i) {
         if (ci == 0 || cases[ci - 1].scene != cs.scene) previous[i].reset();
         std::optional<GatePose> pose;
@@ -566,6 +581,7 @@ std::vector<Alternative> bench_controllers(const std::vector<Scene>& scenes, int
   for (int rep = 0; rep < reps; ++rep) {
     for (const Scene& s : scenes) {
       for (std::size_t k = 0; k < s.frames.size(); ++k) {
+        breathe();
         const sim::GateTruth* g = target_truth(s, k);
         FusedGate fused;
         if (g != nullptr) {
@@ -658,6 +674,7 @@ int main(int argc, char** argv) {
         throw std::runtime_error(
             "bench_race_tick: --rt: cannot switch to SCHED_FIFO (needs root or CAP_SYS_NICE)");
       }
+      g_realtime = true;
     }
 #endif
     // One core's worth of work: OpenCV's own thread pool off unless asked for (the race loop runs
@@ -710,7 +727,10 @@ int main(int argc, char** argv) {
     }
     for (int rep = 0; rep < opt.reps; ++rep) {
       for (const Scene& s : scenes) {
-        for (std::size_t v = 0; v < variants.size(); ++v) variants[v].run(s, results[v]);
+        for (std::size_t v = 0; v < variants.size(); ++v) {
+          breathe();
+          variants[v].run(s, results[v]);
+        }
       }
       const LatencyHistogram& tot = results[0].all.histogram(Stage::total);
       progress(
