@@ -916,7 +916,8 @@ int main(int argc, char** argv) {
     if (opt.check_targets && !target_misses.empty()) return 1;
     return 0;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_race_tick: %s\n", e.what());
+    // Messages name the program or the file already.
+    std::fprintf(stderr, "%s\n", e.what());
     return 2;
   }
 }

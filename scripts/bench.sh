@@ -9,15 +9,22 @@
 #                                     # every stage p99 <= budget/10)
 #   scripts/bench.sh --all            # also the other benchmarks (bench_estimation, bench_perception,
 #                                     # bench_sim, bench_log): their output in build/bench/bench/*.txt
+# As root (or with CAP_SYS_NICE) it runs bench_race_tick at SCHED_FIFO priority 10 pinned to the last
+# CPU (--rt --cpu N), as a flight computer runs its race loop: on this shared 2-core machine an ordinary
+# process is preempted for whole scheduler slices and the p99 becomes the scheduler's. --no-rt, or an
+# explicit --rt / --cpu N, turns that default off.
 # Other options go to bench_race_tick (--reps N, --frames N, --cpu N, --cv-threads N, --policy F).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
 run_all=0
+sched_default=1
 args=()
 for a in "$@"; do
   case "$a" in
     --all) run_all=1 ;;
+    --no-rt) sched_default=0 ;;
+    --rt | --cpu) sched_default=0; args+=("$a") ;;
     --json) die "bench.sh writes the JSON itself (build/bench/bench/bench_race_tick.json); run the binary for --json" ;;
     *) args+=("$a") ;;
   esac
@@ -33,6 +40,10 @@ if [ "$run_all" = 1 ]; then
   done
 fi
 build_preset bench "${targets[@]}"
+
+if [ "$sched_default" = 1 ] && [ "$(id -u)" -eq 0 ]; then
+  args+=(--rt --cpu "$(( $(nproc) - 1 ))")
+fi
 
 out_dir="$RACETICK_ROOT/build/bench/bench"
 mkdir -p "$out_dir"
