@@ -10,7 +10,9 @@
 // for --stall-for seconds (the vehicle keeps flying) to show the failsafe engage and release.
 //
 //   host_loop [--seconds 20] [--track circuit] [--look vq1|vq2] [--seed 1]
-//             [--stall-at 6 --stall-for 0.6] [--json out.json]
+//             [--stall-at 6 --stall-for 0.6] [--rt] [--json out.json]
+// --rt runs every thread at SCHED_FIFO priority 10 (root or CAP_SYS_NICE), as a flight computer
+// would run its race loop; they sleep most of the time, so the kernel's RT throttling never bites.
 //
 // The simulator steps one camera period at a time with the command the control loop holds at that
 // moment (a zero-order hold over 33 ms; the simulated flight controller inside runs at 1 kHz). A
@@ -28,6 +30,10 @@
 #include <opencv2/core.hpp>
 #include <string>
 #include <thread>
+
+#ifdef __linux__
+#include <sched.h>
+#endif
 
 #include "racetick/control/attitude_target.hpp"
 #include "racetick/control/pid_pilot.hpp"
@@ -54,6 +60,7 @@ struct Options {
   double stall_at_s = 6.0;
   double stall_for_s = 0.6;
   std::string json_path;
+  bool realtime = false;
 };
 
 double parse_double(const std::string& option, const std::string& value) {
@@ -89,11 +96,14 @@ Options parse(int argc, char** argv) {
       o.stall_at_s = parse_double(a, next());
     } else if (a == "--stall-for") {
       o.stall_for_s = parse_double(a, next());
+    } else if (a == "--rt") {
+      o.realtime = true;
     } else if (a == "--json") {
       o.json_path = next();
     } else {
-      throw std::runtime_error("host_loop: unknown option " + a +
-                               " (options: --seconds --track --look --seed --stall-at --stall-for --json)");
+      throw std::runtime_error(
+          "host_loop: unknown option " + a +
+          " (options: --seconds --track --look --seed --stall-at --stall-for --rt --json)");
     }
   }
   return o;
@@ -158,6 +168,18 @@ int main(int argc, char** argv) {
     std::uint64_t control_cycles = 0;
     float last_thrust = 0.0F;
 
+    if (opt.realtime) {
+#ifdef __linux__
+      // Threads created from here on (the runtime's worker, the control loop, the vehicle) inherit it.
+      sched_param sp{};
+      sp.sched_priority = 10;
+      if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        throw std::runtime_error("host_loop: --rt: cannot switch to SCHED_FIFO (needs root or CAP_SYS_NICE)");
+      }
+#else
+      throw std::runtime_error("host_loop: --rt is only available on Linux");
+#endif
+    }
     runtime.start();
 
     // 500 Hz host control loop: command_at(t) -> the fields of SET_ATTITUDE_TARGET (what a real host
@@ -242,10 +264,11 @@ int main(int argc, char** argv) {
     std::printf(
         "host_loop: track %s (%d gate passes), look %s, seed %llu, up to %.0f s real time, camera stall at "
         "%.1f s "
-        "for %.1f s\npipeline: sim frame -> ColorGateDetector -> GateCornerModel -> SquarePnpSolver -> "
+        "for %.1f s, %s\npipeline: sim frame -> ColorGateDetector -> GateCornerModel -> SquarePnpSolver -> "
         "SamdDepthRefiner -> IgppFuser -> state machine -> PidPilot (AsyncRuntime worker thread)\n",
         track.name.c_str(), track.gate_count_total(), opt.look == sim::Look::vq1 ? "vq1" : "vq2",
-        static_cast<unsigned long long>(opt.seed), opt.seconds, opt.stall_at_s, opt.stall_for_s);
+        static_cast<unsigned long long>(opt.seed), opt.seconds, opt.stall_at_s, opt.stall_for_s,
+        opt.realtime ? "threads at SCHED_FIFO 10" : "threads at normal priority");
     std::printf("%4s %-9s %5s %5s %6s %6s %6s %7s %8s %8s %8s %8s %-16s\n", "t_s", "state", "gates", "sim_g",
                 "alt_m", "v_mps", "ticks", "dropped", "e2e_p50", "e2e_p99", "e2e_max", "failsafe", "source");
     const auto start = Clock::now();
