@@ -1,17 +1,21 @@
 // race_sim: flies a track in racetick::sim with the whole race loop — renderer -> detector ->
 // keypoints -> square PnP -> SAMD -> IGPP -> state machine (RaceTick) -> PID pilot or policy ->
-// simulated flight controller — writes the run log and prints gates, collisions, lap time and the
-// per-stage latency (p50/p99/max). `--pipeline truth` swaps perception and fusion for ground truth
-// (controller tuning). `--seeds N` flies N seeds and prints the success rate and median lap time.
+// simulated flight controller — and prints gates, collisions, lap time and the per-stage latency
+// (p50/p99/max). The run log (ticks.jsonl + frames/*.png + meta.json, docs/logging.md) is written by
+// the AsyncLogger as RaceTick's Logger policy (sim::SimRaceLogger adds the simulator's ground truth);
+// the logger's counters are printed at the end (exit 4 if anything was not written).
+// `--pipeline truth` swaps perception and fusion for ground truth (controller tuning). `--seeds N`
+// flies N seeds and prints the success rate and median lap time. `--replay RUN` re-runs the vision
+// pipeline on a logged run's frames, telemetry and IMU samples and diffs the commands.
 //
 //   race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S] [--seeds N]
 //            [--out DIR] [--weights PATH] [--pilot-config PATH] [--pipeline vision|truth]
 //            [--no-frames] [--no-log] [--max-time S] [--trace CSV] [--quiet]
+//   race_sim --replay RUN [--csv FILE]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -20,11 +24,14 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
 #include "racetick/geometry/square_pnp.hpp"
+#include "racetick/log/replay.hpp"
+#include "racetick/sim/race_log.hpp"
 #include "racetick/sim/race_runner.hpp"
 #include "racetick/version.hpp"
 
@@ -48,7 +55,9 @@ struct Options {
   bool log = true;
   bool quiet = false;
   double max_time_s = 120.0;
-  std::string trace;  ///< CSV of the flight (one row per tick), for tuning
+  std::string trace;   ///< CSV of the flight (one row per tick), for tuning
+  std::string replay;  ///< a run directory to replay instead of flying
+  std::string csv;     ///< --replay: per-tick diffs
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -57,7 +66,8 @@ struct Options {
       << "usage: race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S]\n"
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
-      << "                [--quiet]\n";
+      << "                [--quiet]\n"
+      << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
 
@@ -96,6 +106,10 @@ Options parse(int argc, char** argv) {
       o.log = false;
     } else if (a == "--trace") {
       o.trace = value();
+    } else if (a == "--replay") {
+      o.replay = value();
+    } else if (a == "--csv") {
+      o.csv = value();
     } else if (a == "--quiet") {
       o.quiet = true;
     } else if (a == "--max-time") {
@@ -116,136 +130,25 @@ std::string track_path(const std::string& t) {
   throw std::runtime_error("race_sim: no track '" + t + "' (neither a file nor data/tracks/" + t + ".json)");
 }
 
-json vec(const Eigen::Vector3d& v) {
-  return json::array({v.x(), v.y(), v.z()});
-}
-
-/// One tick as the seed's JSONL line plus extensions (sequence, mode, latency, fused estimate).
-json tick_line(const TickRecord& r, const Camera& cam, const std::string& frame_path) {
-  json dets = json::array();
-  for (std::size_t i = 0; i < r.detections.size(); ++i) {
-    const Detection& d = r.detections[i];
-    json det{{"bbox", {d.bbox.cx, d.bbox.cy, d.bbox.w, d.bbox.h}}, {"conf", d.confidence}};
-    if (d.gate_id >= 0) det["gate_id"] = d.gate_id;
-    if (r.target_index && *r.target_index == i && r.corners) {
-      json kp = json::array();
-      for (const auto& px : r.corners->px) {
-        kp.push_back(px.x() / cam.intrinsics.width_px);
-        kp.push_back(px.y() / cam.intrinsics.height_px);
-      }
-      det["kp"] = kp;
-    } else {
-      det["kp"] = json::array();
-    }
-    dets.push_back(det);
-  }
-  json times = json::object();
-  for (std::size_t s = 0; s < stage_count; ++s) {
-    if (r.times.ran[s]) times[stage_names[s]] = r.times.seconds[s];
-  }
-  const auto& q = r.telemetry.q_wb;
-  json line{{"t", r.t_s},
-            {"frame_id", r.frame_id},
-            {"detections", dets},
-            {"gate_cam_m", r.gate_cam_m ? vec(*r.gate_cam_m) : json(nullptr)},
-            {"telemetry",
-             {{"q", {q.w(), q.x(), q.y(), q.z()}},
-              {"omega", vec(r.telemetry.omega_frd_radps)},
-              {"accel", vec(r.telemetry.accel_frd_mps2)}}},
-            {"cmd",
-             {{"throttle", r.command.throttle},
-              {"roll", r.command.roll},
-              {"pitch", r.command.pitch},
-              {"yaw", r.command.yaw}}},
-            {"state", to_string(r.state)},
-            {"sequence", r.sequence},
-            {"cmd_mode", to_string(r.command.mode)},
-            {"latency_s", times},
-            {"fused",
-             {{"valid", r.fused.valid},
-              {"p_body_gate_m", vec(r.fused.p_body_gate_m)},
-              {"closing_rate_mps", r.fused.closing_rate_mps}}}};
-  if (r.telemetry.p_world_ned_m) line["telemetry"]["p_world_ned_m"] = vec(*r.telemetry.p_world_ned_m);
-  if (r.transition.gate_passed) line["gate_passed"] = true;
-  line["frame"] = frame_path.empty() ? json(nullptr) : json(frame_path);
-  return line;
-}
-
-/// Synchronous run-log writer (JSONL + PNG + meta.json), off the tick: it runs between ticks.
-class RunLog {
- public:
-  RunLog(const std::string& dir, bool frames, const json& meta) : dir_(dir), frames_(frames) {
-    fs::remove_all(fs::path(dir_) / "frames");  // a re-used run directory must not keep stale frames
-    fs::create_directories(fs::path(dir_) / "frames");
-    ticks_.open(fs::path(dir_) / "ticks.jsonl");
-    if (!ticks_) throw std::runtime_error("race_sim: cannot write " + dir_ + "/ticks.jsonl");
-    std::ofstream(fs::path(dir_) / "meta.json") << meta.dump(2) << "\n";
-  }
-  void write(const sim::SimStep& step, const TickRecord& rec, const Camera& cam) {
-    std::string frame_path;
-    if (frames_ && !step.frame_bgr.empty()) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "frames/%06lld.png", static_cast<long long>(step.frame_id));
-      frame_path = name;
-      if (!cv::imwrite((fs::path(dir_) / frame_path).string(), step.frame_bgr)) {
-        frame_path = "write_failed";  // recorded, never silently missing
-      }
-    }
-    ticks_ << tick_line(rec, cam, frame_path).dump() << "\n";
-  }
-
- private:
-  std::string dir_;
-  bool frames_;
-  std::ofstream ticks_;
+/// What the run log of the first race did (printed after the race).
+struct LogReport {
+  bool written = false;
+  std::string dir;
+  std::int64_t ticks = 0;              ///< ticks the race ran
+  std::uint64_t ticks_rejected = 0;    ///< RaceTick::log_rejections (submit returned false)
+  std::uint64_t extras_truncated = 0;  ///< ticks whose truth did not fit (never expected)
+  double waited_s = 0.0;               ///< simulated time paused for the logger to catch up
+  double shutdown_s = 0.0;
+  LogCounters counters;
 };
 
-json meta_for(const Options& o, const sim::Simulator& sim, const std::string& track_file,
-              std::uint64_t seed) {
-  const Camera& c = sim.config().camera;
-  json T = json::array();
-  for (int r = 0; r < 4; ++r) {
-    json row = json::array();
-    for (int k = 0; k < 4; ++k) row.push_back(c.T_body_cam.matrix()(r, k));
-    T.push_back(row);
-  }
-  const std::time_t now = std::time(nullptr);
-  char start[64];
-  std::strftime(start, sizeof(start), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return json{{"camera",
-               {{"width_px", c.intrinsics.width_px},
-                {"height_px", c.intrinsics.height_px},
-                {"fx_px", c.intrinsics.fx_px},
-                {"fy_px", c.intrinsics.fy_px},
-                {"cx_px", c.intrinsics.cx_px},
-                {"cy_px", c.intrinsics.cy_px},
-                {"distortion", c.intrinsics.distortion},
-                {"rate_hz", c.rate_hz}}},
-              {"T_body_cam", T},
-              {"gate",
-               {{"inner_size_m", sim.config().gate.inner_size_m},
-                {"outer_size_m", sim.config().gate.outer_size_m},
-                {"depth_m", sim.config().gate.depth_m}}},
-              {"configuration",
-               {{"track", track_file},
-                {"controller", o.controller},
-                {"look", o.look},
-                {"pipeline", o.pipeline},
-                {"seed", seed},
-                {"hover_throttle", sim.hover_throttle()}}},
-              {"library_version", RACETICK_VERSION_STRING},
-              {"start_time", start}};
-}
-
 template <class Tick>
-sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, const std::string& track_file,
-                    std::uint64_t seed, bool write_log, const std::string& out_dir) {
-  std::optional<RunLog> log;
-  if (write_log) log.emplace(out_dir, o.frames, meta_for(o, simulator, track_file, seed));
+sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, LogReport& report) {
+  constexpr bool logging =
+      std::is_same_v<std::remove_reference_t<decltype(tick.logger())>, sim::SimRaceLogger>;
   sim::RaceRunOptions ro;
   ro.max_time_s = o.max_time_s;
   ro.vq1_telemetry = o.look == "vq1";
-  const Camera cam = simulator.config().camera;
   std::ofstream trace;
   if (!o.trace.empty()) {
     trace.open(o.trace);
@@ -253,7 +156,9 @@ sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, con
              "collisions,n_det,target,corners,pnp\n";
   }
   ro.on_tick = [&](const sim::SimStep& s, const TickRecord& r) {
-    if (log) log->write(s, r, cam);
+    // Between ticks: the simulator owns time, so it lets the logger's encoders catch up rather than
+    // spool or drop frames (a race simulated ~30x faster than real time would otherwise outrun them).
+    if constexpr (logging) report.waited_s += tick.logger().wait_for_backlog_below();
     if (trace.is_open()) {
       const Eigen::Vector3d e =
           s.state.q_wb.toRotationMatrix().eulerAngles(2, 1, 0) * 180.0 / 3.14159265358979;
@@ -268,28 +173,163 @@ sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, con
             << r.corners.has_value() << "," << r.pnp_pose.has_value() << "\n";
     }
   };
-  return sim::run_race(simulator, tick, ro);
+  sim::RaceResult res = sim::run_race(simulator, tick, ro);
+  if constexpr (logging) {
+    const auto t0 = std::chrono::steady_clock::now();
+    tick.logger().logger().shutdown();  // drains every accepted line and frame, writes summary.json
+    report.shutdown_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    report.written = true;
+    report.ticks = res.frames;
+    report.ticks_rejected = tick.log_rejections();
+    report.extras_truncated = tick.logger().extras_truncated();
+    report.counters = tick.logger().logger().counters();
+  }
+  return res;
+}
+
+/// Facts meta.json records about this race, so that `race_sim --replay` rebuilds the same loop.
+json host_facts(const Options& o, const std::string& track_file, std::uint64_t seed, double pilot_hover) {
+  return json{{"host", "race_sim"},
+              {"track", track_file},
+              {"controller", o.controller},
+              {"look", o.look},
+              {"pipeline", o.pipeline},
+              {"seed", seed},
+              {"pilot_config", o.pilot_config},
+              {"weights", o.weights},
+              {"pilot_hover_throttle", pilot_hover},
+              {"max_time_s", o.max_time_s},
+              {"frames", o.frames}};
 }
 
 template <class Controller>
 sim::RaceResult run_one(const Options& o, const sim::Track& track, const std::string& track_file,
-                        std::uint64_t seed, Controller controller, bool write_log,
-                        const std::string& out_dir) {
+                        std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
+                        const std::string& out_dir, LogReport& report) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
   sc.render_frames = o.pipeline == "vision" || (write_log && o.frames);
   sim::Simulator simulator(sc, track);
   const RaceTickConfig cfg = sim::race_tick_config_for(simulator);
+  auto logger = [&] {
+    report.dir = fs::absolute(out_dir).string();
+    return sim::SimRaceLogger(
+        sim::sim_logger_config(
+            out_dir, sim::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover))),
+        &simulator, o.frames);
+  };
   if (o.pipeline == "vision") {
+    if (write_log) {
+      sim::VisionRaceTick<Controller, sim::SimRaceLogger> tick(
+          cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), std::move(controller),
+          SamdDepthRefiner(), logger());
+      return fly(o, simulator, tick, report);
+    }
     sim::VisionRaceTick<Controller> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
                                          IgppFuser(), std::move(controller), SamdDepthRefiner());
-    return fly(o, simulator, tick, track_file, seed, write_log, out_dir);
+    return fly(o, simulator, tick, report);
   }
   sim::TruthSource truth{&simulator};
+  if (write_log) {
+    sim::TruthRaceTick<Controller, SquarePnpSolver, sim::SimRaceLogger> tick(
+        cfg, sim::TruthDetector(&truth), sim::TruthKeypoints(&truth), SquarePnpSolver(),
+        sim::TruthFuser(&truth), std::move(controller), NullDepthRefiner(), logger());
+    return fly(o, simulator, tick, report);
+  }
   sim::TruthRaceTick<Controller> tick(cfg, sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
                                       SquarePnpSolver(), sim::TruthFuser(&truth), std::move(controller));
-  return fly(o, simulator, tick, track_file, seed, write_log, out_dir);
+  return fly(o, simulator, tick, report);
+}
+
+/// The logger's counters after shutdown, and a loud warning for anything not written.
+bool print_log_report(const LogReport& r) {
+  const LogCounters& c = r.counters;
+  std::printf("run log: %s\n", r.dir.c_str());
+  std::printf(
+      "  logger: %llu ticks -> %llu lines (%llu write errors), %llu ticks dropped, %llu rejected; frames: "
+      "%llu submitted, %llu PNG, %llu spooled raw (%llu converted to PNG), %llu dropped; %llu dropout "
+      "records; queue high-water %llu, frame buffers high-water %llu/%llu; paused %.2f s for the "
+      "logger, shutdown %.2f s\n",
+      static_cast<unsigned long long>(r.ticks), static_cast<unsigned long long>(c.lines_written),
+      static_cast<unsigned long long>(c.line_write_errors), static_cast<unsigned long long>(c.ticks_dropped),
+      static_cast<unsigned long long>(r.ticks_rejected), static_cast<unsigned long long>(c.frames_submitted),
+      static_cast<unsigned long long>(c.frames_png), static_cast<unsigned long long>(c.frames_spooled),
+      static_cast<unsigned long long>(c.frames_converted), static_cast<unsigned long long>(c.frames_dropped),
+      static_cast<unsigned long long>(c.dropout_records), static_cast<unsigned long long>(c.queue_high_water),
+      static_cast<unsigned long long>(c.frame_buffers_high_water),
+      static_cast<unsigned long long>(c.frame_buffers), r.waited_s, r.shutdown_s);
+  const bool complete = c.lines_written == static_cast<std::uint64_t>(r.ticks) && c.ticks_dropped == 0 &&
+                        c.frames_dropped == 0 && c.line_write_errors == 0 && r.extras_truncated == 0 &&
+                        c.extras_dropped == 0;
+  if (!complete) {
+    std::printf(
+        "  WARNING: the log is not complete: %lld of %lld ticks have no line, %llu frames were not written, "
+        "%llu truth extras did not fit (every gap is a dropout record in ticks.jsonl)\n",
+        static_cast<long long>(r.ticks) - static_cast<long long>(c.lines_written),
+        static_cast<long long>(r.ticks), static_cast<unsigned long long>(c.frames_dropped),
+        static_cast<unsigned long long>(r.extras_truncated + c.extras_dropped));
+  }
+  return complete;
+}
+
+/// A re-used run directory must not keep a previous run's lines or frames (ticks.jsonl is appended to).
+void clear_run_dir(const std::string& dir) {
+  for (const char* f : {"ticks.jsonl", "meta.json", "summary.json"}) fs::remove(fs::path(dir) / f);
+  fs::remove_all(fs::path(dir) / "frames");
+}
+
+/// Full-pipeline replay of a race_sim run: the same detector, corner model, PnP, SAMD, IGPP, state
+/// machine and controller, rebuilt from meta.json, on the logged frames, telemetry and IMU samples.
+int replay_run(const Options& o) {
+  const RunLog log = read_run(o.replay, ReadOptions{true, false});
+  if (!log.ok()) {
+    std::cerr << log.report();
+    return 1;
+  }
+  const std::string meta_file = o.replay + "/meta.json";
+  if (!log.meta.contains("configuration") || log.meta["configuration"].value("host", "") != "race_sim")
+    throw std::runtime_error(meta_file + ": field 'configuration.host': expected \"race_sim\"");
+  const json& c = log.meta["configuration"];
+  if (c.value("pipeline", "") != "vision" || !c.value("frames", false)) {
+    throw std::runtime_error(meta_file +
+                             ": field 'configuration.pipeline'/'frames': expected a vision run with frames "
+                             "(a truth-fed run needs the simulator; `racetick_log replay` replays its "
+                             "decisions)");
+  }
+  const RaceTickConfig cfg = race_config_from_meta(log.meta);
+  const double hover = c.value("pilot_hover_throttle", sim::QuadParams{}.hover_throttle());
+  auto run = [&](auto controller) {
+    sim::VisionRaceTick<decltype(controller)> tick(cfg, ColorGateDetector(), GateCornerModel(),
+                                                   SquarePnpSolver(), IgppFuser(), std::move(controller),
+                                                   SamdDepthRefiner());
+    return replay(log, tick);
+  };
+  ReplayResult r;
+  if (c.value("controller", "") == "pid") {
+    PidPilotConfig pc = PidPilotConfig::from_json(c.at("pilot_config").get<std::string>());
+    pc.hover_throttle = hover;
+    r = run(PidPilot(pc));
+  } else {
+    PolicyControllerConfig pc;
+    pc.hover_throttle = hover;
+    const MlpPolicy policy = MlpPolicy::from_json(c.at("weights").get<std::string>());
+    r = run(PolicyController(policy, pc));
+  }
+  std::printf(
+      "pipeline: full (colour detector, corner model, square PnP, SAMD, IGPP, state machine, %s) on "
+      "the logged frames, telemetry and IMU samples\n%s\n",
+      c.value("controller", "?").c_str(), r.summary().c_str());
+  if (!o.csv.empty()) {
+    std::ofstream csv(o.csv);
+    csv.precision(17);
+    csv << "line,seq,frame_id,logged_state,replayed_state,max_abs_diff\n";
+    for (const auto& l : r.lines) {
+      csv << l.line << ',' << l.seq << ',' << l.frame_id << ',' << to_string(l.logged_state) << ','
+          << to_string(l.replayed_state) << ',' << l.max_abs_diff() << '\n';
+    }
+  }
+  return r.identical() ? 0 : 3;
 }
 
 void print_result(const sim::RaceResult& r, std::uint64_t seed) {
@@ -332,35 +372,40 @@ int main(int argc, char** argv) {
     std::optional<MlpPolicy> policy;
     if (o.controller == "ppo") policy.emplace(MlpPolicy::from_json(o.weights));
 
+    if (!o.replay.empty()) return replay_run(o);
+
     std::vector<double> lap_times;
     int successes = 0;
+    bool log_incomplete = false;
     for (int k = 0; k < o.seeds; ++k) {
       const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(k);
       const bool write_log = o.log && k == 0;
       const std::string out_dir =
           o.out.empty() ? "runs/race_" + track.name + "_" + o.controller + "_s" + std::to_string(seed)
                         : o.out;
+      if (write_log) clear_run_dir(out_dir);
       sim::RaceResult r;
+      LogReport log_report;
       {
         // Hover throttle comes from the simulated vehicle, not from the config's default.
         const double hover = sim::QuadParams{}.hover_throttle();
         if (o.controller == "pid") {
           PidPilotConfig c = pilot_cfg;
           c.hover_throttle = hover;
-          r = run_one(o, track, track_file, seed, PidPilot(c), write_log, out_dir);
+          r = run_one(o, track, track_file, seed, PidPilot(c), hover, write_log, out_dir, log_report);
         } else {
           PolicyControllerConfig pc;
           pc.hover_throttle = hover;
-          r = run_one(o, track, track_file, seed, PolicyController(*policy, pc), write_log, out_dir);
+          r = run_one(o, track, track_file, seed, PolicyController(*policy, pc), hover, write_log, out_dir,
+                      log_report);
         }
       }
       print_result(r, seed);
       if (k == 0 && !o.quiet) {
         print_states(r);
         print_latency(r);
-        if (write_log)
-          std::printf("run log: %s (ticks.jsonl, frames/, meta.json)\n", fs::absolute(out_dir).c_str());
       }
+      if (log_report.written && !print_log_report(log_report)) log_incomplete = true;
       if (r.success) {
         ++successes;
         lap_times.push_back(r.lap_time_s);
@@ -378,7 +423,7 @@ int main(int argc, char** argv) {
           median, bound_lap, b.path_length_m / std::max(1, track.laps), b.v_max_mps, b.a_max_mps2,
           median > 0.0 ? median / bound_lap : -1.0);
     }
-    return 0;
+    return log_incomplete ? 4 : 0;
   } catch (const std::exception& e) {
     std::cerr << "race_sim: " << e.what() << "\n";
     return 1;

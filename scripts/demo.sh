@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# scripts/demo.sh: installs what is missing, builds, and runs the main job.
+# scripts/demo.sh: installs what is missing, builds, and runs the main job: a simulated race flown by
+# the whole race loop, its log (every frame as PNG, written by the AsyncLogger off the control path),
+# then the pictures of that log (overlay video + PNGs, plots) and a replay of it.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
@@ -8,18 +10,32 @@ cd "$RACETICK_ROOT"
 build_preset demo
 
 run_dir="$RACETICK_ROOT/build/demo/runs/circuit_pid_s1"
+pictures="$run_dir/pictures"
 log "flying data/tracks/circuit.json in the simulator with the whole race loop (renderer -> colour detector ->"
-log "corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot -> simulated flight controller)"
-# Frames are ~300 KB of PNG each (30 per second); the demo keeps the log small with --no-frames:
-# drop it to get frames/NNNNNN.png as well.
-build/demo/examples/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 90 --no-frames \
-  --out "$run_dir"
-log "run log: $run_dir (ticks.jsonl, meta.json; frames with race_sim --out DIR and no --no-frames)"
-log "plots of the run (state timeline, per-stage latency against the budgets, command traces):"
-if build/demo/tools/racetick_log plots "$run_dir" --out "$run_dir/plots"; then
-  log "plots: $run_dir/plots"
-else
+log "corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot -> simulated flight controller);"
+log "the run log (ticks.jsonl + one PNG per frame, ~300 KB each) is written by the AsyncLogger"
+build/demo/examples/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 90 --out "$run_dir"
+
+log "validating the log (schema, seq gaps, dropouts; every frame decoded)"
+build/demo/tools/racetick_log validate "$run_dir" --decode
+
+# The overlay is drawn for every tick of the race (~1400 at 30 Hz, ~20 s on 2 cores): the video shows the
+# whole race; every 30th tick (one per second) is also written as a PNG.
+log "overlay video and PNGs (bbox, corners, gate axes, state, command bars, latency against the budgets)"
+build/demo/tools/racetick_log overlay "$run_dir" --out "$pictures/overlay" --png-every 30
+log "plots (trajectory top + side view from the simulator's truth, state timeline, latency, commands)"
+if ! build/demo/tools/racetick_log plots "$run_dir" --out "$pictures/plots"; then
   log "warning: racetick_log plots failed for $run_dir (see the message above)"
 fi
+
+log "replays of the log: the full vision pipeline on the logged frames (race_sim --replay), then the"
+log "decision layer alone (racetick_log replay); both diff the commands against the log"
+build/demo/examples/race_sim --replay "$run_dir" || log "warning: the full-pipeline replay differs from the log"
+build/demo/tools/racetick_log replay "$run_dir" || log "warning: the decision replay differs from the log"
+
 log "the same race with truth-fed perception and fusion (the controller's reference, no log written)"
 build/demo/examples/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log
+
+log "run log:  $run_dir (ticks.jsonl, frames/NNNNNN.png, meta.json, summary.json)"
+log "overlay:  $pictures/overlay/overlay.avi and $pictures/overlay/overlay_NNNNNN.png"
+log "plots:    $pictures/plots/{trajectory,states,latency,commands}.png"

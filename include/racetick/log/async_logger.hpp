@@ -14,6 +14,11 @@
 // (or after it has stopped submitting); counters() from anywhere.
 #pragma once
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -66,6 +71,11 @@ struct AsyncLoggerConfig {
   bool convert_spool = true;      ///< convert spooled PPM to PNG when idle and at shutdown
   double fsync_interval_s = 0.0;  ///< > 0: fdatasync ticks.jsonl at most this often (power-loss safety)
   std::size_t extra_capacity_bytes = 4096;  ///< per-tick room for the host's extra JSON
+  /// The writer and encoder threads run as background work so they never take the CPU from the
+  /// tick: SCHED_BATCH (no wake-up preemption of the thread that woke them) and this nice value
+  /// (0: unchanged). Measured in docs/logging.md.
+  bool workers_sched_batch = true;
+  int workers_nice = 5;
   AsyncLoggerHooks hooks;
 };
 
@@ -130,6 +140,22 @@ class AsyncLogger {
   }
 
   [[nodiscard]] LogCounters counters() const noexcept { return impl_ ? impl_->counters() : LogCounters{}; }
+
+  /// What is waiting right now: records not yet written and frame buffers not yet encoded. For a
+  /// host that owns time (a simulator) to let the logger catch up between ticks; any thread.
+  struct Backlog {
+    std::size_t records_waiting = 0;
+    std::size_t record_capacity = 0;
+    std::size_t frames_waiting = 0;
+    std::size_t frame_buffers = 0;
+  };
+  [[nodiscard]] Backlog backlog() const noexcept {
+    if (!impl_) return {};
+    const std::uint64_t tail = impl_->tail.load(std::memory_order_acquire);  // first: tail <= head
+    const std::uint64_t head = impl_->head.load(std::memory_order_acquire);
+    return {static_cast<std::size_t>(head - tail), impl_->capacity,
+            impl_->frames_in_use.load(std::memory_order_relaxed), impl_->buffer_count};
+  }
   [[nodiscard]] const std::filesystem::path& run_dir() const noexcept { return impl_->config.run_dir; }
   [[nodiscard]] const AsyncLoggerConfig& config() const noexcept { return impl_->config; }
 
@@ -247,6 +273,8 @@ class AsyncLogger {
               {"png_strategy", png_strategy_name(config.png.strategy)},
               {"frame_overflow", config.frame_overflow == FrameOverflow::spool_raw ? "spool_raw" : "drop"},
               {"spool_above", config.spool_above},
+              {"workers_sched_batch", config.workers_sched_batch},
+              {"workers_nice", config.workers_nice},
               {"fsync_interval_s", config.fsync_interval_s}};
     }
 
@@ -260,8 +288,29 @@ class AsyncLogger {
         cv::imencode(".png", probe, bytes, config.png.params());
         cv::imencode(".ppm", probe, bytes);
       }
-      writer = std::thread([this] { writer_loop(); });
-      for (int i = 0; i < config.encoder_threads; ++i) encoders.emplace_back([this] { encoder_loop(); });
+      writer = std::thread([this] {
+        lower_priority();
+        writer_loop();
+      });
+      for (int i = 0; i < config.encoder_threads; ++i) {
+        encoders.emplace_back([this] {
+          lower_priority();
+          encoder_loop();
+        });
+      }
+    }
+
+    // On the worker thread itself. Failures are ignored: the logger then runs at normal priority.
+    void lower_priority() const noexcept {
+      if (config.workers_sched_batch) {
+        sched_param p{};
+        p.sched_priority = 0;
+        pthread_setschedparam(pthread_self(), SCHED_BATCH, &p);
+      }
+      if (config.workers_nice != 0) {
+        setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()),
+                    getpriority(PRIO_PROCESS, 0) + config.workers_nice);
+      }
     }
 
     void wake() noexcept {

@@ -390,8 +390,9 @@ using VisionRaceTick = RaceTick<ColorGateDetector, GateCornerModel, SquarePnpSol
 
 /// Truth-fed RaceTick: perfect detections and corners and a fuser that reads the simulator's state
 /// (the PnP still runs on the exact corners), with the given controller. For tuning and tests of
-/// the controllers and the state machine without perception.
-template <class ControllerT, class PoseSolverT = SquarePnpSolver>
-using TruthRaceTick = RaceTick<TruthDetector, TruthKeypoints, PoseSolverT, TruthFuser, ControllerT>;
+/// the controllers and the state machine without perception. LoggerT: see sim/race_log.hpp.
+template <class ControllerT, class PoseSolverT = SquarePnpSolver, class LoggerT = NullLogger>
+using TruthRaceTick =
+    RaceTick<TruthDetector, TruthKeypoints, PoseSolverT, TruthFuser, ControllerT, NullDepthRefiner, LoggerT>;
 
 }  // namespace racetick::sim

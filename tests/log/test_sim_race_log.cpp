@@ -1,0 +1,174 @@
+// The race log of a simulated race (sim::SimRaceLogger = AsyncLogger as RaceTick's Logger policy):
+// a short race on the circuit through the whole vision pipeline, read back with the log reader. One
+// line per tick, every frame written losslessly, meta.json complete, truth extras exact, and a
+// full-pipeline replay on the logged frames reproduces every command (and notices a changed frame).
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
+
+#include "log/log_test_support.hpp"
+#include "racetick/control/pid_pilot.hpp"
+#include "racetick/log/log_reader.hpp"
+#include "racetick/log/replay.hpp"
+#include "racetick/sim/race_log.hpp"
+#include "racetick/sim/race_runner.hpp"
+#include "support/catch.hpp"
+
+using namespace racetick;
+using namespace racetick::test;
+
+namespace {
+
+std::uint64_t fnv1a(const cv::Mat& img) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (int y = 0; y < img.rows; ++y) {
+    const std::uint8_t* p = img.ptr<std::uint8_t>(y);
+    for (std::size_t i = 0; i < static_cast<std::size_t>(img.cols) * img.elemSize(); ++i) {
+      h = (h ^ p[i]) * 1099511628211ull;
+    }
+  }
+  return h;
+}
+
+struct Flown {
+  sim::RaceResult result;
+  LogCounters counters;
+  std::uint64_t rejected = 0;
+  std::vector<std::uint64_t> frame_hash;  // per tick, of the frame the tick saw
+  std::vector<Eigen::Vector3d> p_ned;     // true position per tick
+};
+
+const std::string track_file = std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json";
+
+PidPilot pilot() {
+  PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  c.hover_throttle = sim::QuadParams{}.hover_throttle();
+  return PidPilot(c);
+}
+
+// Flies the first `seconds` of the circuit with the vision pipeline and logs it into `dir`.
+Flown fly_vision(const std::filesystem::path& dir, double seconds, bool frames) {
+  sim::SimConfig sc;
+  sc.seed = 3;
+  sim::Simulator simulator(sc, sim::Track::load(track_file));
+  const RaceTickConfig cfg = sim::race_tick_config_for(simulator);
+  sim::VisionRaceTick<PidPilot, sim::SimRaceLogger> tick(
+      cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), pilot(),
+      SamdDepthRefiner(),
+      sim::SimRaceLogger(
+          sim::sim_logger_config(dir, sim::sim_run_meta(simulator, cfg, {{"host", "test"}, {"seed", 3}})),
+          &simulator, frames));
+  Flown f;
+  sim::RaceRunOptions ro;
+  ro.max_time_s = seconds;
+  ro.on_tick = [&](const sim::SimStep& s, const TickRecord&) {
+    f.frame_hash.push_back(fnv1a(s.frame_bgr));
+    f.p_ned.push_back(s.state.p_world_ned_m);
+    tick.logger().wait_for_backlog_below();
+  };
+  f.result = sim::run_race(simulator, tick, ro);
+  tick.logger().logger().shutdown();
+  f.counters = tick.logger().logger().counters();
+  f.rejected = tick.log_rejections();
+  REQUIRE(tick.logger().extras_truncated() == 0);
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("a simulated race logs one line per tick and every frame losslessly", "[log][sim]") {
+  const auto dir = scratch_dir("sim_race_frames");
+  const Flown f = fly_vision(dir, 2.0, true);
+  REQUIRE(f.result.frames > 50);  // 2 s at 30 Hz
+  const auto ticks = static_cast<std::uint64_t>(f.result.frames);
+  CHECK(f.rejected == 0);
+  CHECK(f.counters.lines_written == ticks);
+  CHECK(f.counters.frames_submitted == ticks);
+  CHECK(f.counters.frames_png + f.counters.frames_spooled == ticks);
+  CHECK(f.counters.frames_dropped == 0);
+
+  const RunLog log = read_run(dir, ReadOptions{true, true});
+  INFO(log.report());
+  REQUIRE(log.ok());
+  REQUIRE(log.ticks.size() == ticks);
+  CHECK(log.dropouts.empty());
+  CHECK(log.summary.is_object());
+  CHECK(!log.truncated_tail);
+  for (std::size_t i = 0; i < log.ticks.size(); ++i) {
+    const TickLine& t = log.ticks[i];
+    REQUIRE(t.seq == std::optional<std::uint64_t>(i));
+    REQUIRE(!t.frame.empty());
+    // The file exists and decodes to exactly the pixels the tick saw.
+    const cv::Mat img = cv::imread(log.frame_path(t).string(), cv::IMREAD_COLOR);
+    REQUIRE(img.cols == 640);
+    REQUIRE(img.rows == 360);
+    REQUIRE(fnv1a(img) == f.frame_hash[i]);
+    // Truth extras: the simulator's state at that tick, exactly (%.17g round-trips doubles).
+    REQUIRE(t.json.contains("truth"));
+    const auto& p = t.json["truth"]["p_ned"];
+    REQUIRE(p[0].get<double>() == f.p_ned[i].x());
+    REQUIRE(p[1].get<double>() == f.p_ned[i].y());
+    REQUIRE(p[2].get<double>() == f.p_ned[i].z());
+    REQUIRE(t.json["truth"]["q_wb"].size() == 4);
+    REQUIRE(t.json["imu"].is_array());
+  }
+  // The circuit's first gate is in view at the start: the truth names it.
+  CHECK(log.ticks.front().json["truth"]["gate"]["id"].get<int>() == 0);
+
+  // meta.json has what the reader requires and what a replay needs.
+  const nlohmann::json& m = log.meta;
+  for (const char* k : {"format", "library_version", "start_time_utc", "camera", "gate", "configuration"}) {
+    INFO(k);
+    CHECK(m.contains(k));
+  }
+  CHECK(m["camera"]["width_px"].get<int>() == 640);
+  CHECK(m["configuration"]["state"]["gate_count"].get<int>() ==
+        sim::Track::load(track_file).gate_count_total());
+  CHECK(m["configuration"]["host"].get<std::string>() == "test");
+  CHECK(m["extra"]["track"]["gates"].size() == sim::Track::load(track_file).gates.size());
+}
+
+TEST_CASE("a full-pipeline replay of a logged simulated race is exact and sees a changed frame",
+          "[log][sim]") {
+  const auto dir = scratch_dir("sim_race_replay");
+  const Flown f = fly_vision(dir, 1.5, true);
+  const auto replay_once = [&] {
+    const RunLog log = read_run(dir, ReadOptions{true, false});
+    REQUIRE(log.ok());
+    const RaceTickConfig cfg = race_config_from_meta(log.meta);
+    sim::VisionRaceTick<PidPilot> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
+                                       IgppFuser(), pilot(), SamdDepthRefiner());
+    return replay(log, tick);
+  };
+  const ReplayResult same = replay_once();
+  INFO(same.summary());
+  CHECK(same.lines.size() == static_cast<std::size_t>(f.result.frames));
+  CHECK(same.frames_missing == 0);
+  CHECK(same.identical());
+
+  // A black frame at tick k: the replay agrees before it and diverges exactly there.
+  const std::size_t k = 20;
+  const RunLog log = read_run(dir);
+  const cv::Mat black(360, 640, CV_8UC3, cv::Scalar(0, 0, 0));
+  REQUIRE(cv::imwrite(log.frame_path(log.ticks[k]).string(), black));
+  const ReplayResult changed = replay_once();
+  INFO(changed.summary());
+  REQUIRE(changed.first_divergence.has_value());
+  CHECK(changed.lines[*changed.first_divergence].seq == k);
+}
+
+TEST_CASE("a simulated race logged without frames still validates", "[log][sim]") {
+  const auto dir = scratch_dir("sim_race_no_frames");
+  const Flown f = fly_vision(dir, 1.0, false);
+  CHECK(f.counters.lines_written == static_cast<std::uint64_t>(f.result.frames));
+  CHECK(f.counters.frames_submitted == 0);
+  const RunLog log = read_run(dir, ReadOptions{true, true});
+  INFO(log.report());
+  REQUIRE(log.ok());
+  REQUIRE(log.ticks.size() == static_cast<std::size_t>(f.result.frames));
+  for (const TickLine& t : log.ticks) {
+    REQUIRE(t.frame.empty());
+    REQUIRE(t.frame_error == "no_frame");
+  }
+  CHECK(std::distance(std::filesystem::directory_iterator(dir / "frames"), {}) == 0);
+}
