@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -143,6 +144,7 @@ struct RunArgs {
   int encoders = 2;
   std::size_t frame_mib = 128;
   std::string dir = "/tmp/racetick_bench_log";
+  bool lease = false;  ///< capture into the logger's buffers (FrameLease): zero-copy hand-over
 };
 
 // One rate, in a child process. Prints one table row.
@@ -158,8 +160,12 @@ int run_rate(double rate_hz, const RunArgs& a) {
   cfg.encoder_threads = a.encoders;
   cfg.frame_memory_bytes = a.frame_mib << 20;
   const auto n = static_cast<std::size_t>(a.seconds * rate_hz);
-  std::vector<double> submit_us;
+  std::vector<double> submit_us, copy_us;
   submit_us.reserve(n);
+  copy_us.reserve(n);
+  // The "capture": a host-side copy of the frame (what a camera driver or renderer does before the
+  // tick). Timed too, as the reference for what a frame copy costs here at that moment.
+  std::vector<std::uint8_t> scratch(640 * 360 * 3);
   racetick::LogCounters c;
   double shutdown_s = 0.0;
   {
@@ -167,6 +173,7 @@ int run_rate(double rate_hz, const RunArgs& a) {
     racetick::TickRecord rec;
     rec.detections.push_back(racetick::Detection{{0.5, 0.5, 0.2, 0.2}, 0.9, 0, -1});
     const auto period = std::chrono::duration<double>(1.0 / rate_hz);
+    const auto progress_every = static_cast<std::size_t>(10.0 * rate_hz);  // every 10 s, on stderr
     const auto start = clock_type::now();
     for (std::size_t i = 0; i < n; ++i) {
       std::this_thread::sleep_until(
@@ -175,10 +182,24 @@ int run_rate(double rate_hz, const RunArgs& a) {
       rec.frame_id = static_cast<std::int64_t>(i);
       rec.t_s = static_cast<double>(i) / rate_hz;
       const cv::Mat& f = frames[i % frames.size()];
-      const racetick::ImageView view{f.data, f.cols, f.rows, f.step[0], rec.frame_id, rec.t_s};
+      racetick::AsyncLogger::FrameLease lease;
+      if (a.lease) lease = logger.lease_frame();
+      std::uint8_t* dst = lease.valid() ? lease.data : scratch.data();
+      const auto tc = clock_type::now();
+      std::memcpy(dst, f.data, scratch.size());
+      copy_us.push_back(std::chrono::duration<double, std::micro>(clock_type::now() - tc).count());
+      const racetick::ImageView view =
+          lease.valid()
+              ? lease.view(f.cols, f.rows, rec.frame_id, rec.t_s)
+              : racetick::ImageView{scratch.data(), f.cols, f.rows, f.step[0], rec.frame_id, rec.t_s};
       const auto t0 = clock_type::now();
-      logger.submit(rec, view);
+      const bool accepted = logger.submit(rec, view);
       submit_us.push_back(std::chrono::duration<double, std::micro>(clock_type::now() - t0).count());
+      if (!accepted && lease.valid()) logger.release_frame(lease);
+      if (progress_every > 0 && (i + 1) % progress_every == 0) {
+        std::fprintf(stderr, "  %.0f Hz: %zu/%zu ticks (%.0f s)\n", rate_hz, i + 1, n,
+                     static_cast<double>(i + 1) / rate_hz);
+      }
     }
     const auto t_shut = clock_type::now();
     logger.shutdown();
@@ -187,10 +208,11 @@ int run_rate(double rate_hz, const RunArgs& a) {
   }
   const std::uint64_t lost = c.ticks_dropped + c.frames_dropped;
   std::printf(
-      "| %.0f Hz | %zu | %llu | %llu | %llu | %llu | %.1f | %.1f | %.1f | %llu/%llu | %.0f | %.2f |\n",
+      "| %.0f Hz | %zu | %llu | %llu | %llu | %llu | %.1f | %.1f | %.1f | %.1f | %.1f | %llu/%llu | %.0f | "
+      "%.2f |\n",
       rate_hz, n, static_cast<unsigned long long>(lost), static_cast<unsigned long long>(c.frames_png),
       static_cast<unsigned long long>(c.frames_spooled), static_cast<unsigned long long>(c.frames_converted),
-      pct(submit_us, 0.5), pct(submit_us, 0.99), pct(submit_us, 1.0),
+      pct(submit_us, 0.5), pct(submit_us, 0.99), pct(submit_us, 1.0), pct(copy_us, 0.5), pct(copy_us, 0.99),
       static_cast<unsigned long long>(c.frame_buffers_high_water),
       static_cast<unsigned long long>(c.frame_buffers), static_cast<double>(vm_hwm_kib()) / 1024.0,
       shutdown_s);
@@ -225,6 +247,8 @@ int main(int argc, char** argv) {
         rates.push_back(std::atof(list.substr(p, q - p).c_str()));
         p = q == std::string::npos ? list.size() : q + 1;
       }
+    } else if (s == "--lease") {
+      a.lease = true;
     } else if (s == "--png-study") {
       study = true;
     } else if (s == "--frames") {
@@ -232,6 +256,7 @@ int main(int argc, char** argv) {
     } else {
       std::printf(
           "usage: bench_log [--seconds S] [--rates 30,60,90,120] [--encoders N] [--frame-mib M] [--dir D]\n"
+          "                 [--lease]   (capture into the logger's buffers: zero-copy hand-over)\n"
           "       bench_log --png-study [--frames N]\n");
       return s == "--help" ? 0 : 2;
     }
@@ -239,12 +264,14 @@ int main(int argc, char** argv) {
   if (study) return png_study(study_frames);
 
   std::printf(
-      "AsyncLogger, noisy 640x360 frames, %.0f s per rate, %d encoder threads, %zu MiB frame memory\n",
-      a.seconds, a.encoders, a.frame_mib);
+      "AsyncLogger, noisy 640x360 frames, %.0f s per rate, %d encoder threads, %zu MiB frame memory, "
+      "hand-over: %s, load average %s\n",
+      a.seconds, a.encoders, a.frame_mib, a.lease ? "FrameLease (zero-copy)" : "copy",
+      load_average().c_str());
   std::printf(
       "| rate | ticks | frames lost | PNG | spooled raw | converted | submit p50 us | p99 us | max us | "
-      "buffers "
-      "high-water | VmHWM MiB | shutdown s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "capture copy p50 us | p99 us | buffers high-water | VmHWM MiB | shutdown s |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
   int worst = 0;
   for (const double r : rates) {
@@ -254,5 +281,6 @@ int main(int argc, char** argv) {
     waitpid(pid, &status, 0);
     worst = std::max(worst, WIFEXITED(status) ? WEXITSTATUS(status) : 9);
   }
+  std::printf("load average after: %s\n", load_average().c_str());
   return worst > 1 ? worst : 0;
 }

@@ -3,13 +3,15 @@
 
     /usr/bin/python3 tools/plot_run.py <run_dir> --out <dir>
 
-Writes <dir>/trajectory.png (top and side view, from telemetry.p_ned when logged), states.png
+Writes <dir>/trajectory.png (top and side view, from the simulator's truth.p_ned or telemetry.p_ned,
+with the track's gates when meta.json has them), states.png
 (state timeline with gate passes and dropouts), latency.png (per-stage histograms against the
 seed budgets) and commands.png (throttle, roll, pitch, yaw: guarded and raw). Uses Debian's
 python3-matplotlib (Agg backend, no display needed). Budgets mirror racetick::stage_budgets_s.
 """
 import argparse
 import json
+import math
 import os
 import sys
 
@@ -57,12 +59,43 @@ def num(v, default=float("nan")):
     return v if isinstance(v, (int, float)) else default
 
 
-def plot_trajectory(ticks, out):
-    pts = [(t["telemetry"]["p_ned"], t["state"]) for t in ticks if "p_ned" in t.get("telemetry", {})]
+def position(t):
+    """World NED position of a tick: the simulator's truth when logged (also without VQ1 telemetry),
+    else telemetry.p_ned; None when neither is there."""
+    truth = t.get("truth")
+    if isinstance(truth, dict) and isinstance(truth.get("p_ned"), list):
+        return truth["p_ned"]
+    return t.get("telemetry", {}).get("p_ned")
+
+
+def draw_gates(meta, top, side):
+    """The track's gates from meta.json (extra.track.gates, written by racetick::sim): each inner
+    opening (1.5 m, or the gate model's) as a bar across its through-direction, with its id."""
+    gates = meta.get("extra", {}).get("track", {}).get("gates", [])
+    half = 0.5 * num(meta.get("gate", {}).get("inner_size_m", 1.5), 1.5)
+    for k, g in enumerate(gates):
+        p, yaw = g.get("p_ned"), num(g.get("yaw_rad", 0.0), 0.0)
+        if not isinstance(p, list) or len(p) != 3:
+            continue
+        # Gate x axis (right) in the world, horizontal: (-sin yaw, cos yaw) in (north, east).
+        dn, de = -math.sin(yaw) * half, math.cos(yaw) * half
+        label = "gate" if k == 0 else None
+        top.plot([p[1] - de, p[1] + de], [p[0] - dn, p[0] + dn], color="#e07020", lw=3, zorder=3, label=label)
+        top.annotate(str(g.get("id", k)), (p[1], p[0]), textcoords="offset points", xytext=(6, 6), fontsize=8,
+                     color="#a04010")
+        side.plot([p[0], p[0]], [-p[2] - half, -p[2] + half], color="#e07020", lw=3, zorder=3)
+    return len(gates)
+
+
+def plot_trajectory(meta, ticks, out):
+    pts = [(position(t), t["state"]) for t in ticks if position(t) is not None]
+    source = "simulator truth" if any(isinstance(t.get("truth"), dict) for t in ticks) else "telemetry.p_ned"
     fig, (top, side) = plt.subplots(1, 2, figsize=(13, 5.5))
+    n_gates = draw_gates(meta, top, side)
     if not pts:
         for ax in (top, side):
-            ax.text(0.5, 0.5, "no telemetry.p_ned in this log", ha="center", va="center", transform=ax.transAxes)
+            ax.text(0.5, 0.5, "no truth.p_ned or telemetry.p_ned in this log", ha="center", va="center",
+                    transform=ax.transAxes)
     else:
         n = [num(p[0][0]) for p in pts]
         e = [num(p[0][1]) for p in pts]
@@ -74,13 +107,14 @@ def plot_trajectory(ticks, out):
             if idx:
                 top.scatter([e[i] for i in idx], [n[i] for i in idx], s=6, color=STATE_COLOURS[s], label=s, zorder=2)
                 side.scatter([n[i] for i in idx], [up[i] for i in idx], s=6, color=STATE_COLOURS[s], zorder=2)
-        passes = [i for i, t in enumerate(ticks) if t.get("gate_passed") and "p_ned" in t.get("telemetry", {})]
-        for i in passes:
-            p = ticks[i]["telemetry"]["p_ned"]
-            top.plot(num(p[1]), num(p[0]), "k^", ms=8)
-            side.plot(num(p[0]), -num(p[2]), "k^", ms=8)
+        passes = [t for t in ticks if t.get("gate_passed") and position(t) is not None]
+        for t in passes:
+            p = position(t)
+            top.plot(num(p[1]), num(p[0]), "k^", ms=8, zorder=4)
+            side.plot(num(p[0]), -num(p[2]), "k^", ms=8, zorder=4)
+        top.plot(e[0], n[0], "ko", ms=6, mfc="none", zorder=4, label="start")
         top.set_aspect("equal", adjustable="datalim")
-        top.legend(loc="best", fontsize=8, markerscale=2)
+    top.legend(loc="best", fontsize=8, markerscale=2)
     top.set_title("top view (world NED)")
     top.set_xlabel("east [m]")
     top.set_ylabel("north [m]")
@@ -89,7 +123,8 @@ def plot_trajectory(ticks, out):
     side.set_ylabel("height (-down) [m]")
     for ax in (top, side):
         ax.grid(True, alpha=0.3)
-    fig.suptitle("trajectory (^ = gate passed)")
+    fig.suptitle("trajectory from %s (^ = gate passed by the state machine%s)" %
+                 (source, ", orange = the track's %d gates" % n_gates if n_gates else ""))
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
@@ -186,7 +221,7 @@ def main():
         return 1
     os.makedirs(a.out, exist_ok=True)
     outs = {name: os.path.join(a.out, name + ".png") for name in ["trajectory", "states", "latency", "commands"]}
-    plot_trajectory(ticks, outs["trajectory"])
+    plot_trajectory(meta, ticks, outs["trajectory"])
     plot_states(ticks, dropouts, outs["states"])
     plot_latency(ticks, outs["latency"])
     plot_commands(ticks, outs["commands"])

@@ -38,7 +38,8 @@ usage:
       records and a torn last line. Exit 0 when valid, 1 when not.
   racetick_log overlay <run> --out <dir> [--png-every N] [--fps F]
       Draw detections (bbox, confidence), the target's corners, the gate axes (from the PnP pose),
-      state, command bars and latency onto each logged frame. Writes <dir>/overlay.avi (MJPG) and
+      state, command bars and latency onto each logged frame (and a simulator's true corners as
+      white crosses when the line has "truth"). Writes <dir>/overlay.avi (MJPG) and
       every Nth frame as <dir>/overlay_NNNNNN.png (default N = 10).
   racetick_log plots <run> --out <dir> [--python PATH] [--script PATH]
       Trajectory (top and side view, from telemetry.p_ned when logged), state timeline, per-stage
@@ -173,6 +174,19 @@ void draw_overlay(cv::Mat& img, const TickLine& t, const racetick::Camera& cam) 
       for (int k = 0; k < 4; ++k) {
         cv::circle(img, pts[static_cast<std::size_t>(k)], 3, red, cv::FILLED, cv::LINE_AA);
         text(img, names[k], pts[static_cast<std::size_t>(k)] + cv::Point(4, -4), red, 0.35);
+      }
+    }
+  }
+  // Ground truth when a simulator logged it (racetick::sim "truth.gate"): the next gate's true
+  // inner corners as white crosses, to compare with the detected corners (red).
+  if (j.contains("truth") && j["truth"].is_object() && j["truth"].contains("gate")) {
+    const auto& kp = j["truth"]["gate"]["kp_px"];
+    if (kp.is_array() && kp.size() == 8) {
+      for (std::size_t k = 0; k < 4; ++k) {
+        if (!kp[2 * k].is_number() || !kp[2 * k + 1].is_number()) continue;
+        const cv::Point p(static_cast<int>(kp[2 * k].get<double>()),
+                          static_cast<int>(kp[2 * k + 1].get<double>()));
+        cv::drawMarker(img, p, white, cv::MARKER_CROSS, 9, 1, cv::LINE_AA);
       }
     }
   }

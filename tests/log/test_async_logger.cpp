@@ -317,3 +317,51 @@ TEST_CASE("RaceTick drives the AsyncLogger through the Logger concept") {
   CHECK(log.ticks[11].json["state"] == "APPROACH");
   CHECK(log.ticks[11].json["latency_ms"].contains("detector"));
 }
+
+TEST_CASE("a leased frame buffer is handed over without a copy and written losslessly") {
+  const auto dir = scratch_dir("async_lease");
+  AsyncLoggerConfig cfg = small_config(dir);
+  cfg.frame_memory_bytes = 64 * 48 * 3 * 4;  // 4 buffers: leases compete with copies for them
+  const NoisyFrame a(64, 48, 11), b(64, 48, 12);
+  {
+    AsyncLogger logger(cfg);
+    // Capture into a lease, submit the lease's view: the line's frame is exactly those pixels.
+    AsyncLogger::FrameLease lease = logger.lease_frame();
+    REQUIRE(lease.valid());
+    CHECK(logger.backlog().frames_waiting == 1);
+    std::copy(a.pixels.begin(), a.pixels.end(), lease.data);
+    REQUIRE(logger.submit(sample_record(0, 0), lease.view(64, 48, 0, 0.0)));
+    // Overwriting the host's memory after submit must not matter for a copied frame ...
+    NoisyFrame host = b;
+    REQUIRE(logger.submit(sample_record(1, 1), host.view(1, 0.0)));
+    std::fill(host.pixels.begin(), host.pixels.end(), std::uint8_t{0});
+    // ... and an unused lease goes back to the pool.
+    AsyncLogger::FrameLease unused = logger.lease_frame();
+    REQUIRE(unused.valid());
+    logger.release_frame(unused);
+    CHECK(!unused.valid());
+    // All buffers leased: the next lease is empty (the host then uses its own memory).
+    std::vector<AsyncLogger::FrameLease> all;
+    logger.flush();
+    for (int i = 0; i < 4; ++i) all.push_back(logger.lease_frame());
+    for (const auto& l : all) CHECK(l.valid());
+    CHECK(!logger.lease_frame().valid());
+    for (auto& l : all) logger.release_frame(l);
+    CHECK(logger.backlog().frames_waiting == 0);
+    logger.shutdown();
+    const LogCounters c = logger.counters();
+    CHECK(c.frames_submitted == 2);
+    CHECK(c.frames_png + c.frames_spooled == 2);
+    CHECK(c.frames_dropped == 0);
+  }
+  const RunLog log = read_run(dir, ReadOptions{true, true});
+  INFO(log.report());
+  REQUIRE(log.ok());
+  REQUIRE(log.ticks.size() == 2);
+  const cv::Mat img0 = cv::imread(log.frame_path(log.ticks[0]).string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat img1 = cv::imread(log.frame_path(log.ticks[1]).string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(img0.total() * 3 == a.pixels.size());
+  REQUIRE(img1.total() * 3 == b.pixels.size());
+  CHECK(std::equal(a.pixels.begin(), a.pixels.end(), img0.data));
+  CHECK(std::equal(b.pixels.begin(), b.pixels.end(), img1.data));
+}

@@ -128,6 +128,29 @@ class AsyncLogger {
     return impl_ ? impl_->submit(record, frame, extra_json) : false;
   }
 
+  /// Zero-copy hand-over: one of the logger's frame buffers (BGR, max_frame_width_px x
+  /// max_frame_height_px) lent to the host to capture or render the next frame into. submit() with a
+  /// view from FrameLease::view() hands the buffer over without copying the pixels (the copy of a
+  /// 640x360 frame is most of submit's cost: docs/logging.md); release_frame() returns an unused one.
+  /// Empty when no buffer is free: then capture into the host's own memory as usual. Tick thread only.
+  struct FrameLease {
+    std::uint8_t* data = nullptr;
+    int max_width_px = 0;
+    int max_height_px = 0;
+    int buffer = -1;
+    [[nodiscard]] bool valid() const noexcept { return data != nullptr; }
+    /// The frame in the lease, packed rows (stride = 3 * width_px), width/height up to the maximum.
+    [[nodiscard]] ImageView view(int width_px, int height_px, std::int64_t frame_id,
+                                 double t_capture_s) const noexcept {
+      return ImageView{data,     width_px,   height_px, static_cast<std::size_t>(width_px) * 3,
+                       frame_id, t_capture_s};
+    }
+  };
+  [[nodiscard]] FrameLease lease_frame() noexcept { return impl_ ? impl_->lease_frame() : FrameLease{}; }
+  void release_frame(FrameLease& lease) noexcept {
+    if (impl_) impl_->release_frame(lease);
+  }
+
   /// Waits until every accepted tick is written (lines and frames handed to the kernel); with
   /// `sync_to_disk` also fdatasyncs ticks.jsonl. Blocks the caller: not for the tick thread mid-race.
   void flush(bool sync_to_disk = false) {
@@ -205,6 +228,8 @@ class AsyncLogger {
     std::uint64_t pend_seq_first = 0, pend_seq_last = 0;
     std::int64_t pend_fid_first = -1, pend_fid_last = -1;
     bool closed = false;
+    std::unique_ptr<bool[]> leased;  // buffers lent to the host (FrameLease), not yet submitted
+    std::size_t leases_out = 0;
 
     // Shared.
     std::atomic<std::uint64_t> head{0};        // records published
@@ -252,6 +277,7 @@ class AsyncLogger {
         auto b = std::make_unique<std::uint8_t[]>(frame_bytes);  // value-initialised: pages touched now
         buffers.push_back(std::move(b));
       }
+      leased = std::make_unique<bool[]>(buffer_count);  // value-initialised: false
       buffer_in_use = std::make_unique<std::atomic<bool>[]>(buffer_count);
       for (std::size_t i = 0; i < buffer_count; ++i) buffer_in_use[i].store(false, std::memory_order_relaxed);
 
@@ -337,6 +363,36 @@ class AsyncLogger {
       return -1;
     }
 
+    FrameLease lease_frame() noexcept {
+      if (closed) return {};
+      const int b = acquire_buffer();
+      if (b < 0) return {};
+      leased[static_cast<std::size_t>(b)] = true;
+      ++leases_out;
+      return FrameLease{buffers[static_cast<std::size_t>(b)].get(), config.max_frame_width_px,
+                        config.max_frame_height_px, b};
+    }
+
+    void release_frame(FrameLease& l) noexcept {
+      if (l.buffer >= 0 && static_cast<std::size_t>(l.buffer) < buffer_count &&
+          leased[static_cast<std::size_t>(l.buffer)]) {
+        leased[static_cast<std::size_t>(l.buffer)] = false;
+        --leases_out;
+        buffer_in_use[static_cast<std::size_t>(l.buffer)].store(false, std::memory_order_release);
+        frames_in_use.fetch_sub(1, std::memory_order_relaxed);
+      }
+      l = FrameLease{};
+    }
+
+    // The leased buffer a frame view lives in (-1: the host's own memory).
+    int leased_buffer_of(const ImageView& f) const noexcept {
+      if (leases_out == 0) return -1;
+      for (std::size_t i = 0; i < buffer_count; ++i) {
+        if (leased[i] && f.data == buffers[i].get()) return static_cast<int>(i);
+      }
+      return -1;
+    }
+
     bool submit(const TickRecord& rec, const ImageView& frame, std::string_view extra) noexcept {
       c.ticks_submitted.fetch_add(1, std::memory_order_relaxed);
       if (closed) {
@@ -382,7 +438,18 @@ class AsyncLogger {
         s.frame_state.store(frame_none, std::memory_order_relaxed);
       } else {
         c.frames_submitted.fetch_add(1, std::memory_order_relaxed);
-        if (frame.width_px > config.max_frame_width_px || frame.height_px > config.max_frame_height_px) {
+        if (const int lb = leased_buffer_of(frame);
+            lb >= 0 && frame.stride_bytes == static_cast<std::size_t>(frame.width_px) * 3 &&
+            frame.width_px <= config.max_frame_width_px && frame.height_px <= config.max_frame_height_px) {
+          // Zero-copy: the host captured into the logger's buffer; it is handed over as it is.
+          leased[static_cast<std::size_t>(lb)] = false;
+          --leases_out;
+          s.buffer = lb;
+          s.frame_error = "";
+          s.frame_state.store(frame_pending, std::memory_order_relaxed);
+          job = true;
+        } else if (frame.width_px > config.max_frame_width_px ||
+                   frame.height_px > config.max_frame_height_px) {
           s.frame_error = "frame_too_large";
           s.frame_state.store(frame_none, std::memory_order_relaxed);
           c.frames_dropped.fetch_add(1, std::memory_order_relaxed);
