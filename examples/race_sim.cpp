@@ -10,8 +10,10 @@
 //
 //   race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S] [--seeds N]
 //            [--out DIR] [--weights PATH] [--pilot-config PATH] [--pipeline vision|truth]
-//            [--no-frames] [--no-log] [--max-time S] [--trace CSV] [--quiet]
+//            [--no-frames] [--no-log] [--max-time S] [--trace CSV] [--quiet] [--no-map]
 //   race_sim --replay RUN [--csv FILE]
+// By default the track is also the race loop's map prior (RaceTickConfig::track_map): each next
+// gate starts from the map; `--no-map` flies on vision alone.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -46,6 +48,7 @@ struct Options {
   std::string controller = "pid";
   std::string look = "vq1";
   std::string pipeline = "vision";
+  bool map = true;
   std::uint64_t seed = 1;
   int seeds = 1;
   std::string out;
@@ -66,7 +69,7 @@ struct Options {
       << "usage: race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S]\n"
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
-      << "                [--quiet]\n"
+      << "                [--quiet] [--no-map]\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -100,6 +103,8 @@ Options parse(int argc, char** argv) {
       o.weights = value();
     } else if (a == "--pilot-config") {
       o.pilot_config = value();
+    } else if (a == "--no-map") {
+      o.map = false;
     } else if (a == "--no-frames") {
       o.frames = false;
     } else if (a == "--no-log") {
@@ -194,6 +199,7 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"controller", o.controller},
               {"look", o.look},
               {"pipeline", o.pipeline},
+              {"map_prior", o.map},
               {"seed", seed},
               {"pilot_config", o.pilot_config},
               {"weights", o.weights},
@@ -211,7 +217,7 @@ sim::RaceResult run_one(const Options& o, const sim::Track& track, const std::st
   sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
   sc.render_frames = o.pipeline == "vision" || (write_log && o.frames);
   sim::Simulator simulator(sc, track);
-  const RaceTickConfig cfg = sim::race_tick_config_for(simulator);
+  const RaceTickConfig cfg = sim::race_tick_config_for(simulator, o.map);
   auto logger = [&] {
     report.dir = fs::absolute(out_dir).string();
     return sim::SimRaceLogger(
@@ -417,10 +423,11 @@ int main(int argc, char** argv) {
       const sim::PointMassBound b = sim::point_mass_bound(track, sim::QuadParams{});
       const double bound_lap = b.t_min_s / std::max(1, track.laps);
       std::printf(
-          "track %s, controller %s, look %s, pipeline %s: success %d/%d, median lap %.2f s, point-mass "
+          "track %s, controller %s, look %s, pipeline %s%s: success %d/%d, median lap %.2f s, point-mass "
           "bound %.2f s/lap (L %.1f m/lap, v_max %.1f m/s, a_max %.1f m/s^2), ratio %.2f\n",
-          track.name.c_str(), o.controller.c_str(), o.look.c_str(), o.pipeline.c_str(), successes, o.seeds,
-          median, bound_lap, b.path_length_m / std::max(1, track.laps), b.v_max_mps, b.a_max_mps2,
+          track.name.c_str(), o.controller.c_str(), o.look.c_str(), o.pipeline.c_str(),
+          o.map ? " + map prior" : "", successes, o.seeds, median, bound_lap,
+          b.path_length_m / std::max(1, track.laps), b.v_max_mps, b.a_max_mps2,
           median > 0.0 ? median / bound_lap : -1.0);
     }
     return log_incomplete ? 4 : 0;

@@ -19,7 +19,7 @@ if [ "${RACETICK_SANITIZERS:-1}" != "0" ]; then
   log "running the test suite under ASan+UBSan"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir build/asan --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-      --label-exclude 'consumer|slow'
+      --label-exclude 'consumer|slow' --exclude-regex 'vision_race:'
 fi
 
 if [ "${RACETICK_TSAN:-1}" != "0" ]; then

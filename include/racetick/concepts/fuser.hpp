@@ -3,6 +3,12 @@
 //   void vision_update(const VisionMeasurement&) noexcept;     // once per frame with a pose
 //   FusedGate estimate(double t_s) const noexcept;             // prediction at time t
 //   void reset() noexcept;                                     // new target (gate passed)
+// MapSeededFuser, optional: a Fuser that also takes a map prior for a new target,
+//   void seed_target(p_world_gate_rel_m, P_world_m2, n_world, t_s) noexcept;
+//   bool prior_only() const noexcept;   // the target is the map's alone, not yet seen
+// RaceTick uses it when the host gives a TrackMap (RaceTickConfig::track_map).
+// VelocityAidedFuser, optional: takes the host's velocity (VQ1 telemetry) every tick,
+//   void velocity_update_world(v_world_ned_mps, sigma_mps) noexcept;
 #pragma once
 
 #include <Eigen/Core>
@@ -33,6 +39,21 @@ concept Fuser = requires(T& fuser, const T& const_fuser, const ImuSample& imu,
   { const_fuser.estimate(t_s) }
   noexcept->std::same_as<FusedGate>;
   { fuser.reset() }
+  noexcept;
+};
+
+template <class T>
+concept MapSeededFuser = Fuser<T> &&
+    requires(T& fuser, const T& const_fuser, const Eigen::Vector3d& p, const Eigen::Matrix3d& P, double t_s) {
+  { fuser.seed_target(p, P, p, t_s) }
+  noexcept;
+  { const_fuser.prior_only() }
+  noexcept->std::same_as<bool>;
+};
+
+template <class T>
+concept VelocityAidedFuser = Fuser<T> && requires(T& fuser, const Eigen::Vector3d& v, double sigma_mps) {
+  { fuser.velocity_update_world(v, sigma_mps) }
   noexcept;
 };
 

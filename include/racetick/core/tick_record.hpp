@@ -29,6 +29,7 @@ struct TickRecord {
   std::optional<GateCorners> corners;       ///< the target's inner corners (px)
   std::optional<GatePose> pnp_pose;         ///< raw square-PnP pose of the target
   bool depth_refined = false;               ///< SAMD replaced the PnP position this tick
+  bool map_prior = false;  ///< the target is known from the track map alone (seeded, not yet seen)
   /// gate_cam_m of the seed: target centre in the camera frame after SAMD (if any); absent when
   /// no pose was solved this tick.
   std::optional<Eigen::Vector3d> gate_cam_m;

@@ -42,7 +42,10 @@ struct IgppConfig {
   double gate_chi2 = 16.27;       ///< Mahalanobis gate, 3 dof, 99.9 %
   int max_rejections = 4;         ///< that many consecutive rejected frames: re-initialise on vision
   double max_prediction_s = 2.0;  ///< estimate() is invalid after this long without vision
-  double max_imu_dt_s = 0.1;      ///< a larger IMU gap is bridged at constant velocity
+  /// A target seeded from a map prior (seed_target) and not yet seen stays valid this long: the
+  /// drone may have to turn for a second or two before the next gate comes into view.
+  double max_prior_prediction_s = 4.0;
+  double max_imu_dt_s = 0.1;  ///< a larger IMU gap is bridged at constant velocity
 
   // Gate orientation: exponential smoothing of the through-axis, weighted by confidence and range.
   double normal_gain = 0.5;
@@ -52,7 +55,7 @@ struct IgppConfig {
 
 /// Diagnostics of the last vision update.
 struct IgppUpdateInfo {
-  enum class Result : std::uint8_t { none, initialised, accepted, rejected, reinitialised, invalid };
+  enum class Result : std::uint8_t { none, initialised, accepted, rejected, reinitialised, invalid, seeded };
   Result result = Result::none;
   double mahalanobis2 = 0.0;
   int consecutive_rejections = 0;
@@ -142,7 +145,10 @@ class IgppFuser {
     const double d2 = y.dot(S_inv * y);
     if (!(d2 <= config_.gate_chi2)) {
       ++rejections_;
-      if (rejections_ >= config_.max_rejections) {
+      // A fresh map prior is not thrown away for what may be another gate seen through this one;
+      // once it has aged out, vision may start the track again.
+      const bool prior_fresh = prior_only_ && m.t_s - t_vision_s_ <= config_.max_prior_prediction_s;
+      if (rejections_ >= config_.max_rejections && !prior_fresh) {
         // The track has lost the gate it sees (or follows the wrong one): start again from vision.
         initialise_target(z_world, R_meas, n_meas, m.t_s);
         info_ = {IgppUpdateInfo::Result::reinitialised, d2, rejections_};
@@ -162,8 +168,39 @@ class IgppFuser {
     symmetrise();
     update_normal(n_meas, z_world.norm(), m.confidence);
     t_vision_s_ = m.t_s;
+    prior_only_ = false;
     info_ = {IgppUpdateInfo::Result::accepted, d2, 0};
   }
+
+  /// A new target from a map prior (RaceTick calls this after a pass, or at the start, when the host
+  /// gave it a TrackMap): the gate at p_world_gate_rel_m (gate minus drone, world-aligned NED axes)
+  /// with covariance P_world_m2, through-axis n_world. The drone velocity and IMU bias are kept; the
+  /// first vision fix of the gate is then a gated Kalman update, not a re-initialisation.
+  void seed_target(const Vec3& p_world_gate_rel_m, const Mat3& P_world_m2, const Vec3& n_world,
+                   double t_s) noexcept {
+    if (!p_world_gate_rel_m.allFinite() || !P_world_m2.allFinite() || !(P_world_m2.trace() > 0.0) ||
+        !std::isfinite(t_s)) {
+      return;
+    }
+    x_.head<3>() = p_world_gate_rel_m;
+    P_.topRows<3>().setZero();
+    P_.leftCols<3>().setZero();
+    P_.topLeftCorner<3, 3>() = 0.5 * (P_world_m2 + P_world_m2.transpose());
+    n_world_ = n_world.allFinite() && n_world.norm() > 1e-9 ? oriented(n_world, p_world_gate_rel_m)
+                                                            : Vec3(p_world_gate_rel_m.normalized());
+    has_target_ = true;
+    prior_only_ = true;
+    rejections_ = 0;
+    t_vision_s_ = t_s;
+    if (!started_) {
+      started_ = true;
+      t_s_ = t_s;
+    }
+    info_ = {IgppUpdateInfo::Result::seeded, 0.0, 0};
+  }
+
+  /// True while the target comes from a map prior alone (seeded, not yet seen).
+  [[nodiscard]] bool prior_only() const noexcept { return has_target_ && prior_only_; }
 
   /// Drone velocity from the host (VQ1 telemetry), body FRD; optional.
   void velocity_update(const Vec3& v_body_mps, double sigma_mps = 0.2) noexcept {
@@ -199,7 +236,8 @@ class IgppFuser {
     }
     const Mat3 R_bw = q_wb_.toRotationMatrix().transpose();
     g.age_s = std::max(0.0, t_s - t_vision_s_);
-    g.valid = g.age_s <= config_.max_prediction_s && p.allFinite();
+    const double max_age_s = prior_only_ ? config_.max_prior_prediction_s : config_.max_prediction_s;
+    g.valid = g.age_s <= max_age_s && p.allFinite();
     g.p_body_gate_m = R_bw * p;
     g.v_body_mps = R_bw * v;
     g.n_body_gate = R_bw * n_world_;
@@ -213,6 +251,7 @@ class IgppFuser {
   /// New target (gate passed): forget the gate, keep the drone's velocity and the IMU bias.
   void reset() noexcept {
     has_target_ = false;
+    prior_only_ = false;
     rejections_ = 0;
     info_ = IgppUpdateInfo{};
     x_.head<3>().setZero();
@@ -236,6 +275,7 @@ class IgppFuser {
     n_world_ = Vec3::UnitX();
     started_ = false;
     has_target_ = false;
+    prior_only_ = false;
     rejections_ = 0;
     t_s_ = 0.0;
     t_vision_s_ = 0.0;
@@ -296,6 +336,7 @@ class IgppFuser {
     P_.topLeftCorner<3, 3>() = R_meas;
     n_world_ = oriented(n_meas, z_world);
     has_target_ = true;
+    prior_only_ = false;
     rejections_ = 0;
     t_vision_s_ = t_s;
   }
@@ -332,6 +373,7 @@ class IgppFuser {
   Vec3 n_world_ = Vec3::UnitX();
   bool started_ = false;
   bool has_target_ = false;
+  bool prior_only_ = false;  ///< target seeded from a map prior, no vision fix yet
   int rejections_ = 0;
   double t_s_ = 0.0;
   double t_vision_s_ = 0.0;
@@ -339,5 +381,7 @@ class IgppFuser {
 };
 
 static_assert(Fuser<IgppFuser>);
+static_assert(MapSeededFuser<IgppFuser>);
+static_assert(VelocityAidedFuser<IgppFuser>);
 
 }  // namespace racetick

@@ -8,6 +8,9 @@
 // - A new target is the next gate in sequence when detections carry ids, else the most
 //   prominent candidate (largest box weighted by confidence): in a race the next gate is the
 //   nearest one ahead.
+// - While the fused track (vision or a map prior) says where the target is, a candidate must also
+//   have the size the track expects (within its range uncertainty), and when the track puts the
+//   target out of view nothing is taken: another gate in view is not the target.
 #pragma once
 
 #include <algorithm>
@@ -31,6 +34,12 @@ struct ContinuitySelectorConfig {
   /// Frames the target may go undetected (without a fused track) before any candidate may become
   /// the new target; the last box is the continuity reference meanwhile.
   int max_missed_frames = 3;
+  /// Box size check against the fused track: the candidate's larger side must lie within the side
+  /// expected at range r -+ range_sigmas * sigma, widened by this factor either way.
+  double size_tolerance = 1.25;
+  double range_sigmas = 3.0;
+  /// The fused target counts as out of view when its centre projects this far (normalised) outside.
+  double out_of_view_margin = 0.05;
 };
 
 class ContinuitySelector {
@@ -44,7 +53,13 @@ class ContinuitySelector {
       previous_.reset();
       target_id_ = -1;
     }
-    std::optional<BBoxNorm> predicted = predicted_box(context);
+    const Prediction prediction = predict(context);
+    if (prediction.out_of_view) {
+      ++missed_;
+      return std::nullopt;  // the track says the target is elsewhere: nothing in view is it
+    }
+    std::optional<BBoxNorm> predicted;
+    if (prediction.in_view) predicted = prediction.box;
     if (!predicted && previous_) predicted = previous_;
     const int expected_id = context.prev_gate_id >= 0 ? context.prev_gate_id + 1 : context.gates_passed;
 
@@ -67,6 +82,7 @@ class ContinuitySelector {
         const double scale = std::max({predicted->w, predicted->h, d.bbox.w, d.bbox.h, 0.02});
         const double dist = std::hypot(d.bbox.cx - predicted->cx, d.bbox.cy - predicted->cy) / scale;
         if (dist > config_.continuity_gate_boxes) continue;
+        if (prediction.in_view && !size_consistent(d.bbox, prediction, context.camera)) continue;
         score = -dist + 0.1 * d.confidence;
       } else {
         score = prominence(d);
@@ -133,16 +149,53 @@ class ContinuitySelector {
            b.cy + 0.5 * b.h > 1.0 - m;
   }
 
-  // Where the fused estimate says the target is in the image, with its expected size.
-  [[nodiscard]] std::optional<BBoxNorm> predicted_box(const SelectionContext& c) const noexcept {
-    if (!c.fused.valid || !c.fused.p_body_gate_m.allFinite()) return std::nullopt;
+  struct Prediction {
+    bool in_view = false;      ///< the fused target projects into the image: box is its expected box
+    bool out_of_view = false;  ///< the fused target is in front but outside the image
+    BBoxNorm box;
+    double side_min_px = 0.0;  ///< expected opening side at the far end of the range uncertainty
+    double side_max_px = 0.0;  ///< ... and at the near end
+  };
+
+  // Where the fused estimate says the target is in the image, with its expected size. Behind or
+  // very close (the blind spot of a pass) there is no prediction and no veto.
+  [[nodiscard]] Prediction predict(const SelectionContext& c) const noexcept {
+    Prediction out;
+    if (!c.fused.valid || !c.fused.p_body_gate_m.allFinite()) return out;
     const Eigen::Vector3d p_cam = c.camera.T_body_cam.inverse() * c.fused.p_body_gate_m;
-    if (p_cam.z() < 0.5) return std::nullopt;
+    if (p_cam.z() < 0.5) return out;
     const Eigen::Vector2d px = c.camera.project_pinhole(p_cam);
     const auto& in = c.camera.intrinsics;
+    const double u = px.x() / in.width_px;
+    const double v = px.y() / in.height_px;
+    const double m = config_.out_of_view_margin;
+    if (!std::isfinite(u) || !std::isfinite(v)) return out;
+    if (u < -m || u > 1.0 + m || v < -m || v > 1.0 + m) {
+      out.out_of_view = true;
+      return out;
+    }
     const double side_px = in.fx_px * config_.gate_size_m / p_cam.z();
-    return BBoxNorm{px.x() / in.width_px, px.y() / in.height_px, side_px / in.width_px,
-                    side_px / in.height_px};
+    out.in_view = true;
+    out.box = BBoxNorm{u, v, side_px / in.width_px, side_px / in.height_px};
+    const double r = c.fused.p_body_gate_m.norm();
+    // Range uncertainty: the position covariance along the line of sight.
+    const Eigen::Vector3d los = c.fused.p_body_gate_m / std::max(r, 1e-6);
+    const double var_r = los.dot(c.fused.P_position_m2 * los);
+    const double sigma = std::isfinite(var_r) && var_r >= 0.0 ? std::sqrt(var_r) : r;
+    const double r_far = r + config_.range_sigmas * sigma;
+    const double r_near = std::max(0.3, r - config_.range_sigmas * sigma);
+    out.side_min_px = side_px * (r / r_far) / config_.size_tolerance;
+    out.side_max_px = side_px * (r / r_near) * config_.size_tolerance;
+    return out;
+  }
+
+  // A box cut by the border may be smaller than expected, never larger.
+  [[nodiscard]] bool size_consistent(const BBoxNorm& b, const Prediction& p,
+                                     const Camera& camera) const noexcept {
+    const auto& in = camera.intrinsics;
+    const double side_px = std::max(b.w * in.width_px, b.h * in.height_px);
+    if (side_px > p.side_max_px) return false;
+    return side_px >= p.side_min_px || touches_border(b);
   }
 
   ContinuitySelectorConfig config_;

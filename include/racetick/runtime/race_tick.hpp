@@ -8,6 +8,10 @@
 // Every stage is timed with a steady clock; the times come back in the TickRecord and feed the
 // BudgetMonitor (per-stage histograms and overrun counters, budget_monitor()).
 // tick() is noexcept and does not allocate: stages that fail return nothing and the loop degrades.
+// With a TrackMap (RaceTickConfig::track_map) and a MapSeededFuser, each new target starts from the
+// map: after a pass the next gate is seeded at (next - passed) gate offset from where the passed gate
+// was (or from the telemetry position when the host has one), so the selector knows where to look
+// and the pilot turns towards a gate that is not in view yet.
 #pragma once
 
 #include <chrono>
@@ -31,6 +35,7 @@
 #include "racetick/core/image_view.hpp"
 #include "racetick/core/telemetry.hpp"
 #include "racetick/core/tick_record.hpp"
+#include "racetick/core/track_map.hpp"
 #include "racetick/perception/target_selector.hpp"
 #include "racetick/runtime/budget_monitor.hpp"
 #include "racetick/state/race_state_machine.hpp"
@@ -38,12 +43,28 @@
 
 namespace racetick {
 
+/// How RaceTick uses a track map prior.
+struct MapPriorConfig {
+  /// Position error of a seeded gate: map survey error plus where in the opening the drone passed.
+  double position_sigma_m = 0.5;
+  /// Heading (attitude yaw) error: the seeded gate's error grows with its distance by this much.
+  double heading_sigma_rad = 0.05;
+  /// Seed gate 0 on the first tick from the map's start pose (or the telemetry position).
+  bool seed_first_gate = true;
+};
+
 struct RaceTickConfig {
   Camera camera = Camera::ai_grand_prix();
   GateModel gate;
   RaceStateConfig state;
   StateBehaviourConfig behaviours;
   CommandLimits limits;
+  /// Gate poses in the world NED frame of the telemetry's q_wb (and position, when present). Used
+  /// as a prior for each new target when the Fuser models MapSeededFuser; empty: vision only.
+  std::optional<TrackMap> track_map;
+  MapPriorConfig map_prior;
+  /// Noise of the telemetry velocity (when the host has one) fed to a VelocityAidedFuser; <= 0: unused.
+  double telemetry_velocity_sigma_mps = 0.2;
 };
 
 /// One frame's input. The IMU samples are those taken after the previous frame, up to this one.
@@ -125,6 +146,15 @@ class RaceTick {
     } else {
       for (const ImuSample& s : in.imu_since_last_frame) fuser_.propagate(s);
     }
+    if constexpr (VelocityAidedFuser<FuserT>) {
+      // VQ1-style hosts know their velocity: it pins the fuser's closing rate and keeps a map
+      // prior's uncertainty from growing with an unobserved velocity.
+      if (config_.telemetry_velocity_sigma_mps > 0.0 && in.telemetry.v_world_ned_mps &&
+          in.telemetry.v_world_ned_mps->allFinite()) {
+        fuser_.velocity_update_world(*in.telemetry.v_world_ned_mps, config_.telemetry_velocity_sigma_mps);
+      }
+    }
+    if (rec.sequence == 0 && config_.map_prior.seed_first_gate) seed_first_gate(in.telemetry);
     double igpp_s = seconds_since(t0);
 
     // 1. Perception.
@@ -179,14 +209,16 @@ class RaceTick {
       behaviours_.set_last_bearing_sign(rec.fused.p_body_gate_m.y());
     }
 
-    // 2. State transition.
+    // 2. State transition. A gate the map prior predicts (not yet seen) counts as the target being
+    // tracked: the state machine must not SEEK, nor wait in IDLE, while the prior is fresh.
     t0 = clock::now();
-    const bool detected = rec.target_index.has_value();
+    if constexpr (MapSeededFuser<FuserT>) rec.map_prior = rec.fused.valid && fuser_.prior_only();
+    const bool detected = rec.target_index.has_value() || rec.map_prior;
     std::optional<double> distance;
     if (rec.fused.valid && std::isfinite(rec.fused.range_m())) distance = rec.fused.range_m();
     rec.transition = state_machine_.step(StateInput{detected, distance, &in.telemetry});
     rec.state = rec.transition.to;
-    if (rec.transition.gate_passed) on_gate_passed();
+    if (rec.transition.gate_passed) on_gate_passed(rec.fused, in.telemetry);
     if (rec.transition.changed()) {
       controller_.reset();
       behaviours_.on_enter(rec.state, in.telemetry);
@@ -253,13 +285,73 @@ class RaceTick {
     return std::min(dt, config_.limits.max_dt_s);
   }
 
-  void on_gate_passed() noexcept {
+  void on_gate_passed(const FusedGate& passed, const Telemetry& tel) noexcept {
     prev_gate_id_ = target_gate_id_;
     target_gate_id_ = -1;
     fuser_.reset();
     refiner_.reset();
     selector_.on_gate_passed();
     previous_pose_.reset();
+    seed_next_gate(passed, tel);
+  }
+
+  // Map prior for the gate after the one just passed (see the header comment).
+  void seed_next_gate(const FusedGate& passed, const Telemetry& tel) noexcept {
+    if constexpr (MapSeededFuser<FuserT>) {
+      if (!config_.track_map || config_.track_map->gates.empty()) return;
+      const auto& gates = config_.track_map->gates;
+      const int n = static_cast<int>(gates.size());
+      const int passed_count = state_machine_.gates_passed();
+      if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return;
+      const TrackGate& next = gates[static_cast<std::size_t>(passed_count % n)];
+      const TrackGate& prev = gates[static_cast<std::size_t>((passed_count + n - 1) % n)];
+      const Eigen::Matrix3d R_wb = tel.q_wb.normalized().toRotationMatrix();
+      Eigen::Vector3d p_rel;
+      Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+      if (tel.p_world_ned_m && tel.p_world_ned_m->allFinite()) {
+        p_rel = next.p_world_ned_m - *tel.p_world_ned_m;
+      } else {
+        // Where the passed gate was (its fused track, by now a short prediction) plus the map's
+        // offset between the two gates.
+        if (!passed.p_body_gate_m.allFinite() || !passed.P_position_m2.allFinite()) return;
+        p_rel = R_wb * passed.p_body_gate_m + (next.p_world_ned_m - prev.p_world_ned_m);
+        P = R_wb * passed.P_position_m2 * R_wb.transpose();
+      }
+      seed(next, p_rel, P, tel.t_s);
+    } else {
+      (void)passed;
+      (void)tel;
+    }
+  }
+
+  void seed_first_gate(const Telemetry& tel) noexcept {
+    if constexpr (MapSeededFuser<FuserT>) {
+      if (!config_.track_map || config_.track_map->gates.empty()) return;
+      const Eigen::Vector3d p_drone = tel.p_world_ned_m && tel.p_world_ned_m->allFinite()
+                                          ? *tel.p_world_ned_m
+                                          : config_.track_map->start_p_world_ned_m;
+      const TrackGate& first = config_.track_map->gates.front();
+      seed(first, first.p_world_ned_m - p_drone, Eigen::Matrix3d::Zero(), tel.t_s);
+    } else {
+      (void)tel;
+    }
+  }
+
+  void seed(const TrackGate& gate, const Eigen::Vector3d& p_rel, const Eigen::Matrix3d& P_extra,
+            double t_s) noexcept {
+    if constexpr (MapSeededFuser<FuserT>) {
+      const double s_pos = config_.map_prior.position_sigma_m;
+      const double s_heading = config_.map_prior.heading_sigma_rad * p_rel.norm();
+      const Eigen::Matrix3d P =
+          P_extra + Eigen::Matrix3d::Identity() * (s_pos * s_pos + s_heading * s_heading);
+      const Eigen::Vector3d n_world = gate.R_world_gate().col(2);
+      fuser_.seed_target(p_rel, P, n_world, t_s);
+    } else {
+      (void)gate;
+      (void)p_rel;
+      (void)P_extra;
+      (void)t_s;
+    }
   }
 
   RaceTickConfig config_;

@@ -367,8 +367,9 @@ inline PointMassBound point_mass_bound(const Track& track, const QuadParams& qua
   return b;
 }
 
-/// The RaceTick configuration matching a simulator: camera, gate, limits, hover throttle, gate count.
-inline RaceTickConfig race_tick_config_for(const Simulator& sim) {
+/// The RaceTick configuration matching a simulator: camera, gate, limits, hover throttle, gate count,
+/// and (with_map) the track as the map prior of each next gate.
+inline RaceTickConfig race_tick_config_for(const Simulator& sim, bool with_map = true) {
   RaceTickConfig c;
   c.camera = sim.config().camera;
   c.gate = sim.config().gate;
@@ -379,6 +380,7 @@ inline RaceTickConfig race_tick_config_for(const Simulator& sim) {
   c.behaviours.seek_pitch = 0.0;
   c.behaviours.seek_yaw = 0.4;
   c.state.gate_count = sim.track().gate_count_total();
+  if (with_map) c.track_map = sim.track();
   return c;
 }
 

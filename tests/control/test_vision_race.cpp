@@ -1,0 +1,145 @@
+// Closed-loop races with the whole vision pipeline on rendered frames (vq1 look, sensor noise on):
+// renderer -> colour detector -> corner model -> square PnP -> SAMD -> IGPP (+ the track as map
+// prior, VQ1 telemetry) -> state machine -> PID pilot -> simulated flight controller.
+// Every shipped track, 10 seeds each: every gate in order, no collision. Plus the clean state
+// sequence, and SEEK / RECOVER only when provoked, on the same pipeline.
+// Heavy (rendering, ~2 s per race): scripts/test.sh runs it in the default pass and skips it under
+// the sanitizers (ctest -E 'vision_race:').
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "racetick/control/pid_pilot.hpp"
+#include "racetick/sim/race_runner.hpp"
+#include "support/catch.hpp"
+
+using namespace racetick;
+
+namespace {
+
+std::string track_file(const std::string& name) {
+  return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
+}
+
+struct VisionRace {
+  bool map_prior = true;
+  bool vq1_telemetry = true;
+};
+
+sim::RaceResult fly(const std::string& track, std::uint64_t seed, const sim::RaceRunOptions& base = {},
+                    VisionRace how = {}) {
+  sim::SimConfig sc;
+  sc.seed = seed;
+  sc.render_frames = true;
+  sc.render.look = sim::Look::vq1;
+  sim::Simulator simulator(sc, sim::Track::load(track_file(track)));
+  PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  pilot.hover_throttle = simulator.hover_throttle();
+  sim::VisionRaceTick<PidPilot> tick(sim::race_tick_config_for(simulator, how.map_prior), ColorGateDetector(),
+                                     GateCornerModel(), SquarePnpSolver(), IgppFuser(), PidPilot(pilot),
+                                     SamdDepthRefiner());
+  sim::RaceRunOptions opt = base;
+  opt.vq1_telemetry = how.vq1_telemetry;
+  return sim::run_race(simulator, tick, opt);
+}
+
+std::string describe(const sim::RaceResult& r) {
+  std::string s = "gates " + std::to_string(r.gates_passed) + "/" + std::to_string(r.gates_total) +
+                  " (state machine " + std::to_string(r.state_machine_passes) + "), collisions " +
+                  std::to_string(r.collisions) + ", race " + std::to_string(r.race_time_s) + " s, states:";
+  for (RaceState st : r.state_sequence) s += std::string(" ") + to_string(st);
+  return s;
+}
+
+bool is_clean_sequence(const std::vector<RaceState>& seq, int gates) {
+  std::vector<RaceState> expected{RaceState::idle};
+  for (int g = 0; g < gates; ++g) {
+    expected.push_back(RaceState::approach);
+    expected.push_back(RaceState::transit);
+  }
+  expected.push_back(RaceState::done);
+  return seq == expected;
+}
+
+void check_track(const std::string& track) {
+  int successes = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const sim::RaceResult r = fly(track, seed);
+    INFO(track << " seed " << seed << ": " << describe(r));
+    CHECK(r.finished);
+    CHECK(r.gates_passed == r.gates_total);
+    CHECK(r.state_machine_passes == r.gates_total);
+    CHECK(r.collisions == 0);
+    CHECK(r.guard_non_finite == 0);
+    CHECK(r.success);
+    successes += r.success ? 1 : 0;
+  }
+  CHECK(successes == 10);
+}
+
+}  // namespace
+
+TEST_CASE("vision_race: PID pilot flies circuit on rendered frames, every gate, no collision, 10 seeds") {
+  check_track("circuit");
+}
+TEST_CASE(
+    "vision_race: PID pilot flies height_turns on rendered frames, every gate, no collision, 10 seeds") {
+  check_track("height_turns");
+}
+TEST_CASE("vision_race: PID pilot flies split_s on rendered frames, every gate, no collision, 10 seeds") {
+  check_track("split_s");
+}
+
+TEST_CASE("vision_race: a clean vision race is IDLE, (APPROACH TRANSIT) per gate, DONE") {
+  const sim::RaceResult r = fly("height_turns", 3);
+  INFO(describe(r));
+  REQUIRE(r.success);
+  CHECK(is_clean_sequence(r.state_sequence, r.gates_total));
+}
+
+TEST_CASE(
+    "vision_race: the camera blinded after a pass gives SEEK, then reacquisition, and the race goes on") {
+  // 2.5 s without frames from 0.3 s after the first pass: longer than the map prior lives (IGPP
+  // max_prior_prediction_s 4 s counts from the pass), so the state machine must SEEK.
+  double first_pass_t = -1.0;
+  sim::RaceRunOptions opt;
+  opt.blind = [&](std::int64_t, const sim::SimStep& s) {
+    if (first_pass_t < 0.0 && s.gates_passed >= 1) first_pass_t = s.t_s;
+    return first_pass_t >= 0.0 && s.t_s > first_pass_t + 0.3 && s.t_s < first_pass_t + 4.8;
+  };
+  const sim::RaceResult r = fly("circuit", 2, opt);
+  INFO(describe(r));
+  CHECK(r.count(RaceState::seek) >= 1);
+  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::seek);
+  REQUIRE(it != r.state_sequence.end());
+  REQUIRE(it + 1 != r.state_sequence.end());
+  CHECK(*(it + 1) == RaceState::approach);
+  CHECK(r.state_machine_passes == r.gates_total);
+  CHECK(r.state_sequence.back() == RaceState::done);
+}
+
+TEST_CASE("vision_race: a forced crash gives RECOVER and the race continues to the finish") {
+  // 0.3 s after the second gate, throw the drone at the ground (8 m/s down): a real contact.
+  double second_pass_t = -1.0;
+  bool pushed = false;
+  sim::RaceRunOptions opt;
+  opt.before_step = [&](sim::Simulator& s, const sim::SimStep& step, const TickRecord&) {
+    if (second_pass_t < 0.0 && step.gates_passed >= 2) second_pass_t = step.t_s;
+    if (!pushed && second_pass_t >= 0.0 && step.t_s > second_pass_t + 0.3) {
+      sim::QuadState q = s.state();
+      q.v_world_ned_mps.z() = 8.0;
+      s.set_state(q);
+      pushed = true;
+    }
+  };
+  const sim::RaceResult r = fly("circuit", 5, opt);
+  INFO(describe(r));
+  REQUIRE(pushed);
+  CHECK(r.collisions >= 1);
+  CHECK(r.count(RaceState::recover) >= 1);
+  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::recover);
+  CHECK(std::find(it, r.state_sequence.end(), RaceState::transit) != r.state_sequence.end());
+  CHECK(r.finished);
+  CHECK(r.state_machine_passes == r.gates_total);
+  CHECK(r.state_sequence.back() == RaceState::done);
+}
