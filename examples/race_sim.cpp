@@ -11,6 +11,7 @@
 //   race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S] [--seeds N]
 //            [--out DIR] [--weights PATH] [--pilot-config PATH] [--pipeline vision|truth]
 //            [--no-frames] [--no-log] [--max-time S] [--trace CSV] [--quiet] [--no-map]
+//            [--telemetry vq1|vq2]   (default: as --look; vq2 strips position and velocity)
 //   race_sim --replay RUN [--csv FILE]
 // By default the track is also the race loop's map prior (RaceTickConfig::track_map): each next
 // gate starts from the map; `--no-map` flies on vision alone.
@@ -47,6 +48,7 @@ struct Options {
   std::string track = "circuit";
   std::string controller = "pid";
   std::string look = "vq1";
+  std::string telemetry;  ///< vq1 (position + velocity) or vq2 (IMU only); empty: as the look
   std::string pipeline = "vision";
   bool map = true;
   std::uint64_t seed = 1;
@@ -69,7 +71,7 @@ struct Options {
       << "usage: race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S]\n"
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
-      << "                [--quiet] [--no-map]\n"
+      << "                [--quiet] [--no-map] [--telemetry vq1|vq2]\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -89,6 +91,9 @@ Options parse(int argc, char** argv) {
       if (o.controller != "pid" && o.controller != "ppo") usage("--controller must be pid or ppo");
     } else if (a == "--look") {
       o.look = value();
+    } else if (a == "--telemetry") {
+      o.telemetry = value();
+      if (o.telemetry != "vq1" && o.telemetry != "vq2") usage("--telemetry must be vq1 or vq2");
       if (o.look != "vq1" && o.look != "vq2") usage("--look must be vq1 or vq2");
     } else if (a == "--pipeline") {
       o.pipeline = value();
@@ -153,7 +158,7 @@ sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, Log
       std::is_same_v<std::remove_reference_t<decltype(tick.logger())>, sim::SimRaceLogger>;
   sim::RaceRunOptions ro;
   ro.max_time_s = o.max_time_s;
-  ro.vq1_telemetry = o.look == "vq1";
+  ro.vq1_telemetry = (o.telemetry.empty() ? o.look : o.telemetry) == "vq1";
   std::ofstream trace;
   if (!o.trace.empty()) {
     trace.open(o.trace);
@@ -198,6 +203,7 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"track", track_file},
               {"controller", o.controller},
               {"look", o.look},
+              {"telemetry", o.telemetry.empty() ? o.look : o.telemetry},
               {"pipeline", o.pipeline},
               {"map_prior", o.map},
               {"seed", seed},
@@ -423,9 +429,11 @@ int main(int argc, char** argv) {
       const sim::PointMassBound b = sim::point_mass_bound(track, sim::QuadParams{});
       const double bound_lap = b.t_min_s / std::max(1, track.laps);
       std::printf(
-          "track %s, controller %s, look %s, pipeline %s%s: success %d/%d, median lap %.2f s, point-mass "
+          "track %s, controller %s, look %s, telemetry %s, pipeline %s%s: success %d/%d, median lap %.2f s, "
+          "point-mass "
           "bound %.2f s/lap (L %.1f m/lap, v_max %.1f m/s, a_max %.1f m/s^2), ratio %.2f\n",
-          track.name.c_str(), o.controller.c_str(), o.look.c_str(), o.pipeline.c_str(),
+          track.name.c_str(), o.controller.c_str(), o.look.c_str(),
+          (o.telemetry.empty() ? o.look : o.telemetry).c_str(), o.pipeline.c_str(),
           o.map ? " + map prior" : "", successes, o.seeds, median, bound_lap,
           b.path_length_m / std::max(1, track.laps), b.v_max_mps, b.a_max_mps2,
           median > 0.0 ? median / bound_lap : -1.0);

@@ -329,3 +329,68 @@ TEST_CASE("non-finite inputs are ignored") {
   CHECK(after.p_body_gate_m.allFinite());
   CHECK((after.p_body_gate_m - before.p_body_gate_m).norm() < 1e-12);
 }
+
+TEST_CASE(
+    "a map-seeded target is valid before vision, keeps through another gate's fixes, then vision refines "
+    "it") {
+  const Camera cam;
+  IgppFuser fuser;
+  const Eigen::Quaterniond level = Eigen::Quaterniond::Identity();
+  fuser.propagate(ImuSample{0.0, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, -gravity_mps2), level});
+  fuser.velocity_update_world(Eigen::Vector3d::Zero(), 0.05);  // at rest on the start pad
+  const Eigen::Vector3d p_rel(10.0, 0.0, -0.5);                // gate 10 m north, 0.5 m up
+  fuser.seed_target(p_rel, Eigen::Matrix3d::Identity() * 0.25, Eigen::Vector3d::UnitX(), 0.0);
+  CHECK(fuser.last_update().result == IgppUpdateInfo::Result::seeded);
+  CHECK(fuser.prior_only());
+  FusedGate g = fuser.estimate(0.0);
+  REQUIRE(g.valid);
+  CHECK((g.p_body_gate_m - p_rel).norm() < 1e-9);
+  CHECK(g.n_body_gate.x() == Approx(1.0));
+
+  // A gate 10 m further on (seen through this one) is another gate: gated out, and while the prior
+  // is fresh it never replaces it, however often it comes.
+  GatePose far;
+  far.p_cam_gate_m = cam.T_body_cam.inverse() * Eigen::Vector3d(20.0, 0.0, 0.1);
+  for (int i = 0; i < 3 * fuser.config().max_rejections; ++i) {
+    fuser.vision_update(VisionMeasurement{far, cam.T_body_cam, 0.9, false, 0.0});
+    CHECK(fuser.last_update().result == IgppUpdateInfo::Result::rejected);
+  }
+  CHECK(fuser.prior_only());
+  CHECK((fuser.estimate(0.0).p_body_gate_m - p_rel).norm() < 1e-9);
+
+  // The gate itself, seen 0.4 m off the map: accepted, pulls the estimate, ends prior-only.
+  GatePose seen;
+  seen.p_cam_gate_m = cam.T_body_cam.inverse() * Eigen::Vector3d(10.0, 0.4, -0.5);
+  fuser.vision_update(VisionMeasurement{seen, cam.T_body_cam, 0.9, false, 0.0});
+  CHECK(fuser.last_update().result == IgppUpdateInfo::Result::accepted);
+  CHECK_FALSE(fuser.prior_only());
+  g = fuser.estimate(0.0);
+  CHECK(g.p_body_gate_m.y() > 0.3);  // at 10 m, vision (sigma ~0.05 m) outweighs the map (0.5 m)
+}
+
+TEST_CASE("a map prior that is never confirmed expires, and then vision may start the track again") {
+  const Camera cam;
+  IgppFuser fuser;
+  const Eigen::Quaterniond level = Eigen::Quaterniond::Identity();
+  const Eigen::Vector3d hover_accel(0, 0, -gravity_mps2);
+  fuser.propagate(ImuSample{0.0, Eigen::Vector3d::Zero(), hover_accel, level});
+  fuser.velocity_update_world(Eigen::Vector3d::Zero(), 0.05);
+  fuser.seed_target(Eigen::Vector3d(10.0, 0.0, 0.0), Eigen::Matrix3d::Identity() * 0.25,
+                    Eigen::Vector3d::UnitX(), 0.0);
+  const double t_old = fuser.config().max_prior_prediction_s + 0.1;
+  for (double t = 0.0; t <= t_old + 1e-9; t += 1.0 / imu_hz) {
+    fuser.propagate(ImuSample{t, Eigen::Vector3d::Zero(), hover_accel, level});
+  }
+  CHECK_FALSE(fuser.estimate(t_old).valid);
+  GatePose other;
+  other.p_cam_gate_m = cam.T_body_cam.inverse() * Eigen::Vector3d(6.0, 5.0, 0.0);
+  for (int i = 0; i < fuser.config().max_rejections; ++i) {
+    fuser.vision_update(VisionMeasurement{other, cam.T_body_cam, 0.9, false, t_old});
+  }
+  // Accepted (the stale prior's covariance has grown) or re-initialised: either way vision owns the
+  // track now.
+  CHECK(fuser.last_update().result != IgppUpdateInfo::Result::rejected);
+  CHECK_FALSE(fuser.prior_only());
+  REQUIRE(fuser.estimate(t_old).valid);
+  CHECK((fuser.estimate(t_old).p_body_gate_m - Eigen::Vector3d(6.0, 5.0, 0.0)).norm() < 0.3);
+}

@@ -165,3 +165,56 @@ TEST_CASE("non-finite boxes are never targets") {
   d.push_back(det(0.5, 0.5, 0.05));
   CHECK(s.select(d, SelectionContext{none, cam, 0, -1}) == std::optional<std::size_t>(1));
 }
+
+TEST_CASE("with a fused track, a candidate of the wrong size is not the target (a gate seen through it)") {
+  ContinuitySelector s;
+  const Camera cam;
+  FusedGate fused;
+  fused.valid = true;
+  fused.p_body_gate_m = cam.T_body_cam * Eigen::Vector3d(0.0, 0.0, 10.0);  // 48 px opening expected
+  fused.P_position_m2 = Eigen::Matrix3d::Identity() * 0.25;
+  // The far gate's opening, 20 m away, in the same place of the image: half the size.
+  Detections d;
+  d.push_back(det(0.5, 0.5, 24.0 / 640.0));
+  CHECK_FALSE(s.select(d, SelectionContext{fused, cam, 0, -1}).has_value());
+  // The gate itself: accepted.
+  d.push_back(det(0.5, 0.5, 46.0 / 640.0));
+  CHECK(s.select(d, SelectionContext{fused, cam, 0, -1}) == std::optional<std::size_t>(1));
+  // A loose track (3 m range sigma) lets the small one through: the veto follows the uncertainty.
+  ContinuitySelector loose;
+  fused.P_position_m2 = Eigen::Matrix3d::Identity() * 9.0;
+  Detections only_far;
+  only_far.push_back(det(0.5, 0.5, 24.0 / 640.0));
+  CHECK(loose.select(only_far, SelectionContext{fused, cam, 0, -1}) == std::optional<std::size_t>(0));
+}
+
+TEST_CASE("a border-cut candidate may be smaller than the track expects, never larger") {
+  ContinuitySelector s;
+  const Camera cam;
+  FusedGate fused;
+  fused.valid = true;
+  const Eigen::Vector3d p_cam(-4.0, 0.0, 5.0);  // near the left edge: u = 320 - 256 = 64 px
+  fused.p_body_gate_m = cam.T_body_cam * p_cam;
+  fused.P_position_m2 = Eigen::Matrix3d::Identity() * 0.04;
+  const double u = (320.0 - 320.0 * 4.0 / 5.0) / 640.0;
+  Detections d;
+  d.push_back(Detection{{0.5 * 0.06, 0.5, 0.06, 0.15}, 0.9, 0, -1});  // cut by the left border: 54 px
+  CHECK(s.select(d, SelectionContext{fused, cam, 0, -1}) == std::optional<std::size_t>(0));
+  ContinuitySelector s2;
+  Detections big;
+  big.push_back(Detection{{u, 0.5, 0.5, 0.8}, 0.9, 0, -1});  // far larger than 96 px: not it
+  CHECK_FALSE(s2.select(big, SelectionContext{fused, cam, 0, -1}).has_value());
+}
+
+TEST_CASE("when the fused track puts the target out of view, no other gate in view is taken") {
+  ContinuitySelector s;
+  const Camera cam;
+  FusedGate fused;
+  fused.valid = true;
+  fused.p_body_gate_m = Eigen::Vector3d(3.0, -6.0, 0.0);  // 63 deg to the left: outside the image
+  Detections d;
+  d.push_back(det(0.5, 0.5, 0.2));  // a prominent gate straight ahead
+  CHECK_FALSE(s.select(d, SelectionContext{fused, cam, 0, -1}).has_value());
+  const FusedGate none;
+  CHECK(s.select(d, SelectionContext{none, cam, 0, -1}).has_value());  // without a track it would be
+}

@@ -2,6 +2,7 @@
 #include <limits>
 #include <vector>
 
+#include "racetick/estimation/igpp.hpp"
 #include "support/catch.hpp"
 #include "support/fake_policies.hpp"
 
@@ -187,4 +188,96 @@ TEST_CASE("the budget monitor records every stage that ran in each tick, and onl
   rig.tick.budget_monitor().set_budget(Stage::total, 1e-12);
   rig.step();
   CHECK(m.overruns(Stage::total) >= 1);
+}
+
+namespace {
+
+// A drone flying north at 5 m/s through gate 0 (10 m north) towards gate 1 (20 m north, 6 m east),
+// with a camera that never sees anything: only the track map says where the gates are.
+using MapTick = RaceTick<FakeDetector, FakeKeypoints, FakeSolver, IgppFuser, FakeController>;
+
+struct MapRig {
+  CallLog log;
+  Script script;  // gate_visible stays false
+  std::vector<std::uint8_t> pixels = std::vector<std::uint8_t>(64 * 48 * 3, 0);
+  MapTick tick;
+  double t = 0.0;
+  std::int64_t frame = 0;
+  Eigen::Vector3d p_ned{0.0, 0.0, -2.0};
+  Eigen::Vector3d v_ned{0.0, 0.0, 0.0};
+  bool with_position = true;
+
+  explicit MapRig(bool with_map)
+      : tick(config(with_map), FakeDetector{&log, &script}, FakeKeypoints{&log}, FakeSolver{&log, &script},
+             IgppFuser(), FakeController{&log, &script}) {}
+
+  static RaceTickConfig config(bool with_map) {
+    RaceTickConfig c;
+    c.state.gate_count = 2;
+    if (with_map) {
+      TrackMap map;
+      map.start_p_world_ned_m = Eigen::Vector3d(0.0, 0.0, -2.0);
+      map.gates.push_back(TrackGate{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
+      map.gates.push_back(TrackGate{1, Eigen::Vector3d(20.0, 6.0, -2.0), 0.5, 0.0, 0.0});
+      c.track_map = map;
+    }
+    return c;
+  }
+
+  TickRecord step() {
+    TickInput in;
+    in.frame = ImageView{pixels.data(), 64, 48, 64 * 3, frame++, t};
+    in.telemetry.t_s = t;
+    if (with_position) in.telemetry.p_world_ned_m = p_ned;
+    in.telemetry.v_world_ned_mps = v_ned;
+    const TickRecord r = tick.tick(in);
+    t += 1.0 / 30.0;
+    p_ned += v_ned / 30.0;
+    return r;
+  }
+};
+
+}  // namespace
+
+TEST_CASE("with a track map, gate 0 is known from the start pose before any detection") {
+  MapRig rig(true);
+  const TickRecord r = rig.step();
+  REQUIRE(r.fused.valid);
+  CHECK(r.map_prior);
+  CHECK_FALSE(r.target_index.has_value());
+  CHECK((r.fused.p_body_gate_m - Eigen::Vector3d(10.0, 0.0, 0.0)).norm() < 1e-6);
+  CHECK(r.state == RaceState::approach);  // the map's gate counts as tracked: no waiting in IDLE
+
+  MapRig vision_only(false);
+  const TickRecord v = vision_only.step();
+  CHECK_FALSE(v.fused.valid);
+  CHECK_FALSE(v.map_prior);
+  CHECK(v.state == RaceState::idle);
+}
+
+TEST_CASE("with a track map, after a pass the next gate is seeded where the map puts it") {
+  for (const bool with_position : {true, false}) {
+    INFO((with_position ? "telemetry with position" : "telemetry without position: from the passed gate"));
+    MapRig rig(true);
+    rig.with_position = with_position;
+    rig.v_ned = Eigen::Vector3d(5.0, 0.0, 0.0);
+    std::optional<TickRecord> after_pass;
+    bool seeked = false;
+    for (int i = 0; i < 150 && !after_pass; ++i) {
+      const TickRecord r = rig.step();
+      seeked = seeked || r.state == RaceState::seek;
+      if (r.transition.gate_passed) after_pass = rig.step();
+    }
+    REQUIRE(after_pass.has_value());
+    CHECK_FALSE(seeked);
+    CHECK(rig.tick.gates_passed() == 1);
+    CHECK(after_pass->state == RaceState::approach);
+    CHECK(after_pass->map_prior);
+    // Truth: gate 1 minus the drone, body axes = world axes (level, heading north).
+    const Eigen::Vector3d truth = Eigen::Vector3d(20.0, 6.0, -2.0) - (rig.p_ned - rig.v_ned / 30.0);
+    INFO("fused " << after_pass->fused.p_body_gate_m.transpose() << ", truth " << truth.transpose());
+    CHECK((after_pass->fused.p_body_gate_m - truth).norm() < (with_position ? 0.05 : 0.6));
+    // The through-axis comes from the map's yaw (0.5 rad).
+    CHECK(after_pass->fused.n_body_gate.y() == Approx(std::sin(0.5)).margin(1e-6));
+  }
 }

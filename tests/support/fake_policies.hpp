@@ -27,10 +27,21 @@ struct Script {
 struct FakeDetector {
   CallLog* log = nullptr;
   const Script* script = nullptr;
+  /// The opening's box where the scripted gate projects in the default camera (so that the
+  /// selector's size and position checks against the fused track agree with the script).
+  [[nodiscard]] BBoxNorm box() const noexcept {
+    const Camera cam = Camera::ai_grand_prix();
+    const Eigen::Vector3d& p = script->p_cam_gate_m;
+    if (!(p.z() > 0.1)) return {0.5, 0.5, 0.2, 0.2};
+    const Eigen::Vector2d px = cam.project_pinhole(p);
+    const double side_px = cam.intrinsics.fx_px * 1.5 / p.z();
+    return {px.x() / cam.intrinsics.width_px, px.y() / cam.intrinsics.height_px,
+            side_px / cam.intrinsics.width_px, side_px / cam.intrinsics.height_px};
+  }
   Detections detect(const ImageView&) noexcept {
     log->add("detect");
     Detections d;
-    if (script->gate_visible) d.push_back(Detection{{0.5, 0.5, 0.2, 0.2}, script->confidence, 0, -1});
+    if (script->gate_visible) d.push_back(Detection{box(), script->confidence, 0, -1});
     return d;
   }
 };

@@ -35,8 +35,11 @@ struct ContinuitySelectorConfig {
   /// the new target; the last box is the continuity reference meanwhile.
   int max_missed_frames = 3;
   /// Box size check against the fused track: the candidate's larger side must lie within the side
-  /// expected at range r -+ range_sigmas * sigma, widened by this factor either way.
-  double size_tolerance = 1.25;
+  /// expected at range r -+ range_sigmas * sigma, widened by these factors. A view at an angle
+  /// shrinks one side only; a rolled view (the box of a square turned by 45 deg) grows it by up to
+  /// sqrt(2), and the near edge of an oblique gate is larger than its centre's.
+  double size_tolerance_small = 1.25;
+  double size_tolerance_large = 1.6;
   double range_sigmas = 3.0;
   /// The fused target counts as out of view when its centre projects this far (normalised) outside.
   double out_of_view_margin = 0.05;
@@ -184,8 +187,8 @@ class ContinuitySelector {
     const double sigma = std::isfinite(var_r) && var_r >= 0.0 ? std::sqrt(var_r) : r;
     const double r_far = r + config_.range_sigmas * sigma;
     const double r_near = std::max(0.3, r - config_.range_sigmas * sigma);
-    out.side_min_px = side_px * (r / r_far) / config_.size_tolerance;
-    out.side_max_px = side_px * (r / r_near) * config_.size_tolerance;
+    out.side_min_px = side_px * (r / r_far) / config_.size_tolerance_small;
+    out.side_max_px = side_px * (r / r_near) * config_.size_tolerance_large;
     return out;
   }
 

@@ -149,8 +149,18 @@ class TruthFuser {
   void propagate(const ImuSample&) noexcept {}
   void vision_update(const VisionMeasurement& m) noexcept {
     valid_ = true;
+    prior_only_ = false;
     last_vision_t_s_ = m.t_s;
   }
+  /// Map prior (RaceTick with a TrackMap): the truth is known at once; like IGPP the target counts
+  /// as prior-only until vision has seen it.
+  void seed_target(const Eigen::Vector3d&, const Eigen::Matrix3d&, const Eigen::Vector3d&,
+                   double t_s) noexcept {
+    valid_ = true;
+    prior_only_ = true;
+    last_vision_t_s_ = t_s;
+  }
+  [[nodiscard]] bool prior_only() const noexcept { return valid_ && prior_only_; }
   [[nodiscard]] FusedGate estimate(double t_s) const noexcept {
     FusedGate f;
     if (!valid_ || source_ == nullptr || source_->sim == nullptr) return f;
@@ -175,11 +185,13 @@ class TruthFuser {
   void reset() noexcept {
     ++passes_;
     valid_ = false;
+    prior_only_ = false;
   }
 
  private:
   const TruthSource* source_;
   bool valid_ = false;
+  bool prior_only_ = false;
   int passes_ = 0;
   double last_vision_t_s_ = 0.0;
 };
@@ -187,6 +199,7 @@ class TruthFuser {
 static_assert(Detector<TruthDetector>);
 static_assert(KeypointModel<TruthKeypoints>);
 static_assert(Fuser<TruthFuser>);
+static_assert(MapSeededFuser<TruthFuser>);
 
 // ----------------------------------------------------------------------------------------------
 // The race loop.
