@@ -34,6 +34,7 @@
 #include "racetick/control/policy/policy_controller.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/log/replay.hpp"
+#include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/sim/race_log.hpp"
 #include "racetick/sim/race_runner.hpp"
 #include "racetick/version.hpp"
@@ -193,6 +194,10 @@ sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, Log
     report.ticks_rejected = tick.log_rejections();
     report.extras_truncated = tick.logger().extras_truncated();
     report.counters = tick.logger().logger().counters();
+    // The budget monitor's per-stage histograms and overrun counters, beside the per-tick latency
+    // of ticks.jsonl (docs/logging.md).
+    std::ofstream(fs::path(report.dir) / "budget.json")
+        << budget_monitor_json(tick.budget_monitor(), true).dump(2) << "\n";
   }
   return res;
 }

@@ -220,6 +220,17 @@ inline RaceTickConfig race_config_from_meta(const nlohmann::json& meta) {
       o.nominal_dt_s = l.value("nominal_dt_s", o.nominal_dt_s);
       o.max_dt_s = l.value("max_dt_s", o.max_dt_s);
     }
+    if (j.contains("map_prior")) {
+      const auto& m = j["map_prior"];
+      MapPriorConfig& o = c.map_prior;
+      o.position_sigma_m = m.value("position_sigma_m", o.position_sigma_m);
+      o.heading_sigma_rad = m.value("heading_sigma_rad", o.heading_sigma_rad);
+      o.seed_first_gate = m.value("seed_first_gate", o.seed_first_gate);
+    }
+    c.telemetry_velocity_sigma_mps = j.value("telemetry_velocity_sigma_mps", c.telemetry_velocity_sigma_mps);
+    if (j.contains("track_map")) {
+      c.track_map = TrackMap::from_json(j["track_map"], "meta.json configuration.track_map");
+    }
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(std::string("meta.json: field 'configuration': ") + e.what());
   }

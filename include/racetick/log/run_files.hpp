@@ -258,6 +258,24 @@ inline nlohmann::json gate_to_json(const GateModel& g) {
 }
 
 /// The race configuration as meta.json records it.
+/// A TrackMap in the track-file schema (docs/simulator.md), so TrackMap::from_json reads it back.
+inline nlohmann::json track_map_to_json(const TrackMap& t) {
+  constexpr double deg = 180.0 / 3.14159265358979323846;
+  auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
+  nlohmann::json gates = nlohmann::json::array();
+  for (const TrackGate& g : t.gates) {
+    gates.push_back({{"id", g.id},
+                     {"position_ned_m", v3(g.p_world_ned_m)},
+                     {"yaw_deg", g.yaw_rad * deg},
+                     {"pitch_deg", g.pitch_rad * deg},
+                     {"roll_deg", g.roll_rad * deg}});
+  }
+  return {{"name", t.name},
+          {"laps", t.laps},
+          {"start", {{"position_ned_m", v3(t.start_p_world_ned_m)}, {"yaw_deg", t.start_yaw_rad * deg}}},
+          {"gates", gates}};
+}
+
 inline nlohmann::json race_config_to_json(const RaceTickConfig& c) {
   nlohmann::json j;
   const RaceStateConfig& s = c.state;
@@ -298,6 +316,11 @@ inline nlohmann::json race_config_to_json(const RaceTickConfig& c) {
                  {"attitude_slew_per_s", l.attitude_slew_per_s},
                  {"nominal_dt_s", l.nominal_dt_s},
                  {"max_dt_s", l.max_dt_s}};
+  j["map_prior"] = {{"position_sigma_m", c.map_prior.position_sigma_m},
+                    {"heading_sigma_rad", c.map_prior.heading_sigma_rad},
+                    {"seed_first_gate", c.map_prior.seed_first_gate}};
+  j["telemetry_velocity_sigma_mps"] = c.telemetry_velocity_sigma_mps;
+  if (c.track_map) j["track_map"] = track_map_to_json(*c.track_map);
   return j;
 }
 
