@@ -210,7 +210,7 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"look", o.look},
               {"telemetry", o.telemetry.empty() ? o.look : o.telemetry},
               {"pipeline", o.pipeline},
-              {"map_prior", o.map},
+              {"use_track_map", o.map},
               {"seed", seed},
               {"pilot_config", o.pilot_config},
               {"weights", o.weights},

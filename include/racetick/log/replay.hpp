@@ -220,7 +220,7 @@ inline RaceTickConfig race_config_from_meta(const nlohmann::json& meta) {
       o.nominal_dt_s = l.value("nominal_dt_s", o.nominal_dt_s);
       o.max_dt_s = l.value("max_dt_s", o.max_dt_s);
     }
-    if (j.contains("map_prior")) {
+    if (j.contains("map_prior") && j["map_prior"].is_object()) {
       const auto& m = j["map_prior"];
       MapPriorConfig& o = c.map_prior;
       o.position_sigma_m = m.value("position_sigma_m", o.position_sigma_m);
@@ -280,6 +280,9 @@ struct LoggedFuser {
   void vision_update(const VisionMeasurement&) noexcept {}
   FusedGate estimate(double) const noexcept { return cursor->record ? cursor->record->fused : FusedGate{}; }
   void reset() noexcept {}
+  // A map-seeded target is what the log says it was (so the state machine sees the same input).
+  void seed_target(const Eigen::Vector3d&, const Eigen::Matrix3d&, const Eigen::Vector3d&, double) noexcept {}
+  [[nodiscard]] bool prior_only() const noexcept { return cursor->record && cursor->record->map_prior; }
 };
 /// The controller's logged raw output (cmd_raw), so the guard and the states are what is replayed.
 struct LoggedController {

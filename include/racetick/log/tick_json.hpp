@@ -137,6 +137,7 @@ inline LogJson tick_to_json(const TickRecord& rec, const TickLineContext& ctx = 
   fused["closing_mps"] = number(rec.fused.closing_rate_mps);
   fused["sigma_m"] = number(rec.fused.position_sigma_m());
   fused["age_s"] = number(rec.fused.age_s);
+  fused["map_prior"] = rec.map_prior;  // the target was the track map's alone this tick
   j["fused"] = std::move(fused);
   LogJson lat = LogJson::object();
   for (std::size_t s = 0; s < stage_count; ++s) {
@@ -470,6 +471,7 @@ inline TickRecord tick_from_json(const nlohmann::json& j, int image_width_px = 6
   if (j.contains("fused")) {
     const auto& f = j["fused"];
     rec.fused.valid = f.at("valid").get<bool>();
+    if (f.contains("map_prior") && f["map_prior"].is_boolean()) rec.map_prior = f["map_prior"].get<bool>();
     if (f.contains("p_body_m")) rec.fused.p_body_gate_m = vec3_from(f["p_body_m"]);
     if (f.contains("closing_mps")) rec.fused.closing_rate_mps = num(f["closing_mps"]);
     if (f.contains("age_s")) rec.fused.age_s = num(f["age_s"]);
