@@ -10,14 +10,14 @@
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/sim/race_runner.hpp"
 #include "support/catch.hpp"
+#include "support/race_checks.hpp"
 
 using namespace racetick;
+using racetick::test::describe;
+using racetick::test::is_clean_sequence;
+using racetick::test::track_file;
 
 namespace {
-
-std::string track_file(const std::string& name) {
-  return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
-}
 
 PidPilotConfig pilot_config(const sim::Simulator& s) {
   PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
@@ -36,25 +36,6 @@ sim::RaceResult fly(const std::string& track, std::uint64_t seed, const sim::Rac
       sim::race_tick_config_for(simulator), sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
       SquarePnpSolver(), sim::TruthFuser(&truth), PidPilot(pilot_config(simulator)));
   return sim::run_race(simulator, tick, opt);
-}
-
-std::string describe(const sim::RaceResult& r) {
-  std::string s = "gates " + std::to_string(r.gates_passed) + "/" + std::to_string(r.gates_total) +
-                  " (state machine " + std::to_string(r.state_machine_passes) + "), collisions " +
-                  std::to_string(r.collisions) + ", race " + std::to_string(r.race_time_s) + " s, states:";
-  for (RaceState st : r.state_sequence) s += std::string(" ") + to_string(st);
-  return s;
-}
-
-/// IDLE, then (APPROACH TRANSIT) once per gate, then DONE.
-bool is_clean_sequence(const std::vector<RaceState>& seq, int gates) {
-  std::vector<RaceState> expected{RaceState::idle};
-  for (int g = 0; g < gates; ++g) {
-    expected.push_back(RaceState::approach);
-    expected.push_back(RaceState::transit);
-  }
-  expected.push_back(RaceState::done);
-  return seq == expected;
 }
 
 void check_track(const std::string& track) {
@@ -120,19 +101,9 @@ TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, 
 }
 
 TEST_CASE("closed_loop: a forced crash gives RECOVER and the race continues to the finish") {
-  // 0.3 s after the second gate, throw the drone at the ground (8 m/s down): a real contact.
-  double second_pass_t = -1.0;
   bool pushed = false;
   sim::RaceRunOptions opt;
-  opt.before_step = [&](sim::Simulator& s, const sim::SimStep& step, const TickRecord&) {
-    if (second_pass_t < 0.0 && step.gates_passed >= 2) second_pass_t = step.t_s;
-    if (!pushed && second_pass_t >= 0.0 && step.t_s > second_pass_t + 0.3) {
-      sim::QuadState q = s.state();
-      q.v_world_ned_mps.z() = 8.0;
-      s.set_state(q);
-      pushed = true;
-    }
-  };
+  test::crash_after_second_gate(opt, pushed);
   const sim::RaceResult r = fly("circuit", 5, opt);
   INFO(describe(r));
   REQUIRE(pushed);

@@ -154,7 +154,9 @@ class RaceTick {
         fuser_.velocity_update_world(*in.telemetry.v_world_ned_mps, config_.telemetry_velocity_sigma_mps);
       }
     }
-    if (rec.sequence == 0 && config_.map_prior.seed_first_gate) seed_first_gate(in.telemetry);
+    if constexpr (MapSeededFuser<FuserT>) {
+      if (rec.sequence == 0 && config_.map_prior.seed_first_gate) seed_first_gate(in.telemetry);
+    }
     double igpp_s = seconds_since(t0);
 
     // 1. Perception.
@@ -292,66 +294,50 @@ class RaceTick {
     refiner_.reset();
     selector_.on_gate_passed();
     previous_pose_.reset();
-    seed_next_gate(passed, tel);
+    if constexpr (MapSeededFuser<FuserT>) seed_next_gate(passed, tel);
   }
 
   // Map prior for the gate after the one just passed (see the header comment).
-  void seed_next_gate(const FusedGate& passed, const Telemetry& tel) noexcept {
-    if constexpr (MapSeededFuser<FuserT>) {
-      if (!config_.track_map || config_.track_map->gates.empty()) return;
-      const auto& gates = config_.track_map->gates;
-      const int n = static_cast<int>(gates.size());
-      const int passed_count = state_machine_.gates_passed();
-      if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return;
-      const TrackGate& next = gates[static_cast<std::size_t>(passed_count % n)];
-      const TrackGate& prev = gates[static_cast<std::size_t>((passed_count + n - 1) % n)];
-      const Eigen::Matrix3d R_wb = tel.q_wb.normalized().toRotationMatrix();
-      Eigen::Vector3d p_rel;
-      Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
-      if (tel.p_world_ned_m && tel.p_world_ned_m->allFinite()) {
-        p_rel = next.p_world_ned_m - *tel.p_world_ned_m;
-      } else {
-        // Where the passed gate was (its fused track, by now a short prediction) plus the map's
-        // offset between the two gates.
-        if (!passed.p_body_gate_m.allFinite() || !passed.P_position_m2.allFinite()) return;
-        p_rel = R_wb * passed.p_body_gate_m + (next.p_world_ned_m - prev.p_world_ned_m);
-        P = R_wb * passed.P_position_m2 * R_wb.transpose();
-      }
-      seed(next, p_rel, P, tel.t_s);
+  void seed_next_gate(const FusedGate& passed,
+                      const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
+    if (!config_.track_map || config_.track_map->gates.empty()) return;
+    const auto& gates = config_.track_map->gates;
+    const int n = static_cast<int>(gates.size());
+    const int passed_count = state_machine_.gates_passed();
+    if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return;
+    const TrackGate& next = gates[static_cast<std::size_t>(passed_count % n)];
+    const TrackGate& prev = gates[static_cast<std::size_t>((passed_count + n - 1) % n)];
+    const Eigen::Matrix3d R_wb = tel.q_wb.normalized().toRotationMatrix();
+    Eigen::Vector3d p_rel;
+    Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+    if (tel.p_world_ned_m && tel.p_world_ned_m->allFinite()) {
+      p_rel = next.p_world_ned_m - *tel.p_world_ned_m;
     } else {
-      (void)passed;
-      (void)tel;
+      // Where the passed gate was (its fused track, by now a short prediction) plus the map's
+      // offset between the two gates.
+      if (!passed.p_body_gate_m.allFinite() || !passed.P_position_m2.allFinite()) return;
+      p_rel = R_wb * passed.p_body_gate_m + (next.p_world_ned_m - prev.p_world_ned_m);
+      P = R_wb * passed.P_position_m2 * R_wb.transpose();
     }
+    seed(next, p_rel, P, tel.t_s);
   }
 
-  void seed_first_gate(const Telemetry& tel) noexcept {
-    if constexpr (MapSeededFuser<FuserT>) {
-      if (!config_.track_map || config_.track_map->gates.empty()) return;
-      const Eigen::Vector3d p_drone = tel.p_world_ned_m && tel.p_world_ned_m->allFinite()
-                                          ? *tel.p_world_ned_m
-                                          : config_.track_map->start_p_world_ned_m;
-      const TrackGate& first = config_.track_map->gates.front();
-      seed(first, first.p_world_ned_m - p_drone, Eigen::Matrix3d::Zero(), tel.t_s);
-    } else {
-      (void)tel;
-    }
+  void seed_first_gate(const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
+    if (!config_.track_map || config_.track_map->gates.empty()) return;
+    const Eigen::Vector3d p_drone = tel.p_world_ned_m && tel.p_world_ned_m->allFinite()
+                                        ? *tel.p_world_ned_m
+                                        : config_.track_map->start_p_world_ned_m;
+    const TrackGate& first = config_.track_map->gates.front();
+    seed(first, first.p_world_ned_m - p_drone, Eigen::Matrix3d::Zero(), tel.t_s);
   }
 
   void seed(const TrackGate& gate, const Eigen::Vector3d& p_rel, const Eigen::Matrix3d& P_extra,
-            double t_s) noexcept {
-    if constexpr (MapSeededFuser<FuserT>) {
-      const double s_pos = config_.map_prior.position_sigma_m;
-      const double s_heading = config_.map_prior.heading_sigma_rad * p_rel.norm();
-      const Eigen::Matrix3d P =
-          P_extra + Eigen::Matrix3d::Identity() * (s_pos * s_pos + s_heading * s_heading);
-      const Eigen::Vector3d n_world = gate.R_world_gate().col(2);
-      fuser_.seed_target(p_rel, P, n_world, t_s);
-    } else {
-      (void)gate;
-      (void)p_rel;
-      (void)P_extra;
-      (void)t_s;
-    }
+            double t_s) noexcept requires MapSeededFuser<FuserT> {
+    const double s_pos = config_.map_prior.position_sigma_m;
+    const double s_heading = config_.map_prior.heading_sigma_rad * p_rel.norm();
+    const Eigen::Matrix3d P = P_extra + Eigen::Matrix3d::Identity() * (s_pos * s_pos + s_heading * s_heading);
+    const Eigen::Vector3d n_world = gate.R_world_gate().col(2);
+    fuser_.seed_target(p_rel, P, n_world, t_s);
   }
 
   RaceTickConfig config_;

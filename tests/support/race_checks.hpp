@@ -1,0 +1,51 @@
+// Test support for closed-loop races (tests/control): a one-line description of a result, the clean
+// state sequence, and the disturbances the race tests provoke.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "racetick/sim/race_runner.hpp"
+
+namespace racetick::test {
+
+inline std::string track_file(const std::string& name) {
+  return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
+}
+
+inline std::string describe(const sim::RaceResult& r) {
+  std::string s = "gates " + std::to_string(r.gates_passed) + "/" + std::to_string(r.gates_total) +
+                  " (state machine " + std::to_string(r.state_machine_passes) + "), collisions " +
+                  std::to_string(r.collisions) + ", race " + std::to_string(r.race_time_s) + " s, states:";
+  for (RaceState st : r.state_sequence) s += std::string(" ") + to_string(st);
+  return s;
+}
+
+/// IDLE, then (APPROACH TRANSIT) once per gate, then DONE.
+inline bool is_clean_sequence(const std::vector<RaceState>& seq, int gates) {
+  std::vector<RaceState> expected{RaceState::idle};
+  for (int g = 0; g < gates; ++g) {
+    expected.push_back(RaceState::approach);
+    expected.push_back(RaceState::transit);
+  }
+  expected.push_back(RaceState::done);
+  return seq == expected;
+}
+
+/// 0.3 s after the second gate, throws the drone at the ground (8 m/s down): a real contact.
+/// `pushed` tells the test it happened.
+inline void crash_after_second_gate(sim::RaceRunOptions& opt, bool& pushed) {
+  auto second_pass_t = std::make_shared<double>(-1.0);
+  opt.before_step = [second_pass_t, &pushed](sim::Simulator& s, const sim::SimStep& step, const TickRecord&) {
+    if (*second_pass_t < 0.0 && step.gates_passed >= 2) *second_pass_t = step.t_s;
+    if (!pushed && *second_pass_t >= 0.0 && step.t_s > *second_pass_t + 0.3) {
+      sim::QuadState q = s.state();
+      q.v_world_ned_mps.z() = 8.0;
+      s.set_state(q);
+      pushed = true;
+    }
+  };
+}
+
+}  // namespace racetick::test
