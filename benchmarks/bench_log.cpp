@@ -3,9 +3,9 @@
 //   bench_log --png-study [--frames N]
 // Sustained mode logs noisy 640x360 frames at each rate for S seconds (default 30) with the default
 // AsyncLogger configuration, each rate in its own child process (so VmHWM is per rate), and prints
-// frames lost, tick-side hand-over time (p50/p99/max of submit()), the spool/drop counters and the
-// memory high-water mark. The PNG study prints encode time and size per compression level and
-// strategy. Both go into docs/logging.md.
+// frames lost, tick-side hand-over time (p50/p99/max of submit(), plus lease_frame() with --lease), the
+// spool/drop counters and the memory high-water mark. The PNG study prints encode time and size per
+// compression level and strategy. Both go into docs/logging.md.
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -182,8 +182,14 @@ int run_rate(double rate_hz, const RunArgs& a) {
       rec.frame_id = static_cast<std::int64_t>(i);
       rec.t_s = static_cast<double>(i) / rate_hz;
       const cv::Mat& f = frames[i % frames.size()];
+      // The hand-over is what the tick spends in the logger: submit(), plus lease_frame() when leasing.
       racetick::AsyncLogger::FrameLease lease;
-      if (a.lease) lease = logger.lease_frame();
+      double lease_us = 0.0;
+      if (a.lease) {
+        const auto tl = clock_type::now();
+        lease = logger.lease_frame();
+        lease_us = std::chrono::duration<double, std::micro>(clock_type::now() - tl).count();
+      }
       std::uint8_t* dst = lease.valid() ? lease.data : scratch.data();
       const auto tc = clock_type::now();
       std::memcpy(dst, f.data, scratch.size());
@@ -194,7 +200,8 @@ int run_rate(double rate_hz, const RunArgs& a) {
               : racetick::ImageView{scratch.data(), f.cols, f.rows, f.step[0], rec.frame_id, rec.t_s};
       const auto t0 = clock_type::now();
       const bool accepted = logger.submit(rec, view);
-      submit_us.push_back(std::chrono::duration<double, std::micro>(clock_type::now() - t0).count());
+      submit_us.push_back(lease_us +
+                          std::chrono::duration<double, std::micro>(clock_type::now() - t0).count());
       if (!accepted && lease.valid()) logger.release_frame(lease);
       if (progress_every > 0 && (i + 1) % progress_every == 0) {
         std::fprintf(stderr, "  %.0f Hz: %zu/%zu ticks (%.0f s)\n", rate_hz, i + 1, n,
@@ -269,7 +276,7 @@ int main(int argc, char** argv) {
       a.seconds, a.encoders, a.frame_mib, a.lease ? "FrameLease (zero-copy)" : "copy",
       load_average().c_str());
   std::printf(
-      "| rate | ticks | frames lost | PNG | spooled raw | converted | submit p50 us | p99 us | max us | "
+      "| rate | ticks | frames lost | PNG | spooled raw | converted | hand-over p50 us | p99 us | max us | "
       "capture copy p50 us | p99 us | buffers high-water | VmHWM MiB | shutdown s |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);

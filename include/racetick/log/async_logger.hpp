@@ -2,6 +2,9 @@
 // and frame into preallocated slots and returns; a writer thread writes ticks.jsonl, a small pool
 // of encoder threads writes frames/NNNNNN.png. Bounded memory, an explicit overflow policy, exact
 // drop counters, explicit flush()/shutdown(); the destructor shuts down without losing the tail.
+// The tick side is plain stores and atomics: no lock, no allocation, no syscall. The workers are
+// never woken by submit (a futex wake costs the tick up to milliseconds on a VM); idle, they sleep
+// and look again (`idle_poll_s`).
 //
 // Overflow policy (docs/logging.md):
 //  1. Record queue full (the writer is stalled): the tick is not accepted (submit returns false);
@@ -16,6 +19,7 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -23,6 +27,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -76,6 +81,18 @@ struct AsyncLoggerConfig {
   /// (0: unchanged). Measured in docs/logging.md.
   bool workers_sched_batch = true;
   int workers_nice = 5;
+  /// An idle worker sleeps and then looks for work again: first idle_poll_s / 16, doubling up to
+  /// idle_poll_s while nothing comes. It bounds how late a line or frame is picked up after submit
+  /// and how long flush()/shutdown() wait for an idle logger to notice; the cost is a few hundred
+  /// timer wake-ups per second and thread while idle (docs/logging.md).
+  double idle_poll_s = 0.001;
+  /// The frame buffers are one arena with transparent huge pages (madvise(MADV_HUGEPAGE)): a 640x360
+  /// copy then touches one or two pages instead of 169, fewer TLB misses on the tick (measured in
+  /// docs/logging.md). Ignored where the kernel has no THP.
+  bool frame_pool_huge_pages = true;
+  /// A run_dir that already holds a log (ticks.jsonl, meta.json, summary.json or frames/) is refused:
+  /// the constructor throws, naming the file. ExistingRun::overwrite removes that run's files first.
+  ExistingRun existing_run = ExistingRun::refuse;
   AsyncLoggerHooks hooks;
 };
 
@@ -217,13 +234,15 @@ class AsyncLogger {
     std::unique_ptr<std::uint64_t[]> jobs;  // frame jobs: sequence numbers of slots with a frame
     std::size_t frame_bytes;
     std::size_t buffer_count;
-    std::vector<std::unique_ptr<std::uint8_t[]>> buffers;
+    struct FreeDeleter {
+      void operator()(std::uint8_t* p) const noexcept { std::free(p); }
+    };
+    std::unique_ptr<std::uint8_t, FreeDeleter> arena;  // buffer_count frame buffers, back to back
     std::unique_ptr<std::atomic<bool>[]> buffer_in_use;
 
     // Producer-owned (the tick thread).
     std::uint64_t head_local = 0;
     std::uint64_t job_head_local = 0;
-    std::size_t buffer_hint = 0;
     std::uint64_t pending_drops = 0;
     std::uint64_t pend_seq_first = 0, pend_seq_last = 0;
     std::int64_t pend_fid_first = -1, pend_fid_last = -1;
@@ -236,18 +255,26 @@ class AsyncLogger {
     std::atomic<std::uint64_t> tail{0};        // records written (slot free again)
     std::atomic<std::uint64_t> job_head{0};    // frame jobs published
     std::atomic<std::uint64_t> job_cursor{0};  // frame jobs claimed by encoders
-    std::atomic<std::uint32_t> epoch{0};       // bumped on new work and on stop
     std::atomic<bool> stopping{false};
     std::atomic<std::size_t> frames_in_use{0};
     std::mutex spool_mutex;
     std::deque<std::string> spool_stems;  // stems of spooled PPM frames awaiting conversion
 
-    struct Counters {
+    // Counters the tick alone writes (load + store, no locked read-modify-write), on their own
+    // cache line so the workers' counters never bounce it.
+    struct alignas(64) ProducerCounters {
       std::atomic<std::uint64_t> ticks_submitted{0}, ticks_accepted{0}, ticks_dropped{0},
-          ticks_rejected_closed{0}, lines_written{0}, line_write_errors{0}, dropout_records{0},
-          frames_submitted{0}, frames_png{0}, frames_spooled{0}, frames_converted{0}, frames_dropped{0},
-          extras_dropped{0}, queue_high_water{0}, frame_buffers_high_water{0};
+          ticks_rejected_closed{0}, frames_submitted{0}, frames_dropped{0}, extras_dropped{0},
+          queue_high_water{0}, frame_buffers_high_water{0};
+    } pc;
+    // Counters the workers write (several encoders: read-modify-write).
+    struct alignas(64) WorkerCounters {
+      std::atomic<std::uint64_t> lines_written{0}, line_write_errors{0}, dropout_records{0}, frames_png{0},
+          frames_spooled{0}, frames_converted{0}, frames_dropped{0};
     } c;
+    static void bump(std::atomic<std::uint64_t>& a) noexcept {  // single writer
+      a.store(a.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    }
 
     std::thread writer;
     std::vector<std::thread> encoders;
@@ -263,6 +290,10 @@ class AsyncLogger {
       if (config.max_frame_width_px <= 0 || config.max_frame_height_px <= 0) {
         throw std::runtime_error("racetick AsyncLogger: config.max_frame_width_px/height_px must be > 0");
       }
+      if (!(config.idle_poll_s > 0.0 && config.idle_poll_s <= 1.0)) {
+        throw std::runtime_error("racetick AsyncLogger: config.idle_poll_s must be in (0, 1] s");
+      }
+      prepare_run_dir(config.run_dir, config.existing_run, "racetick AsyncLogger");
       create_run_dir(config.run_dir);
       frames_dir = config.run_dir / frames_dir_name;
       capacity = config.queue_capacity;
@@ -272,11 +303,7 @@ class AsyncLogger {
       frame_bytes = static_cast<std::size_t>(config.max_frame_width_px) *
                     static_cast<std::size_t>(config.max_frame_height_px) * 3;
       buffer_count = std::max<std::size_t>(1, config.frame_memory_bytes / frame_bytes);
-      buffers.reserve(buffer_count);
-      for (std::size_t i = 0; i < buffer_count; ++i) {
-        auto b = std::make_unique<std::uint8_t[]>(frame_bytes);  // value-initialised: pages touched now
-        buffers.push_back(std::move(b));
-      }
+      allocate_arena();
       leased = std::make_unique<bool[]>(buffer_count);  // value-initialised: false
       buffer_in_use = std::make_unique<std::atomic<bool>[]>(buffer_count);
       for (std::size_t i = 0; i < buffer_count; ++i) buffer_in_use[i].store(false, std::memory_order_relaxed);
@@ -303,6 +330,21 @@ class AsyncLogger {
               {"workers_nice", config.workers_nice},
               {"fsync_interval_s", config.fsync_interval_s}};
     }
+
+    void allocate_arena() {
+      constexpr std::size_t huge_page = std::size_t{2} << 20;
+      const std::size_t align = config.frame_pool_huge_pages ? huge_page : std::size_t{64};
+      const std::size_t bytes = (frame_bytes * buffer_count + align - 1) / align * align;
+      arena.reset(static_cast<std::uint8_t*>(std::aligned_alloc(align, bytes)));
+      if (!arena) {
+        throw std::runtime_error(
+            "racetick AsyncLogger: cannot allocate the frame pool (config.frame_memory_bytes = " +
+            std::to_string(config.frame_memory_bytes) + ")");
+      }
+      if (config.frame_pool_huge_pages) ::madvise(arena.get(), bytes, MADV_HUGEPAGE);  // a hint only
+      std::memset(arena.get(), 0, bytes);  // every page touched now, never faulted in by submit
+    }
+    std::uint8_t* buffer_data(std::size_t i) const noexcept { return arena.get() + i * frame_bytes; }
 
     void start() {
       // Warm-up on this thread, before any worker exists: OpenCV's codec registry (and the GDAL
@@ -339,24 +381,33 @@ class AsyncLogger {
       }
     }
 
-    void wake() noexcept {
-      epoch.fetch_add(1, std::memory_order_release);
-      epoch.notify_all();
-    }
+    // How an idle worker waits: sleeps of idle_poll_s / 16, doubling up to idle_poll_s, until
+    // reset() (work found). Polling instead of being notified keeps every syscall off the tick.
+    struct IdleBackoff {
+      std::chrono::nanoseconds max;
+      std::chrono::nanoseconds next;
+      explicit IdleBackoff(double max_s)
+          : max(std::chrono::nanoseconds(static_cast<std::int64_t>(max_s * 1e9))), next(max / 16) {}
+      void reset() noexcept { next = max / 16; }
+      void sleep() {
+        std::this_thread::sleep_for(next);
+        next = std::min(max, next * 2);
+      }
+    };
 
     static void max_into(std::atomic<std::uint64_t>& a, std::uint64_t v) noexcept {
       if (v > a.load(std::memory_order_relaxed)) a.store(v, std::memory_order_relaxed);  // one writer
     }
 
+    // The lowest free buffer: at a rate the encoders keep up with, the same two or three buffers
+    // are reused and stay in cache (and the TLB) instead of cycling through the whole pool.
     int acquire_buffer() noexcept {
-      for (std::size_t k = 0; k < buffer_count; ++k) {
-        const std::size_t i = (buffer_hint + k) % buffer_count;
+      for (std::size_t i = 0; i < buffer_count; ++i) {
         // Acquire pairs with the encoder's release: its reads of the buffer are done.
         if (!buffer_in_use[i].load(std::memory_order_acquire)) {
           buffer_in_use[i].store(true, std::memory_order_relaxed);
-          buffer_hint = (i + 1) % buffer_count;
           const std::size_t n = frames_in_use.fetch_add(1, std::memory_order_relaxed) + 1;
-          max_into(c.frame_buffers_high_water, n);
+          max_into(pc.frame_buffers_high_water, n);
           return static_cast<int>(i);
         }
       }
@@ -369,7 +420,7 @@ class AsyncLogger {
       if (b < 0) return {};
       leased[static_cast<std::size_t>(b)] = true;
       ++leases_out;
-      return FrameLease{buffers[static_cast<std::size_t>(b)].get(), config.max_frame_width_px,
+      return FrameLease{buffer_data(static_cast<std::size_t>(b)), config.max_frame_width_px,
                         config.max_frame_height_px, b};
     }
 
@@ -386,17 +437,18 @@ class AsyncLogger {
 
     // The leased buffer a frame view lives in (-1: the host's own memory).
     int leased_buffer_of(const ImageView& f) const noexcept {
-      if (leases_out == 0) return -1;
-      for (std::size_t i = 0; i < buffer_count; ++i) {
-        if (leased[i] && f.data == buffers[i].get()) return static_cast<int>(i);
-      }
-      return -1;
+      if (leases_out == 0 || f.data == nullptr) return -1;
+      const auto base = reinterpret_cast<std::uintptr_t>(arena.get());
+      const auto at = reinterpret_cast<std::uintptr_t>(f.data);
+      if (at < base || (at - base) % frame_bytes != 0) return -1;
+      const std::size_t i = (at - base) / frame_bytes;
+      return i < buffer_count && leased[i] ? static_cast<int>(i) : -1;
     }
 
     bool submit(const TickRecord& rec, const ImageView& frame, std::string_view extra) noexcept {
-      c.ticks_submitted.fetch_add(1, std::memory_order_relaxed);
+      bump(pc.ticks_submitted);
       if (closed) {
-        c.ticks_rejected_closed.fetch_add(1, std::memory_order_relaxed);
+        bump(pc.ticks_rejected_closed);
         return false;
       }
       const std::uint64_t h = head_local;
@@ -410,10 +462,10 @@ class AsyncLogger {
         pend_seq_last = rec.sequence;
         pend_fid_last = rec.frame_id;
         ++pending_drops;
-        c.ticks_dropped.fetch_add(1, std::memory_order_relaxed);
+        bump(pc.ticks_dropped);
         return false;
       }
-      max_into(c.queue_high_water, in_flight + 1);
+      max_into(pc.queue_high_water, in_flight + 1);
       Slot& s = slots[h % capacity];
       s.record = rec;
       s.marker = false;
@@ -425,7 +477,7 @@ class AsyncLogger {
       } else {
         s.extra_size = 0;
         s.extra_dropped_bytes = extra.size();
-        c.extras_dropped.fetch_add(1, std::memory_order_relaxed);
+        bump(pc.extras_dropped);
       }
       s.buffer = -1;
       s.result = FrameResult::none;
@@ -437,7 +489,7 @@ class AsyncLogger {
         s.frame_error = "no_frame";
         s.frame_state.store(frame_none, std::memory_order_relaxed);
       } else {
-        c.frames_submitted.fetch_add(1, std::memory_order_relaxed);
+        bump(pc.frames_submitted);
         if (const int lb = leased_buffer_of(frame);
             lb >= 0 && frame.stride_bytes == static_cast<std::size_t>(frame.width_px) * 3 &&
             frame.width_px <= config.max_frame_width_px && frame.height_px <= config.max_frame_height_px) {
@@ -452,21 +504,21 @@ class AsyncLogger {
                    frame.height_px > config.max_frame_height_px) {
           s.frame_error = "frame_too_large";
           s.frame_state.store(frame_none, std::memory_order_relaxed);
-          c.frames_dropped.fetch_add(1, std::memory_order_relaxed);
+          bump(pc.frames_dropped);
         } else if (const int b = acquire_buffer(); b < 0) {
           // Overflow policy 3: memory bound reached; the line records the missing frame.
           s.frame_error = "frame_pool_full";
           s.frame_state.store(frame_none, std::memory_order_relaxed);
-          c.frames_dropped.fetch_add(1, std::memory_order_relaxed);
+          bump(pc.frames_dropped);
         } else {
-          copy_frame(frame, buffers[static_cast<std::size_t>(b)].get());
+          copy_frame(frame, buffer_data(static_cast<std::size_t>(b)));
           s.buffer = b;
           s.frame_error = "";
           s.frame_state.store(frame_pending, std::memory_order_relaxed);
           job = true;
         }
       }
-      c.ticks_accepted.fetch_add(1, std::memory_order_relaxed);
+      bump(pc.ticks_accepted);
       head_local = h + 1;
       head.store(head_local, std::memory_order_release);
       if (job) {
@@ -474,7 +526,7 @@ class AsyncLogger {
         ++job_head_local;
         job_head.store(job_head_local, std::memory_order_release);
       }
-      wake();
+      // No wake-up: the workers poll (IdleBackoff). That keeps submit free of syscalls.
       return true;
     }
 
@@ -510,7 +562,6 @@ class AsyncLogger {
       take_pending_drops(s);
       ++head_local;
       head.store(head_local, std::memory_order_release);
-      wake();
     }
 
     void flush(bool sync_to_disk) {
@@ -530,8 +581,7 @@ class AsyncLogger {
       } catch (...) {
       }
       closed = true;
-      stopping.store(true, std::memory_order_release);
-      wake();
+      stopping.store(true, std::memory_order_release);  // seen by the workers at their next poll
       if (writer.joinable()) writer.join();
       for (auto& t : encoders) {
         if (t.joinable()) t.join();
@@ -548,22 +598,23 @@ class AsyncLogger {
 
     LogCounters counters() const noexcept {
       LogCounters o;
-      o.ticks_submitted = c.ticks_submitted.load(std::memory_order_relaxed);
-      o.ticks_accepted = c.ticks_accepted.load(std::memory_order_relaxed);
-      o.ticks_dropped = c.ticks_dropped.load(std::memory_order_relaxed);
-      o.ticks_rejected_closed = c.ticks_rejected_closed.load(std::memory_order_relaxed);
+      o.ticks_submitted = pc.ticks_submitted.load(std::memory_order_relaxed);
+      o.ticks_accepted = pc.ticks_accepted.load(std::memory_order_relaxed);
+      o.ticks_dropped = pc.ticks_dropped.load(std::memory_order_relaxed);
+      o.ticks_rejected_closed = pc.ticks_rejected_closed.load(std::memory_order_relaxed);
       o.lines_written = c.lines_written.load(std::memory_order_relaxed);
       o.line_write_errors = c.line_write_errors.load(std::memory_order_relaxed);
       o.dropout_records = c.dropout_records.load(std::memory_order_relaxed);
-      o.frames_submitted = c.frames_submitted.load(std::memory_order_relaxed);
+      o.frames_submitted = pc.frames_submitted.load(std::memory_order_relaxed);
       o.frames_png = c.frames_png.load(std::memory_order_relaxed);
       o.frames_spooled = c.frames_spooled.load(std::memory_order_relaxed);
       o.frames_converted = c.frames_converted.load(std::memory_order_relaxed);
-      o.frames_dropped = c.frames_dropped.load(std::memory_order_relaxed);
-      o.extras_dropped = c.extras_dropped.load(std::memory_order_relaxed);
-      o.queue_high_water = c.queue_high_water.load(std::memory_order_relaxed);
+      o.frames_dropped = pc.frames_dropped.load(std::memory_order_relaxed) +
+                         c.frames_dropped.load(std::memory_order_relaxed);
+      o.extras_dropped = pc.extras_dropped.load(std::memory_order_relaxed);
+      o.queue_high_water = pc.queue_high_water.load(std::memory_order_relaxed);
       o.frame_buffers = buffer_count;
-      o.frame_buffers_high_water = c.frame_buffers_high_water.load(std::memory_order_relaxed);
+      o.frame_buffers_high_water = pc.frame_buffers_high_water.load(std::memory_order_relaxed);
       return o;
     }
 
@@ -644,9 +695,10 @@ class AsyncLogger {
       using clock = std::chrono::steady_clock;
       auto last_sync = clock::now();
       std::uint64_t t = tail.load(std::memory_order_relaxed);
+      IdleBackoff idle(config.idle_poll_s);
       for (;;) {
-        const std::uint32_t e = epoch.load(std::memory_order_acquire);
         if (t < head.load(std::memory_order_acquire)) {
+          idle.reset();
           Slot& s = slots[t % capacity];
           for (std::uint32_t st = s.frame_state.load(std::memory_order_acquire); st == frame_pending;
                st = s.frame_state.load(std::memory_order_acquire)) {
@@ -666,11 +718,12 @@ class AsyncLogger {
           }
           continue;
         }
+        // The producer publishes its last record before it sets `stopping`: seen stopping, head is final.
         if (stopping.load(std::memory_order_acquire)) {
           if (t >= head.load(std::memory_order_acquire)) break;
           continue;
         }
-        epoch.wait(e, std::memory_order_acquire);
+        idle.sleep();
       }
     }
 
@@ -688,7 +741,7 @@ class AsyncLogger {
       const char* error = "encode_failed";
       try {
         const cv::Mat img =
-            bgr_mat(buffers[b].get(), s.width_px, s.height_px, static_cast<std::size_t>(s.width_px) * 3);
+            bgr_mat(buffer_data(b), s.width_px, s.height_px, static_cast<std::size_t>(s.width_px) * 3);
         thread_local std::vector<uchar> bytes;  // keeps its capacity across frames
         bytes.clear();
         const bool ok =
@@ -748,10 +801,11 @@ class AsyncLogger {
     }
 
     void encoder_loop() {
+      IdleBackoff idle(config.idle_poll_s);
       for (;;) {
-        const std::uint32_t e = epoch.load(std::memory_order_acquire);
         std::uint64_t k = job_cursor.load(std::memory_order_relaxed);
         if (k < job_head.load(std::memory_order_acquire)) {
+          idle.reset();
           if (job_cursor.compare_exchange_weak(k, k + 1, std::memory_order_acq_rel))
             encode_job(jobs[k % capacity]);
           continue;
@@ -764,7 +818,7 @@ class AsyncLogger {
           if (job_cursor.load(std::memory_order_acquire) >= job_head.load(std::memory_order_acquire)) break;
           continue;
         }
-        epoch.wait(e, std::memory_order_acquire);
+        idle.sleep();
       }
     }
   };

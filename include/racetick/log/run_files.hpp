@@ -168,6 +168,53 @@ inline bool write_file_atomic(const std::filesystem::path& dir, const std::strin
   return write_file_atomic(dir, name, text.data(), text.size(), fsync_file);
 }
 
+/// What a run directory that already holds a log gets (AsyncLoggerConfig::existing_run).
+enum class ExistingRun : std::uint8_t {
+  refuse,     ///< throw, naming the file found: lines of two runs must never mix in one ticks.jsonl
+  overwrite,  ///< remove the previous run's ticks.jsonl, meta.json, summary.json and frames/ first
+};
+
+/// The first file of a previous run's log in `run_dir` (ticks.jsonl, meta.json, summary.json, or a
+/// file under frames/), or an empty path when there is none.
+inline std::filesystem::path previous_run_file(const std::filesystem::path& run_dir) {
+  std::error_code ec;
+  for (const char* name : {ticks_file_name, meta_file_name, summary_file_name}) {
+    if (std::filesystem::exists(run_dir / name, ec)) return run_dir / name;
+  }
+  const std::filesystem::path frames = run_dir / frames_dir_name;
+  if (std::filesystem::is_directory(frames, ec)) {
+    for (const auto& e : std::filesystem::directory_iterator(frames, ec)) return e.path();
+  }
+  return {};
+}
+
+/// Makes sure `run_dir` holds no previous run's log: refuses (throws std::runtime_error naming the
+/// file and the ways out) or removes that run's files, as `existing` says. Other files (a host's
+/// own, e.g. race_sim's budget.json) are left alone. `who` prefixes the message.
+inline void prepare_run_dir(const std::filesystem::path& run_dir, ExistingRun existing, const char* who) {
+  const std::filesystem::path found = previous_run_file(run_dir);
+  if (found.empty()) return;
+  if (existing == ExistingRun::refuse) {
+    throw std::runtime_error(std::string(who) + ": " + run_dir.string() +
+                             " already holds a previous run's log (" + found.string() +
+                             " exists); lines of two runs would mix. Log into a new directory, remove that "
+                             "run's files, or set existing_run = ExistingRun::overwrite to replace them");
+  }
+  std::error_code ec;
+  for (const char* name : {ticks_file_name, meta_file_name, summary_file_name}) {
+    std::filesystem::remove(run_dir / name, ec);
+    if (ec) {
+      throw std::runtime_error(std::string(who) + ": cannot remove the previous run's " +
+                               (run_dir / name).string() + ": " + ec.message());
+    }
+  }
+  std::filesystem::remove_all(run_dir / frames_dir_name, ec);
+  if (ec) {
+    throw std::runtime_error(std::string(who) + ": cannot remove the previous run's " +
+                             (run_dir / frames_dir_name).string() + ": " + ec.message());
+  }
+}
+
 /// Creates the run directory and its frames/ subdirectory (throws with the path on failure).
 inline void create_run_dir(const std::filesystem::path& run_dir) {
   std::error_code ec;

@@ -21,9 +21,12 @@ namespace racetick {
 
 class SyncLogWriter {
  public:
-  /// Creates the run directory and writes meta.json (throws naming the path on failure).
-  explicit SyncLogWriter(const std::filesystem::path& run_dir, const RunMeta& meta = {}, PngSettings png = {})
+  /// Creates the run directory and writes meta.json (throws naming the path on failure). A directory
+  /// that already holds a log is refused (throws naming the file) unless `existing` says overwrite.
+  explicit SyncLogWriter(const std::filesystem::path& run_dir, const RunMeta& meta = {}, PngSettings png = {},
+                         ExistingRun existing = ExistingRun::refuse)
       : run_dir_(run_dir), png_(png) {
+    prepare_run_dir(run_dir_, existing, "racetick SyncLogWriter");
     create_run_dir(run_dir_);
     const nlohmann::json settings = {{"kind", "sync"},
                                      {"png_compression", png_.compression},
