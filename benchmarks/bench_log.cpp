@@ -1,11 +1,14 @@
 // bench_log: the race log under sustained load, and the PNG settings study behind its defaults.
-//   bench_log [--seconds S] [--rates 30,60,90,120] [--encoders N] [--frame-mib M] [--dir D]
+//   bench_log [--seconds S] [--rates 30,60,90,120] [--encoders N] [--frame-mib M] [--dir D] [--lease] [--rt]
 //   bench_log --png-study [--frames N]
 // Sustained mode logs noisy 640x360 frames at each rate for S seconds (default 30) with the default
 // AsyncLogger configuration, each rate in its own child process (so VmHWM is per rate), and prints
 // frames lost, tick-side hand-over time (p50/p99/max of submit(), plus lease_frame() with --lease), the
 // spool/drop counters and the memory high-water mark. The PNG study prints encode time and size per
-// compression level and strategy. Both go into docs/logging.md.
+// compression level and strategy. Both go into docs/logging.md. It ends with what an idle logger costs.
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -145,6 +148,7 @@ struct RunArgs {
   std::size_t frame_mib = 128;
   std::string dir = "/tmp/racetick_bench_log";
   bool lease = false;  ///< capture into the logger's buffers (FrameLease): zero-copy hand-over
+  bool rt = false;     ///< the tick thread at SCHED_FIFO 10, as a flight computer runs its loop
 };
 
 // One rate, in a child process. Prints one table row.
@@ -170,6 +174,15 @@ int run_rate(double rate_hz, const RunArgs& a) {
   double shutdown_s = 0.0;
   {
     racetick::AsyncLogger logger(cfg);
+    if (a.rt) {
+      // After the logger's threads exist: they set their own (background) policy anyway.
+      sched_param sp{};
+      sp.sched_priority = 10;
+      if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
+        std::fprintf(stderr, "bench_log: --rt needs root or CAP_SYS_NICE\n");
+        return 3;
+      }
+    }
     racetick::TickRecord rec;
     rec.detections.push_back(racetick::Detection{{0.5, 0.5, 0.2, 0.2}, 0.9, 0, -1});
     const auto period = std::chrono::duration<double>(1.0 / rate_hz);
@@ -228,6 +241,36 @@ int run_rate(double rate_hz, const RunArgs& a) {
   return lost == 0 ? 0 : 1;
 }
 
+// What an idle logger costs (its workers poll instead of being woken by submit): process CPU time
+// and voluntary context switches (= worker wake-ups) over `seconds` with no tick at all.
+int idle_cost(double seconds, const RunArgs& a) {
+  const std::filesystem::path dir = std::filesystem::path(a.dir) / "idle";
+  std::filesystem::remove_all(dir);
+  racetick::AsyncLoggerConfig cfg;
+  cfg.run_dir = dir;
+  cfg.meta.host = "bench_log";
+  cfg.encoder_threads = a.encoders;
+  cfg.frame_memory_bytes = a.frame_mib << 20;
+  racetick::AsyncLogger logger(cfg);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // settle at the longest idle sleep
+  rusage r0{}, r1{};
+  getrusage(RUSAGE_SELF, &r0);
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  getrusage(RUSAGE_SELF, &r1);
+  auto cpu_s = [](const rusage& r) {
+    return static_cast<double>(r.ru_utime.tv_sec + r.ru_stime.tv_sec) +
+           1e-6 * static_cast<double>(r.ru_utime.tv_usec + r.ru_stime.tv_usec);
+  };
+  std::printf(
+      "idle logger (no ticks, %d worker threads, idle_poll_s %.4f): CPU %.1f ms per s, %.0f wake-ups per s\n",
+      a.encoders + 1, cfg.idle_poll_s, 1e3 * (cpu_s(r1) - cpu_s(r0)) / seconds,
+      static_cast<double>(r1.ru_nvcsw - r0.ru_nvcsw) / seconds);
+  std::fflush(stdout);
+  logger.shutdown();
+  std::filesystem::remove_all(dir);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -254,6 +297,8 @@ int main(int argc, char** argv) {
         rates.push_back(std::atof(list.substr(p, q - p).c_str()));
         p = q == std::string::npos ? list.size() : q + 1;
       }
+    } else if (s == "--rt") {
+      a.rt = true;
     } else if (s == "--lease") {
       a.lease = true;
     } else if (s == "--png-study") {
@@ -264,6 +309,7 @@ int main(int argc, char** argv) {
       std::printf(
           "usage: bench_log [--seconds S] [--rates 30,60,90,120] [--encoders N] [--frame-mib M] [--dir D]\n"
           "                 [--lease]   (capture into the logger's buffers: zero-copy hand-over)\n"
+          "                 [--rt]      (the tick thread at SCHED_FIFO 10; needs root or CAP_SYS_NICE)\n"
           "       bench_log --png-study [--frames N]\n");
       return s == "--help" ? 0 : 2;
     }
@@ -272,9 +318,9 @@ int main(int argc, char** argv) {
 
   std::printf(
       "AsyncLogger, noisy 640x360 frames, %.0f s per rate, %d encoder threads, %zu MiB frame memory, "
-      "hand-over: %s, load average %s\n",
+      "hand-over: %s, tick thread %s, load average %s\n",
       a.seconds, a.encoders, a.frame_mib, a.lease ? "FrameLease (zero-copy)" : "copy",
-      load_average().c_str());
+      a.rt ? "SCHED_FIFO 10" : "SCHED_OTHER", load_average().c_str());
   std::printf(
       "| rate | ticks | frames lost | PNG | spooled raw | converted | hand-over p50 us | p99 us | max us | "
       "capture copy p50 us | p99 us | buffers high-water | VmHWM MiB | shutdown s |\n"
@@ -287,6 +333,11 @@ int main(int argc, char** argv) {
     int status = 0;
     waitpid(pid, &status, 0);
     worst = std::max(worst, WIFEXITED(status) ? WEXITSTATUS(status) : 9);
+  }
+  if (const pid_t pid = fork(); pid == 0) {
+    _exit(idle_cost(3.0, a));
+  } else {
+    waitpid(pid, nullptr, 0);
   }
   std::printf("load average after: %s\n", load_average().c_str());
   return worst > 1 ? worst : 0;
