@@ -50,7 +50,10 @@ TEST_CASE("after kill -9 mid-run the log reads back with every referenced frame 
   const RunLog log = read_run(dir, ReadOptions{true, true});
   INFO(log.report());
   CHECK(log.ok());
-  CHECK(log.ticks.size() >= 80);
+  // The wait above counts every line: tick lines and the dropout records of frames the pool could
+  // not take (under ThreadSanitizer and a loaded machine the encoders fall behind at first).
+  CHECK(log.ticks.size() + log.dropouts.size() >= 80);
+  CHECK(log.ticks.size() >= 40);
   CHECK_FALSE(log.summary.is_object());  // no clean shutdown happened
   CHECK(log.meta["host"] == "log_crash_child");
   // The lines that were written are a prefix of the run: seq 0, 1, 2, ... without holes.
