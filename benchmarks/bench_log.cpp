@@ -1,5 +1,6 @@
 // bench_log: the race log under sustained load, and the PNG settings study behind its defaults.
 //   bench_log [--seconds S] [--rates 30,60,90,120] [--encoders N] [--frame-mib M] [--dir D] [--lease] [--rt]
+//             [--no-huge-pages]
 //   bench_log --png-study [--frames N]
 // Sustained mode logs noisy 640x360 frames at each rate for S seconds (default 30) with the default
 // AsyncLogger configuration, each rate in its own child process (so VmHWM is per rate), and prints
@@ -147,8 +148,9 @@ struct RunArgs {
   int encoders = 2;
   std::size_t frame_mib = 128;
   std::string dir = "/tmp/racetick_bench_log";
-  bool lease = false;  ///< capture into the logger's buffers (FrameLease): zero-copy hand-over
-  bool rt = false;     ///< the tick thread at SCHED_FIFO 10, as a flight computer runs its loop
+  bool lease = false;      ///< capture into the logger's buffers (FrameLease): zero-copy hand-over
+  bool huge_pages = true;  ///< AsyncLoggerConfig::frame_pool_huge_pages (--no-huge-pages: off, for the A/B)
+  bool rt = false;         ///< the tick thread at SCHED_FIFO 10, as a flight computer runs its loop
 };
 
 // One rate, in a child process. Prints one table row.
@@ -163,6 +165,7 @@ int run_rate(double rate_hz, const RunArgs& a) {
   cfg.meta.host = "bench_log";
   cfg.encoder_threads = a.encoders;
   cfg.frame_memory_bytes = a.frame_mib << 20;
+  cfg.frame_pool_huge_pages = a.huge_pages;
   const auto n = static_cast<std::size_t>(a.seconds * rate_hz);
   std::vector<double> submit_us, copy_us;
   submit_us.reserve(n);
@@ -297,6 +300,8 @@ int main(int argc, char** argv) {
         rates.push_back(std::atof(list.substr(p, q - p).c_str()));
         p = q == std::string::npos ? list.size() : q + 1;
       }
+    } else if (s == "--no-huge-pages") {
+      a.huge_pages = false;
     } else if (s == "--rt") {
       a.rt = true;
     } else if (s == "--lease") {
@@ -310,6 +315,7 @@ int main(int argc, char** argv) {
           "usage: bench_log [--seconds S] [--rates 30,60,90,120] [--encoders N] [--frame-mib M] [--dir D]\n"
           "                 [--lease]   (capture into the logger's buffers: zero-copy hand-over)\n"
           "                 [--rt]      (the tick thread at SCHED_FIFO 10; needs root or CAP_SYS_NICE)\n"
+          "                 [--no-huge-pages]   (frame pool without transparent huge pages)\n"
           "       bench_log --png-study [--frames N]\n");
       return s == "--help" ? 0 : 2;
     }
@@ -318,9 +324,10 @@ int main(int argc, char** argv) {
 
   std::printf(
       "AsyncLogger, noisy 640x360 frames, %.0f s per rate, %d encoder threads, %zu MiB frame memory, "
-      "hand-over: %s, tick thread %s, load average %s\n",
+      "hand-over: %s, tick thread %s, frame pool %s, load average %s\n",
       a.seconds, a.encoders, a.frame_mib, a.lease ? "FrameLease (zero-copy)" : "copy",
-      a.rt ? "SCHED_FIFO 10" : "SCHED_OTHER", load_average().c_str());
+      a.rt ? "SCHED_FIFO 10" : "SCHED_OTHER", a.huge_pages ? "huge pages" : "4 KiB pages",
+      load_average().c_str());
   std::printf(
       "| rate | ticks | frames lost | PNG | spooled raw | converted | hand-over p50 us | p99 us | max us | "
       "capture copy p50 us | p99 us | buffers high-water | VmHWM MiB | shutdown s |\n"

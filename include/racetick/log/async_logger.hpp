@@ -87,8 +87,8 @@ struct AsyncLoggerConfig {
   /// timer wake-ups per second and thread while idle (docs/logging.md).
   double idle_poll_s = 0.001;
   /// The frame buffers are one arena with transparent huge pages (madvise(MADV_HUGEPAGE)): a 640x360
-  /// copy then touches one or two pages instead of 169, fewer TLB misses on the tick (measured in
-  /// docs/logging.md). Ignored where the kernel has no THP.
+  /// copy then touches one or two pages instead of 169. A standalone copy test here ran faster with
+  /// it; in bench_log's sustained run the difference was inside the noise (docs/logging.md).
   bool frame_pool_huge_pages = true;
   /// A run_dir that already holds a log (ticks.jsonl, meta.json, summary.json or frames/) is refused:
   /// the constructor throws, naming the file. ExistingRun::overwrite removes that run's files first.
