@@ -129,6 +129,29 @@ TEST_CASE("vq1 gate pixels are orange where the truth says the bar is, and the o
   CHECK(orange_fraction(img, cv::Rect(0, 0, 120, 360)) == 0.0);
 }
 
+TEST_CASE("polygons cover their projected area: the opening of a head-on gate has its analytic size") {
+  // cv::fillConvexPoly fills every pixel the boundary touches (+1 px on a width); the renderer insets
+  // each polygon by half a pixel so coverage matches the geometry the truth projects. Head-on at
+  // 10 m, the visible opening is bounded by the glow's inner edge (1.4 m in the gate plane): a
+  // 44.8 px square, 2007 px. Without the inset it would be ~1919 px.
+  Renderer r(Camera::ai_grand_prix(), GateModel{}, quiet(Look::vq1), 5);
+  const Track t = one_gate_track(10.0, -2.0);
+  const Eigen::Isometry3d T_wb = body_pose(Eigen::Vector3d(0, 0, -2), 0.0, -20.0 * std::numbers::pi / 180.0);
+  for (const double east : {0.0, 0.013, 0.031}) {  // sub-pixel shifts of the gate in the image
+    INFO("east offset " << east);
+    Eigen::Isometry3d T = T_wb;
+    T.translation().y() += east;
+    cv::Mat img;
+    const FrameTruth truth = r.render(t, T, 0, img);
+    REQUIRE(truth.gates.size() == 1);
+    const Eigen::Vector2d c = Camera::ai_grand_prix().project(truth.gates[0].p_cam_gate_m);
+    const cv::Rect roi(static_cast<int>(c.x()) - 30, static_cast<int>(c.y()) - 30, 61, 61);
+    const double side_px = 320.0 * 1.4 / 10.0;
+    const double background_px = (1.0 - orange_fraction(img, roi)) * roi.area();
+    CHECK(std::abs(background_px - side_px * side_px) < 30.0);
+  }
+}
+
 TEST_CASE("a gate straddling the camera plane renders its visible side only, and is not fully visible") {
   Renderer r(Camera::ai_grand_prix(), GateModel{}, quiet(Look::vq1), 9);
   const Track t = one_gate_track(0.0, -2.0, 0.0);  // gate at the origin, facing north, bars along east-west

@@ -437,7 +437,14 @@ class Renderer {
       const Eigen::Vector3d t = T_cam_gate.translation();
       if (t.norm() > 150.0) continue;
       const Eigen::Matrix3d R = T_cam_gate.linear();
+      const std::size_t first_bar_face = face_count_;
       for (const Box& b : bars_) add_box_faces(b, R, t, static_cast<int>(i), gate_bgr, vq1);
+      // The painter's key of the farthest bar face: the glow is painted just before it, so it stays
+      // behind all of its own gate's bars also in oblique views (where a far bar's face can lie
+      // more than a metre behind the gate's centre).
+      double farthest_bar_m = t.norm();
+      for (std::size_t k = first_bar_face; k < face_count_; ++k)
+        farthest_bar_m = std::max(farthest_bar_m, faces_[k].depth);
       if (vq1) {
         // The glow: a flat, slightly larger light ring in the gate plane, painted before the bars.
         const double ho = 0.5 * gate_.outer_size_m + 0.22, hi = 0.5 * gate_.inner_size_m - 0.05;
@@ -454,7 +461,7 @@ class Renderer {
                 R * (b.centre + Eigen::Vector3d(sq[k][0] * b.half.x(), sq[k][1] * b.half.y(), 0.0)) + t;
           }
           face.normal_cam = R.col(2);
-          face.depth = t.norm() + 0.6;  // always behind its own gate's bars
+          face.depth = farthest_bar_m + 0.01;  // always behind its own gate's bars
           face.owner = static_cast<int>(i) + halo_owner_offset;
           face.occludes = false;
           face.bgr = lit(cv::Vec3d(70, 175, 255), 1.0);
@@ -484,7 +491,7 @@ class Renderer {
       Face& f = faces_[k];
       clip_near(f.v.data(), 4, clip3_);
       to_normalised(clip3_, f.poly_norm);
-      fill_normalised(img, f.poly_norm, f.bgr, false);
+      fill_normalised(img, f.poly_norm, f.bgr, false, /*inset=*/true);
     }
   }
 
@@ -677,8 +684,10 @@ class Renderer {
         px.push_back(normalised_to_px(a + (b - a) * (static_cast<double>(s) / steps)));
     }
   }
+  // `inset`: the faces of objects (gates, distractors) are inset by half a pixel (inset_half_pixel);
+  // the sky and ground bands and tiles are not, they tile the image without gaps.
   void fill_normalised(cv::Mat& img, std::vector<Eigen::Vector2d>& poly, const cv::Scalar& colour,
-                       bool already_guarded) {
+                       bool already_guarded, bool inset = false) {
     if (poly.size() < 3) return;
     if (!already_guarded) {
       poly_c_ = poly;
@@ -688,6 +697,7 @@ class Renderer {
     } else {
       subdivide_and_project(poly, px_);
     }
+    if (inset && !inset_half_pixel(px_)) return;
     constexpr int shift = 3;
     constexpr double scale = 1 << shift;
     ipts_.clear();
@@ -703,6 +713,52 @@ class Renderer {
     } else {
       cv::fillConvexPoly(img, ipts_.data(), static_cast<int>(ipts_.size()), colour, cv::LINE_8, shift);
     }
+  }
+  // cv::fillConvexPoly / fillPoly fill every pixel the boundary touches: a polygon comes out about
+  // half a pixel larger on every side (+0.99 px on the width of a filled square, averaged over
+  // sub-pixel positions). A camera integrates area, and the truth (projected corners) has no such
+  // bias, so each polygon is moved inward by half a pixel first: each vertex goes to where its two
+  // neighbouring edges, offset by 0.5 px, meet (capped at 2 px on sharp corners). False when the
+  // polygon vanishes (thinner than a pixel: it would cover no pixel centre).
+  bool inset_half_pixel(std::vector<Eigen::Vector2d>& poly) {
+    const std::size_t n = poly.size();
+    if (n < 3) return false;
+    double area2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector2d& a = poly[i];
+      const Eigen::Vector2d& b = poly[(i + 1) % n];
+      area2 += a.x() * b.y() - a.y() * b.x();
+    }
+    if (std::abs(area2) < 1e-9) return false;
+    const double orient = area2 > 0.0 ? 1.0 : -1.0;  // inward normal of edge d: orient * (-d.y, d.x)
+    std::vector<Eigen::Vector2d>& out = inset_;
+    out.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector2d& p = poly[i];
+      Eigen::Vector2d d1 = p - poly[(i + n - 1) % n];
+      Eigen::Vector2d d2 = poly[(i + 1) % n] - p;
+      const double l1 = d1.norm(), l2 = d2.norm();
+      if (l1 < 1e-9 || l2 < 1e-9) {
+        out[i] = p;
+        continue;
+      }
+      d1 /= l1;
+      d2 /= l2;
+      const Eigen::Vector2d n1 = orient * Eigen::Vector2d(-d1.y(), d1.x());
+      const Eigen::Vector2d n2 = orient * Eigen::Vector2d(-d2.y(), d2.x());
+      Eigen::Vector2d shift = 0.5 * (n1 + n2) / std::max(1e-3, 1.0 + n1.dot(n2));
+      if (shift.norm() > 2.0) shift *= 2.0 / shift.norm();
+      out[i] = p + shift;
+    }
+    double area2_in = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector2d& a = out[i];
+      const Eigen::Vector2d& b = out[(i + 1) % n];
+      area2_in += a.x() * b.y() - a.y() * b.x();
+    }
+    if (area2_in * orient <= 0.0) return false;
+    poly.swap(out);
+    return true;
   }
   void draw_polygon3d(cv::Mat& img, const Eigen::Vector3d* v, int n, const cv::Scalar& colour) {
     clip_near(v, n, clip3_);
@@ -762,7 +818,7 @@ class Renderer {
   std::size_t face_count_ = 0;
   std::vector<std::size_t> order_;
   std::vector<Eigen::Vector3d> clip3_;
-  std::vector<Eigen::Vector2d> poly_a_, poly_b_, poly_c_, poly_d_, px_;
+  std::vector<Eigen::Vector2d> poly_a_, poly_b_, poly_c_, poly_d_, px_, inset_;
   std::vector<cv::Point> ipts_;
 };
 
