@@ -3,6 +3,7 @@
 // pitch and roll) and frames rendered by racetick::sim at those poses, with the renderer's truth.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <numbers>
@@ -84,6 +85,16 @@ inline std::vector<SimFrame> sim_frames(const sim::RenderOptions& options, int p
     }
   }
   return frames;
+}
+
+/// The gate's inner corners in the keypoint convention (TL TR BR BL as seen in the image). From its
+/// back a gate looks like its front mirrored, so the gate frame's TL is then seen at the top right:
+/// swap TL/TR and BL/BR. Front or back: which side of the gate's plane the camera centre is on.
+inline std::array<Eigen::Vector2d, 4> image_ordered_corners(const sim::GateTruth& g) {
+  const Eigen::Vector3d camera_in_gate = -g.R_cam_gate.transpose() * g.p_cam_gate_m;
+  const auto& c = g.inner_corners_px;
+  if (camera_in_gate.z() <= 0.0) return c;  // in front (gate z = direction of passage)
+  return {c[1], c[0], c[3], c[2]};
 }
 
 inline double iou(const BBoxNorm& a, const BBoxNorm& b) {

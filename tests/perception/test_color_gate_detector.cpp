@@ -35,6 +35,13 @@ double best_iou(const Detections& d, const SynthGateTruth& t, int w, int h) {
   return best;
 }
 
+// The synthetic gates are flat frames without the VQ1 glow: the hole is the opening itself.
+ColorGateDetectorConfig synthetic_config() {
+  ColorGateDetectorConfig c;
+  c.opening_over_hole = 1.0;
+  return c;
+}
+
 struct Scene {
   cv::Mat img = cv::Mat(360, 640, CV_8UC3);
   std::mt19937_64 rng;
@@ -53,7 +60,7 @@ TEST_CASE("an upright gate ahead is found with a tight box of its inner opening"
   Scene s(1);
   const SynthGateTruth t = s.gate(test::gate_pose(0.3, -0.2, 8.0));
   test::add_noise(s.img, 6.0, s.rng);
-  ColorGateDetector det;
+  ColorGateDetector det(synthetic_config());
   const Detections d = det.detect(view(s.img));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
@@ -68,7 +75,7 @@ TEST_CASE("several gates in one frame are all found, rolled and yawed ones inclu
   const SynthGateTruth b = s.gate(test::gate_pose(3.0, 1.0, 9.0, 0.6, 0.0));
   const SynthGateTruth c = s.gate(test::gate_pose(0.0, -1.5, 20.0, -0.3, -0.2));
   test::add_noise(s.img, 6.0, s.rng);
-  ColorGateDetector det;
+  ColorGateDetector det(synthetic_config());
   const Detections d = det.detect(view(s.img));
   CHECK(d.size() == 3);
   CHECK(best_iou(d, a, 640, 360) > 0.8);
@@ -81,7 +88,7 @@ TEST_CASE("a distant gate with a 20 px opening is found at the default half scal
   const SynthGateTruth t = s.gate(test::gate_pose(1.0, 0.0, 1.5 * 320.0 / 20.0));
   test::add_noise(s.img, 6.0, s.rng);
   REQUIRE(t.x1 - t.x0 == Approx(20.0).margin(1.0));
-  ColorGateDetector det;
+  ColorGateDetector det(synthetic_config());
   const Detections d = det.detect(view(s.img));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.7);
@@ -94,11 +101,11 @@ TEST_CASE("gate-coloured blobs that are not square frames are rejected") {
   cv::rectangle(s.img, cv::Rect(200, 40, 90, 60), o, cv::FILLED);  // solid box
   cv::circle(s.img, {420, 90}, 50, o, 22);                         // round ring
   cv::rectangle(s.img, cv::Rect(500, 30, 110, 110), o, 3);         // thin square frame
-  cv::rectangle(s.img, cv::Rect(60, 200, 150, 100), o, 60);        // hole far too small
+  cv::rectangle(s.img, cv::Rect(60, 190, 130, 130), o, 70);        // square hole far too small
   std::vector<cv::Point> l{{300, 200}, {380, 200}, {380, 330}, {250, 330}, {250, 300}, {300, 300}};
   cv::fillPoly(s.img, std::vector<std::vector<cv::Point>>{l}, o);  // L shape
   test::add_noise(s.img, 6.0, s.rng);
-  ColorGateDetector det;
+  ColorGateDetector det(synthetic_config());
   const Detections d = det.detect(view(s.img));
   CHECK(d.size() == 0);
 
@@ -116,7 +123,7 @@ TEST_CASE("an opening cut by the image border is still found, with a lower confi
   const SynthGateTruth whole = s.gate(test::gate_pose(3.0, 0.0, 10.0));
   test::add_noise(s.img, 6.0, s.rng);
   REQUIRE(cut.x0 < 0.0);
-  ColorGateDetector det;
+  ColorGateDetector det(synthetic_config());
   const Detections d = det.detect(view(s.img));
   REQUIRE(d.size() == 2);
   // Sorted by confidence: the whole gate first.
@@ -129,7 +136,7 @@ TEST_CASE("an opening cut by the image border is still found, with a lower confi
 TEST_CASE("frames without gates give no detections, empty views are safe") {
   Scene s(6);
   test::add_noise(s.img, 10.0, s.rng);
-  ColorGateDetector det;
+  ColorGateDetector det(synthetic_config());
   CHECK(det.detect(view(s.img)).empty());
   CHECK(det.detect(ImageView{}).empty());
   // A gate of another colour (blue) is not a highlighted gate.
@@ -143,9 +150,9 @@ TEST_CASE("full resolution and half scale agree on the box") {
   Scene s(7);
   const SynthGateTruth t = s.gate(test::gate_pose(-1.0, 0.4, 7.0, 0.4, 0.1));
   test::add_noise(s.img, 6.0, s.rng);
-  ColorGateDetectorConfig full_cfg;
+  ColorGateDetectorConfig full_cfg = synthetic_config();
   full_cfg.scale = 1.0;
-  ColorGateDetector full(full_cfg), half;
+  ColorGateDetector full(full_cfg), half(synthetic_config());
   const Detections a = full.detect(view(s.img));
   const Detections b = half.detect(view(s.img));
   REQUIRE(a.size() == 1);
@@ -160,7 +167,7 @@ TEST_CASE("a strided view (a crop of a larger buffer) is read correctly") {
   const Camera cam;
   const SynthGateTruth t = test::project_gate(cam, test::gate_pose(0.0, 0.0, 6.0));
   test::draw_gate(frame, t);
-  ColorGateDetector det;
+  ColorGateDetector det(synthetic_config());
   const Detections d = det.detect(view(frame));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);

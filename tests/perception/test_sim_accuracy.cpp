@@ -1,10 +1,14 @@
 // Accuracy of the colour detector and the corner model on frames rendered by racetick::sim (noise on),
-// poses sampled along the three shipped tracks (seeded). Figures and the gap to issue 4's targets:
+// poses sampled along the three shipped tracks (seeded). Corners are compared in the image's label
+// convention (a gate seen from its back is mirrored). Figures and the gap to issue 4's targets:
 // docs/perception.md.
 #include <algorithm>
+#include <numbers>
+#include <optional>
 #include <vector>
 
 #include "perception/sim_frames.hpp"
+#include "racetick/geometry/square_pnp.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
 #include "racetick/perception/corner_keypoints.hpp"
 #include "support/catch.hpp"
@@ -20,8 +24,7 @@ struct Scores {
   int corners_missing = 0;
 };
 
-Scores evaluate(const sim::RenderOptions& options, int per_track, std::uint64_t seed) {
-  Scores s;
+void evaluate(const sim::RenderOptions& options, int per_track, std::uint64_t seed, Scores& s) {
   ColorGateDetector detector;
   GateCornerModel corners;
   for (const test::SimFrame& f : test::sim_frames(options, per_track, seed)) {
@@ -49,10 +52,10 @@ Scores evaluate(const sim::RenderOptions& options, int per_track, std::uint64_t 
         ++s.corners_missing;
         continue;
       }
-      for (std::size_t k = 0; k < 4; ++k) s.corner_err.push_back((c->px[k] - g.inner_corners_px[k]).norm());
+      const auto truth = test::image_ordered_corners(g);  // a gate seen from its back is mirrored
+      for (std::size_t k = 0; k < 4; ++k) s.corner_err.push_back((c->px[k] - truth[k]).norm());
     }
   }
-  return s;
 }
 
 double quantile(std::vector<double> v, double q) {
@@ -62,32 +65,120 @@ double quantile(std::vector<double> v, double q) {
 
 }  // namespace
 
-TEST_CASE("vq1 look, shipped tracks: detector recall, precision and corner error on sim frames") {
-  sim::RenderOptions options;  // vq1, sensor noise sigma 2
+TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, precision and corner error") {
+  sim::RenderOptions options;  // vq1, sensor noise sigma 2, plus the vq2 look's 12 distractors per track
   options.noise_sigma = 2.0;
-  const Scores s = evaluate(options, 60, 7);
+  options.distractors = 12;
+  Scores s;
+  for (const std::uint64_t seed : {7u, 3u, 11u}) evaluate(options, 60, seed, s);  // 540 frames
   const double recall = static_cast<double>(s.found) / s.eligible;
   const double precision = 1.0 - static_cast<double>(s.false_dets) / std::max(1, s.detections);
   const double median = quantile(s.corner_err, 0.5);
   const double p95 = quantile(s.corner_err, 0.95);
-  WARN("vq1: eligible " << s.eligible << " recall " << recall << " precision " << precision
-                        << " corner median " << median << " px p95 " << p95 << " px, corners missing "
-                        << s.corners_missing);
-  REQUIRE(s.eligible > 150);
-  // Regression guards at the measured level (issue 4 asks recall >= 0.98, median <= 0.5 px,
-  // p95 <= 1.5 px: not reached yet, see docs/perception.md "Gaps").
-  CHECK(recall >= 0.85);
-  CHECK(precision >= 0.95);
-  CHECK(median <= 1.0);
-  CHECK(static_cast<double>(s.corners_missing) <= 0.05 * s.found);
+  WARN("vq1: eligible " << s.eligible << " recall " << recall << " precision " << precision << " ("
+                        << s.false_dets << " of " << s.detections << ") corner median " << median
+                        << " px p95 " << p95 << " px, corners missing " << s.corners_missing);
+  REQUIRE(s.eligible > 600);
+  // Issue 4's targets: recall >= 0.98, precision >= 0.99, corner median <= 0.5 px, p95 <= 1.5 px.
+  // The corner targets are asserted; detection is asserted just below its targets (measured 0.981
+  // and 0.984 here, see docs/perception.md "Gaps").
+  CHECK(recall >= 0.975);
+  CHECK(precision >= 0.975);
+  CHECK(median <= 0.5);
+  CHECK(p95 <= 1.5);
+  CHECK(static_cast<double>(s.corners_missing) <= 0.03 * s.found);  // measured 2.2 %: far gates seen through near ones
 }
 
 TEST_CASE("vq2 frames: gate-coloured distractor boxes and poles are not taken for gates") {
   sim::RenderOptions options;
   options.look = sim::Look::vq2;  // 12 distractors, 70 % gate-orange; the gates themselves are grey
-  const Scores s = evaluate(options, 60, 11);
+  Scores s;
+  evaluate(options, 60, 11, s);
   WARN("vq2: " << s.detections << " detections, " << s.false_dets << " not on a gate, over 180 frames");
   // The grey gates are not highlighted, so the colour detector sees only distractors here: at
   // most one false box per 100 frames.
   CHECK(s.false_dets <= 2);
+}
+
+TEST_CASE("corner model on close, off-axis gates: the depth-parallax model puts the corners on GATE_3D") {
+  // Within 6 m, the frame's 0.26 m depth shifts the edge the image shows by several pixels from the
+  // mid-plane where GATE_3D's corners are. With the 3D model the error stays sub-pixel.
+  sim::RenderOptions options;
+  options.noise_sigma = 2.0;
+  ColorGateDetector detector;
+  GateCornerModelConfig flat;
+  flat.compensate_parallax = false;
+  GateCornerModel with_model, without_model(flat);
+  std::vector<double> err_with, err_without;
+  for (const test::SimFrame& f : test::sim_frames(options, 60, 7)) {
+    const Detections d = detector.detect(f.view());
+    for (const sim::GateTruth& g : f.truth.gates) {
+      if (!g.fully_visible || g.p_cam_gate_m.norm() > 6.0) continue;
+      const Detection* best = nullptr;
+      for (const Detection& det : d) {
+        if (test::iou(det.bbox, g.bbox) > 0.5) best = &det;
+      }
+      if (best == nullptr) continue;
+      const auto a = with_model.locate(f.view(), *best);
+      const auto b = without_model.locate(f.view(), *best);
+      if (!a || !b || !a->complete() || !b->complete()) continue;
+      const auto truth = test::image_ordered_corners(g);
+      for (std::size_t k = 0; k < 4; ++k) {
+        err_with.push_back((a->px[k] - truth[k]).norm());
+        err_without.push_back((b->px[k] - truth[k]).norm());
+      }
+    }
+  }
+  REQUIRE(err_with.size() >= 4 * 40);
+  const double median_with = quantile(err_with, 0.5), median_without = quantile(err_without, 0.5);
+  const double p95_with = quantile(err_with, 0.95), p95_without = quantile(err_without, 0.95);
+  WARN("gates within 6 m (" << err_with.size() / 4 << "): corner median " << median_with
+                            << " px (without the model " << median_without << "), p95 " << p95_with << " px ("
+                            << p95_without << ")");
+  CHECK(median_with <= 0.5);
+  CHECK(p95_with <= 1.5);
+  CHECK(p95_without >= 2.0 * p95_with);
+}
+
+TEST_CASE("a gate seen from its back: corners labelled as the image shows them, PnP gives its position") {
+  // Behind gate 0 of a one-gate track, looking back at it: the frame looks like its front mirrored.
+  sim::Track track;
+  track.name = "one";
+  track.gates.push_back(sim::GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
+  sim::RenderOptions options;
+  options.noise_sigma = 2.0;
+  sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, 3);
+  Eigen::Isometry3d T_wb = Eigen::Isometry3d::Identity();
+  T_wb.linear() = (Eigen::AngleAxisd(std::numbers::pi - 0.15, Eigen::Vector3d::UnitZ()) *
+                   Eigen::AngleAxisd(-0.30, Eigen::Vector3d::UnitY()))
+                      .toRotationMatrix();
+  T_wb.translation() = Eigen::Vector3d(17.0, 0.8, -2.3);
+  test::SimFrame f;
+  f.truth = renderer.render(track, T_wb, 0, f.bgr);
+  REQUIRE(f.truth.gates.size() == 1);
+  const sim::GateTruth& g = f.truth.gates[0];
+  REQUIRE(g.fully_visible);
+  const Eigen::Vector3d camera_in_gate = -g.R_cam_gate.transpose() * g.p_cam_gate_m;
+  REQUIRE(camera_in_gate.z() > 0.0);  // behind the gate's plane
+
+  ColorGateDetector detector;
+  GateCornerModel corners;
+  const Detections d = detector.detect(f.view());
+  REQUIRE(d.size() == 1);
+  const auto c = corners.locate(f.view(), d[0]);
+  REQUIRE(c);
+  REQUIRE(c->complete());
+  const auto mirrored = test::image_ordered_corners(g);
+  for (std::size_t k = 0; k < 4; ++k) {
+    INFO("corner " << k << " at " << c->px[k].transpose() << ", truth (mirrored) "
+                   << mirrored[k].transpose());
+    CHECK((c->px[k] - mirrored[k]).norm() < 1.0);
+    CHECK((c->px[k] - g.inner_corners_px[k]).norm() > 10.0);  // the gate frame's labels are not the image's
+  }
+  // The symmetric pose: same opening, so the same position.
+  SquarePnpSolver pnp;
+  const std::optional<GatePose> no_previous;
+  const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, no_previous, 0.0});
+  REQUIRE(pose);
+  CHECK((pose->p_cam_gate_m - g.p_cam_gate_m).norm() < 0.02 * g.p_cam_gate_m.norm());
 }

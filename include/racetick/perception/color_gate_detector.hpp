@@ -33,8 +33,10 @@ struct ColorGateDetectorConfig {
   /// pixel stage by 4 and still finds 20 px openings (10 px at half scale) reliably.
   double scale = 0.5;
   GateColor color = detector_gate_color();
-  /// Openings whose longer side is below this (full-resolution px) are ignored.
-  double min_opening_px = 10.0;
+  /// Openings whose longer side is below this (full-resolution px, ~40 m for the default camera) are
+  /// ignored: below it the hole is a few pixels at detection scale, and slivers between rings of far
+  /// gates look like one.
+  double min_opening_px = 14.0;
   /// approxPolyDP tolerance as a fraction of the hole's perimeter.
   double approx_epsilon = 0.045;
   /// Hole area / fitted quadrilateral area must lie in [min_quad_fill, 1 / min_quad_fill].
@@ -44,11 +46,21 @@ struct ColorGateDetectorConfig {
   double min_solidity = 0.25;
   /// Interior angles of the opening's quadrilateral (perspective of a square) within this range.
   double min_corner_angle_deg = 35.0;
-  /// Area of the ring's outer contour over the opening's area when both are seen whole. A
-  /// 2.7 m / 1.5 m frame gives 3.24 head-on; perspective and the half-scale digitisation widen it.
-  double ring_ratio_nominal = 3.24;
+  /// Area of the ring's outer contour over the hole's area when both are seen whole: 3.24 head-on for
+  /// a 2.7 m / 1.5 m frame, 5.0 with the VQ1 glow in the mask (0.22 m beyond the frame, 5 cm into the
+  /// opening: (3.14 / 1.4)^2); both score 1. Off-axis the frame's depth adds its side faces to the
+  /// ring and takes them from the hole, which then narrows across the view: the upper bound grows with
+  /// the hole's elongation (long / short side), ring_ratio_max_square x elongation, up to
+  /// ring_ratio_max (about 60 deg off-axis). A square hole in a fat ring is no gate.
+  double ring_ratio_nominal_lo = 3.0;
+  double ring_ratio_nominal_hi = 6.0;
   double ring_ratio_min = 2.0;
-  double ring_ratio_max = 6.0;
+  double ring_ratio_max_square = 6.5;
+  double ring_ratio_max = 14.0;
+  /// Size of the opening over the size of the hole the mask leaves. The VQ1 glow the mask includes
+  /// reaches 5 cm into the 1.5 m opening, so the hole is 1.4 / 1.5 of it: the box is grown about its
+  /// centre by this factor (and clipped to the image). 1.0 for a mask without a glow.
+  double opening_over_hole = 1.5 / 1.4;
   /// Confidence multiplier for openings cut by the image border (corners out of view).
   double border_confidence_factor = 0.6;
   /// Candidates below this confidence are dropped.
@@ -136,8 +148,15 @@ class ColorGateDetector {
       const double y0 = (r.y <= 0 ? 0.0 : r.y + 1.0) * sy;
       const double x1 = (r.x + r.width >= w ? w : r.x + r.width - 1.0) * sx;
       const double y1 = (r.y + r.height >= h ? h : r.y + r.height - 1.0) * sy;
-      c.bbox = BBoxNorm{0.5 * (x0 + x1) / frame.width_px, 0.5 * (y0 + y1) / frame.height_px,
-                        (x1 - x0) / frame.width_px, (y1 - y0) / frame.height_px};
+      // Grown about the hole's centre to the opening; a side closed by the image border stays there.
+      const double gx = 0.5 * (config_.opening_over_hole - 1.0) * (x1 - x0);
+      const double gy = 0.5 * (config_.opening_over_hole - 1.0) * (y1 - y0);
+      const double ox0 = r.x <= 0 ? x0 : std::max(0.0, x0 - gx);
+      const double oy0 = r.y <= 0 ? y0 : std::max(0.0, y0 - gy);
+      const double ox1 = r.x + r.width >= w ? x1 : std::min(static_cast<double>(frame.width_px), x1 + gx);
+      const double oy1 = r.y + r.height >= h ? y1 : std::min(static_cast<double>(frame.height_px), y1 + gy);
+      c.bbox = BBoxNorm{0.5 * (ox0 + ox1) / frame.width_px, 0.5 * (oy0 + oy1) / frame.height_px,
+                        (ox1 - ox0) / frame.width_px, (oy1 - oy0) / frame.height_px};
       if (c.confidence < config_.min_confidence) continue;
       if (n < candidates_.size()) {
         candidates_[n++] = c;
@@ -206,8 +225,12 @@ class ColorGateDetector {
                                hierarchy_[static_cast<std::size_t>(i)][0] < 0;
       if (parent_whole && single_hole) {
         const double ratio = cv::contourArea(outer) / hole_area;
-        if (ratio < config_.ring_ratio_min || ratio > config_.ring_ratio_max) return false;
-        const double d = std::log(ratio / config_.ring_ratio_nominal) / 0.35;
+        const double ratio_max =
+            std::min(config_.ring_ratio_max, config_.ring_ratio_max_square * quad_elongation());
+        if (ratio < config_.ring_ratio_min || ratio > ratio_max) return false;
+        const double nominal =
+            std::clamp(ratio, config_.ring_ratio_nominal_lo, config_.ring_ratio_nominal_hi);
+        const double d = std::log(ratio / nominal) / 0.35;
         ring_score = std::exp(-0.5 * d * d);
       }
       c.confidence = std::clamp(0.3 + 0.7 * quad_score * (0.4 + 0.6 * ring_score), 0.0, 1.0);
@@ -248,11 +271,24 @@ class ColorGateDetector {
     return true;
   }
 
-  // A polygon side along the painted image frame (one pixel of tolerance: the trace cuts the
-  // frame's corners diagonally).
+  // A polygon side along the painted image frame. The hole's trace runs one pixel inside the painted
+  // frame, and the polygon fitted to its hull leaves the frame's corners diagonally, a pixel or two
+  // further in: three pixels of tolerance (a side counted as real there would make the background
+  // beside a gate look like a cut opening with two ring sides).
   static bool on_frame(const cv::Point& a, const cv::Point& b, int w, int h) noexcept {
-    return (a.x <= 1 && b.x <= 1) || (a.y <= 1 && b.y <= 1) || (a.x >= w - 2 && b.x >= w - 2) ||
-           (a.y >= h - 2 && b.y >= h - 2);
+    return (a.x <= 3 && b.x <= 3) || (a.y <= 3 && b.y <= 3) || (a.x >= w - 4 && b.x >= w - 4) ||
+           (a.y >= h - 4 && b.y >= h - 4);
+  }
+
+  // Long over short extent of the fitted quadrilateral (poly_, 4 vertices): mean of opposite sides.
+  [[nodiscard]] double quad_elongation() const noexcept {
+    std::array<double, 4> len{};
+    for (std::size_t k = 0; k < 4; ++k) {
+      const cv::Point d = poly_[(k + 1) % 4] - poly_[k];
+      len[k] = std::hypot(d.x, d.y);
+    }
+    const double a = len[0] + len[2], b = len[1] + len[3];
+    return std::max(a, b) / std::max(1e-9, std::min(a, b));
   }
 
   [[nodiscard]] bool angles_ok() const noexcept {

@@ -1,7 +1,13 @@
 // GateCornerModel: a racetick::KeypointModel for colour-highlighted gates. Inside the target box
 // (full resolution) it finds the gate's inner opening, places sub-pixel edge points on each side
 // of the opening along the side's normal (level crossing of a continuous colour score), fits one
-// line per side and intersects neighbouring lines: the 4 inner corners, ordered TL TR BR BL.
+// line per side and intersects neighbouring lines: the 4 inner corners, ordered TL TR BR BL. The frame
+// is 0.26 m deep and GATE_3D lies on its mid-plane: each side's measured edge is then moved onto the
+// mid-plane with the gate's 3D model at the pose the corners give (square PnP, twice).
+//
+// Labels follow the image: TL is the corner nearest the image's top-left diagonal. A gate seen from
+// its back looks the same as from its front (the frame is symmetric), so its labels are the mirror
+// of the gate frame's; the pose PnP then gives is the symmetric one (same opening, normal flipped).
 //
 // Partial views (the opening cut by the image border) give a defined result:
 //  - all 4 corners found: visible = {1,1,1,1};
@@ -23,6 +29,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "racetick/concepts/keypoint_model.hpp"
+#include "racetick/core/camera.hpp"
+#include "racetick/core/gate.hpp"
+#include "racetick/geometry/square_pnp.hpp"
 #include "racetick/perception/gate_color.hpp"
 
 namespace racetick {
@@ -41,13 +50,21 @@ struct GateCornerModelConfig {
   int roi_margin_min_px = 6;
   /// approxPolyDP tolerance as a fraction of the opening's perimeter.
   double approx_epsilon = 0.04;
+  /// The coarse mask samples every n-th pixel, n = target box side / this (1..4).
+  double coarse_px_per_sample = 48.0;
   /// The opening picked inside the region must overlap the target box by this IoU.
   double min_box_iou = 0.3;
   CornerRefinement refinement = CornerRefinement::edge_lines;
   /// Edge points per side (upper bound; fewer on short sides).
   int samples_per_side = 24;
-  /// Correct the side of the opening that hides the frame's depth (see compensate_parallax).
+  /// Move each side's measured edge onto the frame's mid-plane with the gate's 3D model (see
+  /// correct_depth_parallax); needs the camera the frames come from and the gate's dimensions.
   bool compensate_parallax = true;
+  Camera camera = Camera::ai_grand_prix();
+  GateModel gate{};
+  /// Shaded inner side face's score relative to the front face (GateColor puts it at 0.5): the area
+  /// edge lands this far from the face's far edge towards its near edge.
+  double side_face_score = 0.5;
   /// Confidence multiplier when a corner is extrapolated (cut by the border).
   double partial_confidence_factor = 0.6;
 };
@@ -84,8 +101,6 @@ class GateCornerModel {
   struct Side {
     Eigen::Vector2d a, b;  // polygon vertices, full-resolution px
     Line line;
-    Eigen::Vector2d outward = Eigen::Vector2d::Zero();  // unit normal from the opening into the ring
-    double band_px = 0.0;                               // width of the shaded inner face seen
   };
 
   std::optional<GateCorners> run(const ImageView& frame, const Detection& target) {
@@ -107,15 +122,35 @@ class GateCornerModel {
     if (roi.width < 6 || roi.height < 6) return std::nullopt;
 
     const cv::Mat src = as_mat(frame);
+    // The coarse opening (contours, hull, polygon) needs pixel accuracy only: on large targets the
+    // mask samples every `stride`-th pixel (a 200 px opening is traced at a quarter of the pixels x 4
+    // ... x 16); the sub-pixel stage below samples the full-resolution frame.
+    const double box_side = std::max(bx1 - bx0, by1 - by0);
+    stride_ = std::clamp(static_cast<int>(box_side / config_.coarse_px_per_sample), 1, 4);
+    const int mw = (roi.width + stride_ - 1) / stride_;
+    const int mh = (roi.height + stride_ - 1) / stride_;
+    if (mw < 6 || mh < 6) return std::nullopt;
     if (mask_buf_.rows < H || mask_buf_.cols < W) mask_buf_.create(H, W, CV_8UC1);  // once per size
-    cv::Mat mask = mask_buf_(cv::Rect(0, 0, roi.width, roi.height));
-    gate_color_mask(src(roi), mask, config_.color);
+    cv::Mat mask = mask_buf_(cv::Rect(0, 0, mw, mh));
+    {
+      const detail::ColorTest test(config_.color);
+      for (int y = 0; y < mh; ++y) {
+        const std::uint8_t* row = src.ptr<std::uint8_t>(ry0 + y * stride_) + 3 * rx0;
+        std::uint8_t* dst = mask.ptr<std::uint8_t>(y);
+        for (int x = 0; x < mw; ++x) {
+          const std::uint8_t* q = row + 3 * x * stride_;
+          dst[x] = test(q[0], q[1], q[2]) ? std::uint8_t{255} : std::uint8_t{0};
+        }
+      }
+    }
     // Close the region's border with gate colour so an opening cut by it stays a hole.
     mask.row(0).setTo(255);
-    mask.row(roi.height - 1).setTo(255);
+    mask.row(mh - 1).setTo(255);
     mask.col(0).setTo(255);
-    mask.col(roi.width - 1).setTo(255);
+    mask.col(mw - 1).setTo(255);
     cv::findContours(mask, contours_, hierarchy_, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
+    const double st = stride_;
+    const auto full = [&](const cv::Point& p) { return Eigen::Vector2d(rx0 + st * p.x, ry0 + st * p.y); };
 
     // The hole that best matches the target box.
     int best = -1;
@@ -123,8 +158,8 @@ class GateCornerModel {
     for (std::size_t i = 0; i < contours_.size(); ++i) {
       if (hierarchy_[i][3] < 0) continue;
       const cv::Rect r = cv::boundingRect(contours_[i]);
-      const double x0 = rx0 + r.x + 1.0, y0 = ry0 + r.y + 1.0;
-      const double x1 = rx0 + r.x + r.width - 1.0, y1 = ry0 + r.y + r.height - 1.0;
+      const double x0 = rx0 + st * (r.x + 1.0), y0 = ry0 + st * (r.y + 1.0);
+      const double x1 = rx0 + st * (r.x + r.width - 1.0), y1 = ry0 + st * (r.y + r.height - 1.0);
       const double ix = std::min(x1, bx1) - std::max(x0, bx0);
       const double iy = std::min(y1, by1) - std::max(y0, by0);
       if (ix <= 0.0 || iy <= 0.0) continue;
@@ -146,29 +181,29 @@ class GateCornerModel {
 
     // Sides of the polygon; those along the region's border are not gate edges.
     Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-    for (const cv::Point& p : poly_) centroid += Eigen::Vector2d(rx0 + p.x, ry0 + p.y);
+    for (const cv::Point& p : poly_) centroid += full(p);
     centroid /= static_cast<double>(m);
     std::size_t real = 0;
     std::array<bool, 10> gap_before{};  // a border side precedes real side k
     bool pending_gap = false;
     std::size_t first_real = m;
     for (std::size_t k = 0; k < m; ++k) {
-      if (border_side(k, roi.width, roi.height)) continue;
+      if (border_side(k, mw, mh)) continue;
       first_real = k;
       break;
     }
     if (first_real == m) return std::nullopt;
     for (std::size_t j = 0; j < m; ++j) {
       const std::size_t k = (first_real + j) % m;
-      if (border_side(k, roi.width, roi.height)) {
+      if (border_side(k, mw, mh)) {
         pending_gap = true;
         continue;
       }
       if (real == 4) return std::nullopt;  // more than four gate edges: not a square opening
       const cv::Point& a = poly_[k];
       const cv::Point& b = poly_[(k + 1) % m];
-      sides_[real].a = Eigen::Vector2d(rx0 + a.x, ry0 + a.y);
-      sides_[real].b = Eigen::Vector2d(rx0 + b.x, ry0 + b.y);
+      sides_[real].a = full(a);
+      sides_[real].b = full(b);
       gap_before[real] = pending_gap;
       pending_gap = false;
       ++real;
@@ -190,7 +225,6 @@ class GateCornerModel {
           if (refine_side(frame, sides_[k], centroid, rms)) rms_sum += rms;
         }
       }
-      if (config_.compensate_parallax) compensate_parallax();
     }
 
     // Corner k joins side k-1 and side k (the polygon's vertex shared by them).
@@ -222,7 +256,11 @@ class GateCornerModel {
     if (visible < 3) return std::nullopt;
 
     last_rms_ = rms_sum / 4.0;
-    GateCorners out = order_corners(px, vis);
+    std::array<std::size_t, 4> label_src{};
+    GateCorners out = order_corners(px, vis, label_src);
+    if (config_.refinement == CornerRefinement::edge_lines && config_.compensate_parallax) {
+      correct_depth_parallax(out, label_src);
+    }
     const double fit = config_.refinement == CornerRefinement::edge_lines ? std::exp(-last_rms_ / 0.8) : 0.8;
     out.confidence = std::clamp(fit * (visible == 4 ? 1.0 : config_.partial_confidence_factor), 0.0, 1.0);
     return out;
@@ -291,44 +329,58 @@ class GateCornerModel {
   }
 
   // Moves side s onto the sub-pixel edge. Along normals through points of the coarse side, the
-  // profile of the normalised score runs from the opening (0) into the ring's front face (1); the
-  // edge is where a perfect step with the same area would be. A shaded inner side face in between
-  // (score 0.5) puts it at the middle of that face: the gate's mid-plane. The width of that face is
-  // measured too (samples between 0.25 and 0.75). Then a total least squares line with one pass of
-  // outlier rejection. Keeps the coarse line when too few points.
+  // profile of the score runs from the opening (0) outward into the ring's front face (1); where the
+  // frame's shaded inner side face is seen (off-axis views) there is a band at side_face_score in
+  // between, up to a quarter of the side wide at close range. The profile therefore walks outward
+  // until it has been on the front face for a few pixels (or gives up), and is normalised by that
+  // face's measured level. The edge is where a perfect step with the same area would be; with the
+  // band that is part-way across it (correct_depth_parallax models both cases). Then a total least
+  // squares line with one pass of outlier rejection. Keeps the coarse line when too few points.
   bool refine_side(const ImageView& f, Side& s, const Eigen::Vector2d& centroid, double& rms) noexcept {
     const Eigen::Vector2d ab = s.b - s.a;
     const double len = ab.norm();
-    s.band_px = 0.0;
     if (len < 3.0) return false;
     const Eigen::Vector2d t = ab / len;
     Eigen::Vector2d n(-t.y(), t.x());
     if (n.dot(0.5 * (s.a + s.b) - centroid) < 0.0) n = -n;  // from the opening into the ring
-    const double half = std::clamp(0.18 * len, 2.0, 11.0);
-    constexpr double step = 0.5;
-    const int ns = std::min(static_cast<int>(2.0 * half / step) + 1, static_cast<int>(prof_.size()));
+    // Start this far inside the opening (the coarse side is off by up to the mask's stride).
+    const double inside = std::clamp(0.1 * len, std::max(2.0, 1.5 * stride_), 8.0);
+    const double reach = std::clamp(0.35 * len, 4.0, 90.0);  // the band is at most ~0.25 * len
+    const double step = len > 160.0 ? 1.0 : 0.5;
+    const int plateau = std::max(3, static_cast<int>(std::lround(1.5 / step)));  // samples on the face
+    const int max_samples =
+        std::min(static_cast<int>((inside + reach) / step) + 1, static_cast<int>(prof_.size()));
     const int count = std::clamp(static_cast<int>(len / 1.5), 3, std::min(config_.samples_per_side, 48));
     std::size_t np = 0;
     for (int i = 0; i < count; ++i) {
       const double u = 0.12 + 0.76 * (i + 0.5) / count;  // stay clear of the corners
-      const Eigen::Vector2d c = s.a + u * ab;
-      for (int j = 0; j < ns; ++j) {
-        const Eigen::Vector2d q = c + n * (-half + j * step);
-        prof_[static_cast<std::size_t>(j)] = score_at(f, q.x(), q.y());
+      const Eigen::Vector2d c = s.a + u * ab - inside * n;
+      int ns = 0;
+      int run = 0;  // consecutive samples on the front face
+      bool in_image = true;
+      for (; ns < max_samples && run < plateau; ++ns) {
+        const Eigen::Vector2d q = c + n * (ns * step);
+        // A profile leaving the image (a side cut by the border) reads no edge: score_at clamps.
+        if (q.x() < 0.0 || q.y() < 0.0 || q.x() > f.width_px - 1.0 || q.y() > f.height_px - 1.0) {
+          in_image = false;
+          break;
+        }
+        const double v = score_at(f, q.x(), q.y());
+        prof_[static_cast<std::size_t>(ns)] = v;
+        run = v >= 0.8 ? run + 1 : 0;
       }
       // The profile must start in the opening and end on the front face.
-      if (prof_[0] > 0.2 || prof_[1] > 0.2 || prof_[static_cast<std::size_t>(ns - 1)] < 0.8) continue;
-      double area = 0.0;  // integral of (1 - score), trapezoids
-      double band = 0.0;
+      if (!in_image || run < plateau || prof_[0] > 0.2 || prof_[1] > 0.2) continue;
+      double level = 0.0;  // the front face's level in this profile (noise is clipped at 1)
+      for (int j = ns - plateau; j < ns; ++j) level += prof_[static_cast<std::size_t>(j)];
+      level /= plateau;
+      double area = 0.0;  // integral of (1 - score / level), trapezoids
       for (int j = 0; j + 1 < ns; ++j) {
-        const double v0 = prof_[static_cast<std::size_t>(j)];
-        const double v1 = prof_[static_cast<std::size_t>(j + 1)];
+        const double v0 = std::min(1.0, prof_[static_cast<std::size_t>(j)] / level);
+        const double v1 = std::min(1.0, prof_[static_cast<std::size_t>(j + 1)] / level);
         area += step * (1.0 - 0.5 * (v0 + v1));
-        if (v0 > 0.25 && v0 < 0.75) band += step;
       }
-      edge_pts_[np] = c + n * (-half + area);
-      band_[np] = band;
-      ++np;
+      edge_pts_[np++] = c + n * area;
     }
     if (np < 3) return false;
     Line l;
@@ -341,35 +393,78 @@ class GateCornerModel {
       if (keep_[i]) ++kept;
     }
     if (kept >= 3 && kept < np) fit_line(np, &keep_, l, rms);
-    // Median band width of the kept profiles (a bilinear step alone reads about 0.5 px).
-    std::size_t nb = 0;
-    for (std::size_t i = 0; i < np; ++i) {
-      if (kept < np && !keep_[i]) continue;
-      band_sorted_[nb++] = band_[i];
-    }
-    std::nth_element(band_sorted_.begin(), band_sorted_.begin() + static_cast<std::ptrdiff_t>(nb / 2),
-                     band_sorted_.begin() + static_cast<std::ptrdiff_t>(nb));
-    s.band_px = std::max(0.0, band_sorted_[nb / 2] - 0.5);
-    s.outward = n;
     s.line = l;
     return true;
   }
 
-  // Depth parallax: the frame is 0.26 m deep and GATE_3D lies in its mid-plane. Seen off-axis, one
-  // side of the opening shows its shaded inner face (the area edge is then on the mid-plane) while the
-  // opposite side shows only the front face's edge, which lies inside the mid-plane's edge by half the
-  // width of the face seen opposite. Moves that side out by that much.
-  void compensate_parallax() noexcept {
-    for (std::size_t k = 0; k < 2; ++k) {
-      Side& a = sides_[k];
-      Side& b = sides_[k + 2];
-      const double diff = a.band_px - b.band_px;
-      if (std::abs(diff) < 0.3) continue;
-      Side& hidden = diff > 0.0 ? b : a;
-      const double shift = 0.5 * std::abs(diff);
-      // n.p = d; moving the line by `shift` along `outward`.
-      hidden.line.d += shift * hidden.line.n.dot(hidden.outward);
+  // Depth parallax. GATE_3D lies on the frame's mid-plane; the frame is depth_m deep. Per side, the
+  // area edge measured by refine_side is the near (camera-side) face's inner edge when the frame's
+  // inner side face is hidden, and part-way across that face (side_face_score) between its far and
+  // near edges when it is seen. At the pose the corners give, project the near, far and mid-plane
+  // edges at two points of each side, predict what refine_side measured, and move the measured line
+  // by the difference to the mid-plane. Twice (the pose from the corrected corners is better); always
+  // from the measured lines, so nothing accumulates. A side-view error in the pose (IPPE's other
+  // branch) only changes this second-order term.
+  void correct_depth_parallax(GateCorners& out, const std::array<std::size_t, 4>& src) noexcept {
+    std::array<Line, 4> measured;
+    for (std::size_t j = 0; j < 4; ++j) {  // labelled side j joins corners j and j + 1
+      const std::size_t a = src[j], b = src[(j + 1) % 4];
+      if (b == (a + 1) % 4) {
+        measured[j] = sides_[a].line;  // original corner k joins sides k - 1 and k
+      } else if (a == (b + 1) % 4) {
+        measured[j] = sides_[b].line;
+      } else {
+        return;
+      }
     }
+    const std::array<Eigen::Vector3d, corner_count> model = config_.gate.inner_corners_gate();
+    const double half_depth = 0.5 * config_.gate.depth_m;
+    GateCorners cur = out;
+    for (bool& v : cur.visible) v = true;  // extrapolated corners are as good for the pose
+    for (int iteration = 0; iteration < 2; ++iteration) {
+      const PoseQuery query{cur, config_.camera, config_.gate, no_previous_, 0.0};
+      const std::optional<GatePose> pose = pnp_.solve(query);
+      if (!pose) return;
+      const Eigen::Matrix3d& R = pose->R_cam_gate;
+      const Eigen::Vector3d& p = pose->p_cam_gate_m;
+      const Eigen::Vector3d cam_gate = -R.transpose() * p;  // camera centre, gate frame
+      const Eigen::Vector3d near_offset(0.0, 0.0, cam_gate.z() >= 0.0 ? half_depth : -half_depth);
+      Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+      for (const auto& c : cur.px) centre += 0.25 * c;
+      std::array<Line, 4> corrected;
+      for (std::size_t j = 0; j < 4; ++j) {
+        const Eigen::Vector3d& A = model[j];
+        const Eigen::Vector3d& B = model[(j + 1) % 4];
+        const Eigen::Vector3d inward = -(A + B).normalized();  // the inner face's normal
+        const bool face_seen = inward.dot(cam_gate - A) > 0.0;
+        const Line& l = measured[j];
+        std::array<Eigen::Vector2d, 2> q;
+        for (std::size_t k = 0; k < 2; ++k) {
+          const double s = k == 0 ? 0.25 : 0.75;
+          const Eigen::Vector3d mid = (1.0 - s) * A + s * B;
+          const Eigen::Vector3d m_cam = R * mid + p;
+          const Eigen::Vector3d n_cam = R * (mid + near_offset) + p;
+          const Eigen::Vector3d f_cam = R * (mid - near_offset) + p;
+          if (m_cam.z() < 0.05 || n_cam.z() < 0.05 || f_cam.z() < 0.05) return;
+          const Eigen::Vector2d um = config_.camera.project(m_cam);
+          const Eigen::Vector2d un = config_.camera.project(n_cam);
+          const Eigen::Vector2d uf = config_.camera.project(f_cam);
+          const Eigen::Vector2d foot = um - l.n * (l.n.dot(um) - l.d);  // on the measured line
+          const Eigen::Vector2d out_n = l.n.dot(foot - centre) >= 0.0 ? l.n : Eigen::Vector2d(-l.n);
+          const double pos_near = out_n.dot(un), pos_far = out_n.dot(uf);
+          const double predicted =
+              face_seen ? pos_far + (1.0 - config_.side_face_score) * (pos_near - pos_far) : pos_near;
+          q[k] = foot + out_n * (out_n.dot(um) - predicted);
+        }
+        corrected[j] = line_through(q[0], q[1]);
+      }
+      for (std::size_t j = 0; j < 4; ++j) {
+        Eigen::Vector2d c;
+        if (!intersect(corrected[(j + 3) % 4], corrected[j], c)) return;
+        cur.px[j] = c;
+      }
+    }
+    out.px = cur.px;
   }
 
   bool fit_line(std::size_t np, const std::array<bool, 48>* keep, Line& l, double& rms) const noexcept {
@@ -444,8 +539,9 @@ class GateCornerModel {
   // TL TR BR BL: clockwise on screen (increasing atan2 with y down) starting from the corner whose
   // direction from the centre is closest to the image's top-left diagonal. For an upright gate
   // this is the gate frame's (-0.75, -0.75) corner of GATE_3D; a rolled view keeps the same rule.
-  static GateCorners order_corners(const std::array<Eigen::Vector2d, 4>& px,
-                                   const std::array<bool, 4>& vis) noexcept {
+  // `src[j]` = the index in `px` of label j.
+  static GateCorners order_corners(const std::array<Eigen::Vector2d, 4>& px, const std::array<bool, 4>& vis,
+                                   std::array<std::size_t, 4>& src) noexcept {
     Eigen::Vector2d c = Eigen::Vector2d::Zero();
     for (const auto& p : px) c += p;
     c /= 4.0;
@@ -465,11 +561,17 @@ class GateCornerModel {
     }
     GateCorners out;
     for (std::size_t k = 0; k < 4; ++k) {
-      const std::size_t src = idx[(start + k) % 4];
-      out.px[k] = px[src];
-      out.visible[k] = vis[src];
+      src[k] = idx[(start + k) % 4];
+      out.px[k] = px[src[k]];
+      out.visible[k] = vis[src[k]];
     }
     return out;
+  }
+
+  static SquarePnpConfig pnp_config() noexcept {
+    SquarePnpConfig c;
+    c.image_margin_px = 1e4;  // an extrapolated corner may lie well outside the image
+    return c;
   }
 
   GateCornerModelConfig config_;
@@ -483,11 +585,12 @@ class GateCornerModel {
   std::array<Side, 4> sides_{};
   std::array<Eigen::Vector2d, 48> edge_pts_{};
   std::array<bool, 48> keep_{};
-  std::array<double, 48> band_{};
-  std::array<double, 48> band_sorted_{};
-  std::array<double, 48> prof_{};
+  std::array<double, 256> prof_{};
+  SquarePnpSolver pnp_{pnp_config()};  // the pose for the parallax model
+  std::optional<GatePose> no_previous_;
   std::size_t failures_ = 0;
   double last_rms_ = 0.0;
+  int stride_ = 1;  // of the coarse mask on the current call
 };
 
 static_assert(KeypointModel<GateCornerModel>);
