@@ -22,11 +22,13 @@ struct Scores {
   int detections = 0, false_dets = 0;
   std::vector<double> corner_err;  // px, all four corners of found eligible gates
   int corners_missing = 0;
+  std::vector<double> pnp_rel_err;  // |p - p_true| / range of found eligible gates within 15 m
 };
 
 void evaluate(const sim::RenderOptions& options, int per_track, std::uint64_t seed, Scores& s) {
   ColorGateDetector detector;
   GateCornerModel corners;
+  SquarePnpSolver pnp;
   for (const test::SimFrame& f : test::sim_frames(options, per_track, seed)) {
     const Detections d = detector.detect(f.view());
     s.detections += static_cast<int>(d.size());
@@ -54,6 +56,11 @@ void evaluate(const sim::RenderOptions& options, int per_track, std::uint64_t se
       }
       const auto truth = test::image_ordered_corners(g);  // a gate seen from its back is mirrored
       for (std::size_t k = 0; k < 4; ++k) s.corner_err.push_back((c->px[k] - truth[k]).norm());
+      const double range_m = g.p_cam_gate_m.norm();
+      if (range_m > 15.0) continue;
+      const std::optional<GatePose> no_previous;
+      const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, no_previous, 0.0});
+      s.pnp_rel_err.push_back(pose ? (pose->p_cam_gate_m - g.p_cam_gate_m).norm() / range_m : 1.0);
     }
   }
 }
@@ -86,7 +93,16 @@ TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, preci
   CHECK(precision >= 0.975);
   CHECK(median <= 0.5);
   CHECK(p95 <= 1.5);
-  CHECK(static_cast<double>(s.corners_missing) <= 0.03 * s.found);  // measured 2.2 %: far gates seen through near ones
+  // Square PnP on those corners (issue 4: position error <= 3 % of range up to 15 m): p95 over the
+  // gates within 15 m (a failed solve counts as 100 %).
+  const double pnp_p50 = quantile(s.pnp_rel_err, 0.5), pnp_p95 = quantile(s.pnp_rel_err, 0.95);
+  WARN("PnP on these corners, " << s.pnp_rel_err.size()
+                                << " gates within 15 m: position error / range median " << 100.0 * pnp_p50
+                                << " %, p95 " << 100.0 * pnp_p95 << " %");
+  REQUIRE(s.pnp_rel_err.size() > 400);
+  CHECK(pnp_p95 <= 0.03);
+  CHECK(static_cast<double>(s.corners_missing) <=
+        0.03 * s.found);  // measured 2.2 %: far gates seen through near ones
 }
 
 TEST_CASE("vq2 frames: gate-coloured distractor boxes and poles are not taken for gates") {

@@ -11,7 +11,8 @@
 // With a TrackMap (RaceTickConfig::track_map) and a MapSeededFuser, each new target starts from the
 // map: after a pass the next gate is seeded at (next - passed) gate offset from where the passed gate
 // was (or from the telemetry position when the host has one), so the selector knows where to look
-// and the pilot turns towards a gate that is not in view yet.
+// and the pilot turns towards a gate that is not in view yet; on entering SEEK with a position, the
+// gate still to fly is seeded again (MapPriorConfig::reseed_on_seek).
 #pragma once
 
 #include <chrono>
@@ -51,6 +52,10 @@ struct MapPriorConfig {
   double heading_sigma_rad = 0.05;
   /// Seed gate 0 on the first tick from the map's start pose (or the telemetry position).
   bool seed_first_gate = true;
+  /// When the target is lost (SEEK) and the host knows its position, seed the gate the race needs
+  /// next again from the map. Without it, SEEK takes whichever gate comes into view first, and a
+  /// wrong one passed desynchronises the gate count for the rest of the race.
+  bool reseed_on_seek = true;
 };
 
 struct RaceTickConfig {
@@ -224,6 +229,9 @@ class RaceTick {
     if (rec.transition.changed()) {
       controller_.reset();
       behaviours_.on_enter(rec.state, in.telemetry);
+      if constexpr (MapSeededFuser<FuserT>) {
+        if (rec.state == RaceState::seek) reseed_lost_target(in.telemetry);
+      }
     }
     rec.times.set(Stage::state, seconds_since(t0));
 
@@ -320,6 +328,20 @@ class RaceTick {
       P = R_wb * passed.P_position_m2 * R_wb.transpose();
     }
     seed(next, p_rel, P, tel.t_s);
+  }
+
+  // SEEK with a map and a position: the gate still to fly is where the map puts it (see
+  // MapPriorConfig::reseed_on_seek). The next tick sees it as a prior and leaves SEEK towards it.
+  void reseed_lost_target(const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
+    if (!config_.map_prior.reseed_on_seek || !config_.track_map || config_.track_map->gates.empty()) return;
+    if (!tel.p_world_ned_m || !tel.p_world_ned_m->allFinite()) return;
+    const auto& gates = config_.track_map->gates;
+    const int passed_count = state_machine_.gates_passed();
+    if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return;
+    const TrackGate& gate = gates[static_cast<std::size_t>(passed_count % static_cast<int>(gates.size()))];
+    refiner_.reset();
+    previous_pose_.reset();
+    seed(gate, gate.p_world_ned_m - *tel.p_world_ned_m, Eigen::Matrix3d::Zero(), tel.t_s);
   }
 
   void seed_first_gate(const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
