@@ -123,33 +123,23 @@ class GateCornerModel {
 
     const cv::Mat src = as_mat(frame);
     // The coarse opening (contours, hull, polygon) needs pixel accuracy only: on large targets the
-    // mask samples every `stride`-th pixel (a 200 px opening is traced at a quarter of the pixels x 4
-    // ... x 16); the sub-pixel stage below samples the full-resolution frame.
+    // mask tests every `stride`-th pixel of every `stride`-th row (1..4: a 200 px opening is traced on
+    // 1/16 of its pixels); the sub-pixel stage below samples the full-resolution frame.
     const double box_side = std::max(bx1 - bx0, by1 - by0);
-    stride_ = std::clamp(static_cast<int>(box_side / config_.coarse_px_per_sample), 1, 4);
-    const int mw = (roi.width + stride_ - 1) / stride_;
-    const int mh = (roi.height + stride_ - 1) / stride_;
+    const int stride = std::clamp(static_cast<int>(box_side / config_.coarse_px_per_sample), 1, 4);
+    const int mw = (roi.width + stride - 1) / stride;
+    const int mh = (roi.height + stride - 1) / stride;
     if (mw < 6 || mh < 6) return std::nullopt;
     if (mask_buf_.rows < H || mask_buf_.cols < W) mask_buf_.create(H, W, CV_8UC1);  // once per size
     cv::Mat mask = mask_buf_(cv::Rect(0, 0, mw, mh));
-    {
-      const detail::ColorTest test(config_.color);
-      for (int y = 0; y < mh; ++y) {
-        const std::uint8_t* row = src.ptr<std::uint8_t>(ry0 + y * stride_) + 3 * rx0;
-        std::uint8_t* dst = mask.ptr<std::uint8_t>(y);
-        for (int x = 0; x < mw; ++x) {
-          const std::uint8_t* q = row + 3 * x * stride_;
-          dst[x] = test(q[0], q[1], q[2]) ? std::uint8_t{255} : std::uint8_t{0};
-        }
-      }
-    }
+    gate_color_mask(src(roi), mask, config_.color, stride);
     // Close the region's border with gate colour so an opening cut by it stays a hole.
     mask.row(0).setTo(255);
     mask.row(mh - 1).setTo(255);
     mask.col(0).setTo(255);
     mask.col(mw - 1).setTo(255);
     cv::findContours(mask, contours_, hierarchy_, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
-    const double st = stride_;
+    const double st = stride;
     const auto full = [&](const cv::Point& p) { return Eigen::Vector2d(rx0 + st * p.x, ry0 + st * p.y); };
 
     // The hole that best matches the target box.
@@ -222,7 +212,7 @@ class GateCornerModel {
         rms_sum = 0.0;
         for (std::size_t k = 0; k < 4; ++k) {
           double rms = 0.0;
-          if (refine_side(frame, sides_[k], centroid, rms)) rms_sum += rms;
+          if (refine_side(frame, sides_[k], centroid, stride, rms)) rms_sum += rms;
         }
       }
     }
@@ -336,7 +326,8 @@ class GateCornerModel {
   // face's measured level. The edge is where a perfect step with the same area would be; with the
   // band that is part-way across it (correct_depth_parallax models both cases). Then a total least
   // squares line with one pass of outlier rejection. Keeps the coarse line when too few points.
-  bool refine_side(const ImageView& f, Side& s, const Eigen::Vector2d& centroid, double& rms) noexcept {
+  bool refine_side(const ImageView& f, Side& s, const Eigen::Vector2d& centroid, int stride,
+                   double& rms) noexcept {
     const Eigen::Vector2d ab = s.b - s.a;
     const double len = ab.norm();
     if (len < 3.0) return false;
@@ -344,7 +335,7 @@ class GateCornerModel {
     Eigen::Vector2d n(-t.y(), t.x());
     if (n.dot(0.5 * (s.a + s.b) - centroid) < 0.0) n = -n;  // from the opening into the ring
     // Start this far inside the opening (the coarse side is off by up to the mask's stride).
-    const double inside = std::clamp(0.1 * len, std::max(2.0, 1.5 * stride_), 8.0);
+    const double inside = std::clamp(0.1 * len, std::max(2.0, 1.5 * stride), 8.0);
     const double reach = std::clamp(0.35 * len, 4.0, 90.0);  // the band is at most ~0.25 * len
     const double step = len > 160.0 ? 1.0 : 0.5;
     const int plateau = std::max(3, static_cast<int>(std::lround(1.5 / step)));  // samples on the face
@@ -590,7 +581,6 @@ class GateCornerModel {
   std::optional<GatePose> no_previous_;
   std::size_t failures_ = 0;
   double last_rms_ = 0.0;
-  int stride_ = 1;  // of the coarse mask on the current call
 };
 
 static_assert(KeypointModel<GateCornerModel>);

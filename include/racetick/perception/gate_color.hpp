@@ -62,15 +62,19 @@ struct ColorTest {
 
 }  // namespace detail
 
-/// Writes 255 where `bgr` (CV_8UC3) passes the colour test, 0 elsewhere, into `mask` (CV_8UC1, same
-/// size; the caller allocates it once).
-inline void gate_color_mask(const cv::Mat& bgr, cv::Mat& mask, const GateColor& color) noexcept {
+/// Writes 255 where `bgr` (CV_8UC3) passes the colour test, 0 elsewhere, into `mask` (CV_8UC1; the
+/// caller allocates it once). With `stride` > 1 only every stride-th pixel of every stride-th row is
+/// tested: mask(y, x) is bgr(stride * y, stride * x), and the mask is ceil(size / stride).
+inline void gate_color_mask(const cv::Mat& bgr, cv::Mat& mask, const GateColor& color,
+                            int stride = 1) noexcept {
   const detail::ColorTest test(color);
-  for (int y = 0; y < bgr.rows; ++y) {
-    const std::uint8_t* src = bgr.ptr<std::uint8_t>(y);
+  const int step = 3 * stride;
+  for (int y = 0; y < mask.rows; ++y) {
+    const std::uint8_t* src = bgr.ptr<std::uint8_t>(y * stride);
     std::uint8_t* dst = mask.ptr<std::uint8_t>(y);
-    for (int x = 0; x < bgr.cols; ++x) {
-      dst[x] = test(src[3 * x], src[3 * x + 1], src[3 * x + 2]) ? std::uint8_t{255} : std::uint8_t{0};
+    for (int x = 0; x < mask.cols; ++x) {
+      const std::uint8_t* q = src + step * x;
+      dst[x] = test(q[0], q[1], q[2]) ? std::uint8_t{255} : std::uint8_t{0};
     }
   }
 }

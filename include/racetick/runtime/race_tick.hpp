@@ -308,13 +308,12 @@ class RaceTick {
   // Map prior for the gate after the one just passed (see the header comment).
   void seed_next_gate(const FusedGate& passed,
                       const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
-    if (!config_.track_map || config_.track_map->gates.empty()) return;
+    const TrackGate* next_gate = gate_to_fly();
+    if (next_gate == nullptr) return;
+    const TrackGate& next = *next_gate;
     const auto& gates = config_.track_map->gates;
     const int n = static_cast<int>(gates.size());
-    const int passed_count = state_machine_.gates_passed();
-    if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return;
-    const TrackGate& next = gates[static_cast<std::size_t>(passed_count % n)];
-    const TrackGate& prev = gates[static_cast<std::size_t>((passed_count + n - 1) % n)];
+    const TrackGate& prev = gates[static_cast<std::size_t>((state_machine_.gates_passed() + n - 1) % n)];
     const Eigen::Matrix3d R_wb = tel.q_wb.normalized().toRotationMatrix();
     Eigen::Vector3d p_rel;
     Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
@@ -333,15 +332,22 @@ class RaceTick {
   // SEEK with a map and a position: the gate still to fly is where the map puts it (see
   // MapPriorConfig::reseed_on_seek). The next tick sees it as a prior and leaves SEEK towards it.
   void reseed_lost_target(const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
-    if (!config_.map_prior.reseed_on_seek || !config_.track_map || config_.track_map->gates.empty()) return;
-    if (!tel.p_world_ned_m || !tel.p_world_ned_m->allFinite()) return;
-    const auto& gates = config_.track_map->gates;
-    const int passed_count = state_machine_.gates_passed();
-    if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return;
-    const TrackGate& gate = gates[static_cast<std::size_t>(passed_count % static_cast<int>(gates.size()))];
+    if (!config_.map_prior.reseed_on_seek || !tel.p_world_ned_m || !tel.p_world_ned_m->allFinite()) return;
+    const TrackGate* gate = gate_to_fly();
+    if (gate == nullptr) return;
     refiner_.reset();
     previous_pose_.reset();
-    seed(gate, gate.p_world_ned_m - *tel.p_world_ned_m, Eigen::Matrix3d::Zero(), tel.t_s);
+    seed(*gate, gate->p_world_ned_m - *tel.p_world_ned_m, Eigen::Matrix3d::Zero(), tel.t_s);
+  }
+
+  // The map's gate the race needs next (after gates_passed() passes, laps wrapping), or none (no map,
+  // or the race's gate count reached).
+  [[nodiscard]] const TrackGate* gate_to_fly() const noexcept {
+    if (!config_.track_map || config_.track_map->gates.empty()) return nullptr;
+    const auto& gates = config_.track_map->gates;
+    const int passed_count = state_machine_.gates_passed();
+    if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return nullptr;
+    return &gates[static_cast<std::size_t>(passed_count % static_cast<int>(gates.size()))];
   }
 
   void seed_first_gate(const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {

@@ -723,12 +723,12 @@ class Renderer {
   bool inset_half_pixel(std::vector<Eigen::Vector2d>& poly) {
     const std::size_t n = poly.size();
     if (n < 3) return false;
-    double area2 = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector2d& a = poly[i];
-      const Eigen::Vector2d& b = poly[(i + 1) % n];
-      area2 += a.x() * b.y() - a.y() * b.x();
-    }
+    const auto twice_signed_area = [n](const std::vector<Eigen::Vector2d>& q) {
+      double a2 = 0.0;
+      for (std::size_t i = 0; i < n; ++i) a2 += q[i].x() * q[(i + 1) % n].y() - q[i].y() * q[(i + 1) % n].x();
+      return a2;
+    };
+    const double area2 = twice_signed_area(poly);
     if (std::abs(area2) < 1e-9) return false;
     const double orient = area2 > 0.0 ? 1.0 : -1.0;  // inward normal of edge d: orient * (-d.y, d.x)
     std::vector<Eigen::Vector2d>& out = inset_;
@@ -750,13 +750,7 @@ class Renderer {
       if (shift.norm() > 2.0) shift *= 2.0 / shift.norm();
       out[i] = p + shift;
     }
-    double area2_in = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector2d& a = out[i];
-      const Eigen::Vector2d& b = out[(i + 1) % n];
-      area2_in += a.x() * b.y() - a.y() * b.x();
-    }
-    if (area2_in * orient <= 0.0) return false;
+    if (twice_signed_area(out) * orient <= 0.0) return false;
     poly.swap(out);
     return true;
   }
