@@ -55,8 +55,13 @@ struct GateCornerModelConfig {
   /// The opening picked inside the region must overlap the target box by this IoU.
   double min_box_iou = 0.3;
   CornerRefinement refinement = CornerRefinement::edge_lines;
-  /// Edge points per side (upper bound; fewer on short sides).
+  /// Edge points per side (upper bound; fewer on short sides), in the final pass and in the first
+  /// pass (which only has to get the sides to a pixel or so for the final one).
   int samples_per_side = 24;
+  int first_pass_samples_per_side = 12;
+  /// The final pass's profiles start this far inside the opening from the first pass's line (from
+  /// further in where that is not in the opening: a side face's band).
+  double refined_inside_px = 3.0;
   /// Move each side's measured edge onto the frame's mid-plane with the gate's 3D model (see
   /// correct_depth_parallax); needs the camera the frames come from and the gate's dimensions.
   bool compensate_parallax = true;
@@ -71,12 +76,7 @@ struct GateCornerModelConfig {
 
 class GateCornerModel {
  public:
-  explicit GateCornerModel(GateCornerModelConfig config = {}) : config_(config) {
-    contours_.reserve(256);
-    hierarchy_.reserve(256);
-    poly_.reserve(32);
-    hull_.reserve(512);
-  }
+  explicit GateCornerModel(GateCornerModelConfig config = {}) : config_(config) {}
 
   [[nodiscard]] const GateCornerModelConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::size_t failure_count() const noexcept { return failures_; }
@@ -102,6 +102,11 @@ class GateCornerModel {
     Eigen::Vector2d a, b;  // polygon vertices, full-resolution px
     Line line;
   };
+  struct Run {  // non-gate pixels x0..x1 of coarse-mask row y; bx0..by1: its hole's box at the root
+    int y, x0, x1;
+    std::int32_t parent;
+    int bx0, by0, bx1, by1;
+  };
 
   std::optional<GateCorners> run(const ImageView& frame, const Detection& target) {
     const int W = frame.width_px;
@@ -122,56 +127,23 @@ class GateCornerModel {
     if (roi.width < 6 || roi.height < 6) return std::nullopt;
 
     const cv::Mat src = as_mat(frame);
-    // The coarse opening (contours, hull, polygon) needs pixel accuracy only: on large targets the
-    // mask tests every `stride`-th pixel of every `stride`-th row (1..4: a 200 px opening is traced on
-    // 1/16 of its pixels); the sub-pixel stage below samples the full-resolution frame.
+    // The coarse opening (holes of the colour mask, hull, polygon) needs pixel accuracy only: on
+    // large targets the mask tests every `stride`-th pixel of every `stride`-th row (1..4: a 200 px
+    // opening is traced on 1/16 of its pixels); the sub-pixel stage below samples the full frame.
     const double box_side = std::max(bx1 - bx0, by1 - by0);
     const int stride = std::clamp(static_cast<int>(box_side / config_.coarse_px_per_sample), 1, 4);
     const int mw = (roi.width + stride - 1) / stride;
     const int mh = (roi.height + stride - 1) / stride;
     if (mw < 6 || mh < 6) return std::nullopt;
-    if (mask_buf_.rows < H || mask_buf_.cols < W) mask_buf_.create(H, W, CV_8UC1);  // once per size
-    cv::Mat mask = mask_buf_(cv::Rect(0, 0, mw, mh));
-    gate_color_mask(src(roi), mask, config_.color, stride);
-    // Close the region's border with gate colour so an opening cut by it stays a hole.
-    mask.row(0).setTo(255);
-    mask.row(mh - 1).setTo(255);
-    mask.col(0).setTo(255);
-    mask.col(mw - 1).setTo(255);
-    cv::findContours(mask, contours_, hierarchy_, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
+    if (!coarse_polygon(frame, roi, stride, mw, mh, bx0, by0, bx1, by1)) return std::nullopt;
     const double st = stride;
     const auto full = [&](const cv::Point& p) { return Eigen::Vector2d(rx0 + st * p.x, ry0 + st * p.y); };
-
-    // The hole that best matches the target box.
-    int best = -1;
-    double best_iou = config_.min_box_iou;
-    for (std::size_t i = 0; i < contours_.size(); ++i) {
-      if (hierarchy_[i][3] < 0) continue;
-      const cv::Rect r = cv::boundingRect(contours_[i]);
-      const double x0 = rx0 + st * (r.x + 1.0), y0 = ry0 + st * (r.y + 1.0);
-      const double x1 = rx0 + st * (r.x + r.width - 1.0), y1 = ry0 + st * (r.y + r.height - 1.0);
-      const double ix = std::min(x1, bx1) - std::max(x0, bx0);
-      const double iy = std::min(y1, by1) - std::max(y0, by0);
-      if (ix <= 0.0 || iy <= 0.0) continue;
-      const double inter = ix * iy;
-      const double iou = inter / ((x1 - x0) * (y1 - y0) + (bx1 - bx0) * (by1 - by0) - inter);
-      if (iou > best_iou) {
-        best_iou = iou;
-        best = static_cast<int>(i);
-      }
-    }
-    if (best < 0) return std::nullopt;
-    // The convex hull: a gate behind this one, seen through the opening and touching its edge,
-    // notches the hole; the opening itself is convex.
-    cv::convexHull(contours_[static_cast<std::size_t>(best)], hull_);
-    const double eps = std::max(1.0, config_.approx_epsilon * cv::arcLength(hull_, true));
-    cv::approxPolyDP(hull_, poly_, eps, true);
-    const std::size_t m = poly_.size();
-    if (m < 4 || m > 10 || !cv::isContourConvex(poly_)) return std::nullopt;
+    const std::size_t m = poly_n_;
+    if (m < 4 || m > 10) return std::nullopt;
 
     // Sides of the polygon; those along the region's border are not gate edges.
     Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-    for (const cv::Point& p : poly_) centroid += full(p);
+    for (std::size_t k = 0; k < m; ++k) centroid += full(poly_[k]);
     centroid /= static_cast<double>(m);
     std::size_t real = 0;
     std::array<bool, 10> gap_before{};  // a border side precedes real side k
@@ -206,13 +178,14 @@ class GateCornerModel {
     if (config_.refinement == CornerRefinement::edge_lines) {
       // Two passes: the polygon's vertices are only pixel-accurate (and where the border cuts the
       // opening, several pixels off), so the second pass samples along the refined sides, between
-      // the refined corners.
+      // the refined corners. The first pass only has to get the sides' directions and the corners
+      // to a pixel or so: it uses few edge points.
       for (int pass = 0; pass < 2; ++pass) {
         if (pass == 1) resegment(gap_before);
         rms_sum = 0.0;
         for (std::size_t k = 0; k < 4; ++k) {
           double rms = 0.0;
-          if (refine_side(frame, sides_[k], centroid, stride, rms)) rms_sum += rms;
+          if (refine_side(frame, sides_[k], centroid, stride, pass == 1, rms)) rms_sum += rms;
         }
       }
     }
@@ -279,9 +252,235 @@ class GateCornerModel {
     }
   }
 
+  // The coarse opening, allocation-free (cv::findContours copies the mask and allocates its contour
+  // storage on every call). The coarse mask is the colour test at every stride-th pixel of the
+  // region, its outermost rows and columns counted as gate colour (an opening cut by the region's
+  // border stays a hole). Its holes are then the 4-connected components of non-gate pixels: run-length
+  // labelling with union-find, one pass over the region. The hole whose box best matches the target
+  // box (IoU >= min_box_iou) gives the polygon: the convex hull of its pixels grown by one pixel
+  // (the gate pixels bordering it; a gate behind this one, seen through the opening and touching its
+  // edge, notches the hole, the hull removes the notch), simplified with Douglas-Peucker at
+  // approx_epsilon of the hull's perimeter. Result: poly_[0, poly_n_), mask px.
+  bool coarse_polygon(const ImageView& f, const cv::Rect& roi, int stride, int mw, int mh, double bx0,
+                      double by0, double bx1, double by1) {  // bad_alloc (first call) goes to locate()
+    poly_n_ = 0;
+    if (buffers_w_ != f.width_px || buffers_h_ != f.height_px) {  // once per frame size
+      buffers_w_ = f.width_px;
+      buffers_h_ = f.height_px;
+      runs_.reserve(static_cast<std::size_t>(f.width_px / 2 + 1) * static_cast<std::size_t>(f.height_px));
+      row_lo_.resize(static_cast<std::size_t>(f.height_px) + 2);
+      row_hi_.resize(static_cast<std::size_t>(f.height_px) + 2);
+      pts_yx_.reserve(2 * static_cast<std::size_t>(f.height_px) + 8);
+      hull_.reserve(4 * static_cast<std::size_t>(f.height_px) + 16);
+    }
+    // Runs of non-gate pixels per mask row, joined to the overlapping runs of the row above.
+    const detail::ColorTest test(config_.color);
+    runs_.clear();
+    std::size_t prev_begin = 0, prev_end = 0;
+    const std::size_t step = 3 * static_cast<std::size_t>(stride);
+    for (int y = 1; y < mh - 1; ++y) {
+      const std::uint8_t* row = f.row(roi.y + y * stride) + 3 * static_cast<std::size_t>(roi.x);
+      const std::size_t begin = runs_.size();
+      int x = 1;
+      while (x < mw - 1) {
+        while (x < mw - 1) {
+          const std::uint8_t* q = row + step * static_cast<std::size_t>(x);
+          if (!test(q[0], q[1], q[2])) break;
+          ++x;
+        }
+        if (x >= mw - 1) break;
+        const int x0 = x;
+        while (x < mw - 1) {
+          const std::uint8_t* q = row + step * static_cast<std::size_t>(x);
+          if (test(q[0], q[1], q[2])) break;
+          ++x;
+        }
+        const auto id = static_cast<std::int32_t>(runs_.size());
+        runs_.push_back(Run{y, x0, x - 1, id, x0, y, x - 1, y});  // within the reserved capacity
+      }
+      const std::size_t end = runs_.size();
+      for (std::size_t i = prev_begin, j = begin; i < prev_end && j < end;) {
+        if (runs_[i].x1 < runs_[j].x0) {
+          ++i;
+        } else if (runs_[j].x1 < runs_[i].x0) {
+          ++j;
+        } else {
+          unite(i, j);
+          if (runs_[i].x1 < runs_[j].x1) {
+            ++i;
+          } else {
+            ++j;
+          }
+        }
+      }
+      prev_begin = begin;
+      prev_end = end;
+    }
+    // Each hole's box (kept at its root, the hole's first run), then the best match.
+    for (std::size_t i = 0; i < runs_.size(); ++i) {
+      const std::size_t r = find(i);
+      if (r == i) continue;
+      Run& root = runs_[r];
+      root.bx0 = std::min(root.bx0, runs_[i].x0);
+      root.bx1 = std::max(root.bx1, runs_[i].x1);
+      root.by1 = std::max(root.by1, runs_[i].y);
+    }
+    const double st = stride;
+    std::size_t best = runs_.size();
+    double best_iou = config_.min_box_iou;
+    for (std::size_t i = 0; i < runs_.size(); ++i) {
+      const Run& r = runs_[i];
+      if (r.parent != static_cast<std::int32_t>(i)) continue;
+      // The box of the gate pixels bordering the hole, from its first hole pixel on.
+      const double x0 = roi.x + st * r.bx0, y0 = roi.y + st * r.by0;
+      const double x1 = roi.x + st * (r.bx1 + 1.0), y1 = roi.y + st * (r.by1 + 1.0);
+      const double ix = std::min(x1, bx1) - std::max(x0, bx0);
+      const double iy = std::min(y1, by1) - std::max(y0, by0);
+      if (ix <= 0.0 || iy <= 0.0) continue;
+      const double inter = ix * iy;
+      const double iou = inter / ((x1 - x0) * (y1 - y0) + (bx1 - bx0) * (by1 - by0) - inter);
+      if (iou > best_iou) {
+        best_iou = iou;
+        best = i;
+      }
+    }
+    if (best == runs_.size()) return false;
+    // Row extents of the hole grown by one pixel (4-neighbours), rows by0 - 1 .. by1 + 1.
+    const int ylo = runs_[best].by0 - 1, yhi = runs_[best].by1 + 1;
+    for (int y = ylo; y <= yhi; ++y) {
+      row_lo_[static_cast<std::size_t>(y)] = mw;
+      row_hi_[static_cast<std::size_t>(y)] = -1;
+    }
+    const auto widen = [&](int y, int lo, int hi) {
+      int& l = row_lo_[static_cast<std::size_t>(y)];
+      int& h = row_hi_[static_cast<std::size_t>(y)];
+      l = std::min(l, lo);
+      h = std::max(h, hi);
+    };
+    for (std::size_t i = best; i < runs_.size() && runs_[i].y <= runs_[best].by1; ++i) {
+      if (find(i) != best) continue;
+      const Run& r = runs_[i];
+      widen(r.y, r.x0 - 1, r.x1 + 1);
+      widen(r.y - 1, r.x0, r.x1);
+      widen(r.y + 1, r.x0, r.x1);
+    }
+    pts_yx_.clear();
+    for (int y = ylo; y <= yhi; ++y) {
+      const int l = row_lo_[static_cast<std::size_t>(y)], h = row_hi_[static_cast<std::size_t>(y)];
+      if (h < l) continue;
+      pts_yx_.emplace_back(l, y);
+      if (h > l) pts_yx_.emplace_back(h, y);
+    }
+    if (pts_yx_.size() < 3) return false;
+    // Monotone chain on the points sorted by (y, x): in swapped coordinates the usual algorithm.
+    const auto turn = [](const cv::Point& o, const cv::Point& a, const cv::Point& b) {
+      return static_cast<long>(a.y - o.y) * (b.x - o.x) - static_cast<long>(a.x - o.x) * (b.y - o.y);
+    };
+    hull_.resize(2 * pts_yx_.size());
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < pts_yx_.size(); ++i) {
+      while (k >= 2 && turn(hull_[k - 2], hull_[k - 1], pts_yx_[i]) <= 0) --k;
+      hull_[k++] = pts_yx_[i];
+    }
+    for (std::size_t i = pts_yx_.size() - 1, lower = k + 1; i-- > 0;) {
+      while (k >= lower && turn(hull_[k - 2], hull_[k - 1], pts_yx_[i]) <= 0) --k;
+      hull_[k++] = pts_yx_[i];
+    }
+    const std::size_t n = k - 1;  // the last point repeats the first
+    if (n < 3) return false;
+    double perimeter = 0.0;
+    for (std::size_t i = 0; i < n; ++i) perimeter += cv::norm(hull_[(i + 1) % n] - hull_[i]);
+    const double eps = std::max(1.0, config_.approx_epsilon * perimeter);
+    // Douglas-Peucker on the closed hull: split at two nearly opposite vertices.
+    const auto far_from = [&](std::size_t a) {
+      std::size_t arg = a;
+      long d_best = -1;
+      for (std::size_t i = 0; i < n; ++i) {
+        const cv::Point d = hull_[i] - hull_[a];
+        const long d2 = static_cast<long>(d.x) * d.x + static_cast<long>(d.y) * d.y;
+        if (d2 > d_best) {
+          d_best = d2;
+          arg = i;
+        }
+      }
+      return arg;
+    };
+    const std::size_t b = far_from(0);
+    const std::size_t a = far_from(b);
+    if (a == b) return false;
+    bool ok = push_vertex(hull_[a]);
+    ok = ok && simplify(a, b, n, eps);
+    ok = ok && push_vertex(hull_[b]);
+    ok = ok && simplify(b, a, n, eps);
+    if (!ok) return false;
+    // The split vertices a and b are kept by construction: drop any vertex (those included) within
+    // eps / sqrt(2) of the line through its neighbours, as cv::approxPolyDP's second stage does.
+    for (bool removed = true; removed && poly_n_ > 3;) {
+      removed = false;
+      for (std::size_t i = 0; i < poly_n_ && poly_n_ > 3; ++i) {
+        const cv::Point2d p0(poly_[(i + poly_n_ - 1) % poly_n_]), p1(poly_[i]), p2(poly_[(i + 1) % poly_n_]);
+        const cv::Point2d d = p2 - p0, v = p1 - p0;
+        const double cross = d.x * v.y - d.y * v.x;
+        if (cross * cross <= 0.5 * eps * eps * d.dot(d) && (p1 - p0).dot(p2 - p1) >= 0.0) {
+          for (std::size_t j = i; j + 1 < poly_n_; ++j) poly_[j] = poly_[j + 1];
+          --poly_n_;
+          removed = true;
+        }
+      }
+    }
+    return true;
+  }
+
+  // Douglas-Peucker between hull vertices i and j (indices modulo n, walking forward), appending
+  // the kept interior vertices in order. False when the polygon gets more than 10 vertices.
+  bool simplify(std::size_t i, std::size_t j, std::size_t n, double eps) noexcept {
+    const std::size_t span = (j + n - i) % n;
+    if (span < 2) return true;
+    const cv::Point2d p0(hull_[i]), d = cv::Point2d(hull_[j]) - p0;
+    const double len = std::max(1e-9, std::hypot(d.x, d.y));
+    std::size_t arg = i;
+    double d_best = -1.0;
+    for (std::size_t s = 1; s < span; ++s) {
+      const std::size_t idx = (i + s) % n;
+      const cv::Point2d v = cv::Point2d(hull_[idx]) - p0;
+      const double dist = std::abs(d.x * v.y - d.y * v.x) / len;
+      if (dist > d_best) {
+        d_best = dist;
+        arg = idx;
+      }
+    }
+    if (d_best <= eps) return true;
+    return simplify(i, arg, n, eps) && push_vertex(hull_[arg]) && simplify(arg, j, n, eps);
+  }
+
+  bool push_vertex(const cv::Point& p) noexcept {
+    if (poly_n_ == poly_.size()) return false;
+    poly_[poly_n_++] = p;
+    return true;
+  }
+
+  std::size_t find(std::size_t i) noexcept {  // union-find root, path halving
+    while (static_cast<std::size_t>(runs_[i].parent) != i) {
+      const auto gp = runs_[static_cast<std::size_t>(runs_[i].parent)].parent;
+      runs_[i].parent = gp;
+      i = static_cast<std::size_t>(gp);
+    }
+    return i;
+  }
+  void unite(std::size_t a, std::size_t b) noexcept {  // the root is the set's first run
+    a = find(a);
+    b = find(b);
+    if (a == b) return;
+    if (a < b) {
+      runs_[b].parent = static_cast<std::int32_t>(a);
+    } else {
+      runs_[a].parent = static_cast<std::int32_t>(b);
+    }
+  }
+
   [[nodiscard]] bool border_side(std::size_t k, int w, int h) const noexcept {
     const cv::Point& a = poly_[k];
-    const cv::Point& b = poly_[(k + 1) % poly_.size()];
+    const cv::Point& b = poly_[(k + 1) % poly_n_];
     // One pixel of tolerance: the contour trace cuts the region's corners diagonally.
     return (a.x <= 1 && b.x <= 1) || (a.y <= 1 && b.y <= 1) || (a.x >= w - 2 && b.x >= w - 2) ||
            (a.y >= h - 2 && b.y >= h - 2);
@@ -302,21 +501,34 @@ class GateCornerModel {
     return true;
   }
 
-  // Colour score at a sub-pixel position (bilinear), pixel centres at integer coordinates.
-  [[nodiscard]] double score_at(const ImageView& f, double x, double y) const noexcept {
-    x = std::clamp(x, 0.0, f.width_px - 1.001);
-    y = std::clamp(y, 0.0, f.height_px - 1.001);
-    const int x0 = static_cast<int>(x);
-    const int y0 = static_cast<int>(y);
-    const double ax = x - x0;
-    const double ay = y - y0;
-    const auto px = [&](int xx, int yy) {
-      const std::uint8_t* p = f.row(yy) + 3 * xx;
-      return gate_score(p[0], p[1], p[2], config_.color);
-    };
-    return (1.0 - ay) * ((1.0 - ax) * px(x0, y0) + ax * px(x0 + 1, y0)) +
-           ay * ((1.0 - ax) * px(x0, y0 + 1) + ax * px(x0 + 1, y0 + 1));
-  }
+  // The colour score (GateColor) with its normalisation folded into the weights, in float.
+  struct Score {
+    float wb, wg, wr, w0;
+    explicit Score(const GateColor& c) noexcept {
+      const double inv = 1.0 / (c.score_hi - c.score_lo);
+      wb = static_cast<float>(c.score_wb * inv);
+      wg = static_cast<float>(c.score_wg * inv);
+      wr = static_cast<float>(c.score_wr * inv);
+      w0 = static_cast<float>(-c.score_lo * inv);
+    }
+    [[nodiscard]] float operator()(const std::uint8_t* p) const noexcept {
+      const float v =
+          wb * static_cast<float>(p[0]) + wg * static_cast<float>(p[1]) + wr * static_cast<float>(p[2]) + w0;
+      return std::min(1.0f, std::max(0.0f, v));
+    }
+    // Bilinear at (x, y), pixel centres at integer coordinates; 0 <= x < width - 1, same for y.
+    [[nodiscard]] float at(const ImageView& f, double x, double y) const noexcept {
+      const int x0 = static_cast<int>(x);
+      const int y0 = static_cast<int>(y);
+      const auto ax = static_cast<float>(x - x0);
+      const auto ay = static_cast<float>(y - y0);
+      const std::uint8_t* p = f.row(y0) + 3 * static_cast<std::size_t>(x0);
+      const std::uint8_t* q = p + f.stride_bytes;
+      const float top = (*this)(p) + ax * ((*this)(p + 3) - (*this)(p));
+      const float bottom = (*this)(q) + ax * ((*this)(q + 3) - (*this)(q));
+      return top + ay * (bottom - top);
+    }
+  };
 
   // Moves side s onto the sub-pixel edge. Along normals through points of the coarse side, the
   // profile of the score runs from the opening (0) outward into the ring's front face (1); where the
@@ -326,7 +538,9 @@ class GateCornerModel {
   // face's measured level. The edge is where a perfect step with the same area would be; with the
   // band that is part-way across it (correct_depth_parallax models both cases). Then a total least
   // squares line with one pass of outlier rejection. Keeps the coarse line when too few points.
-  bool refine_side(const ImageView& f, Side& s, const Eigen::Vector2d& centroid, int stride,
+  // `refined`: s comes from the first pass (sub-pixel): the profiles start closer to it, and
+  // further in only where that start is not in the opening (a side face's band).
+  bool refine_side(const ImageView& f, Side& s, const Eigen::Vector2d& centroid, int stride, bool refined,
                    double& rms) noexcept {
     const Eigen::Vector2d ab = s.b - s.a;
     const double len = ab.norm();
@@ -335,33 +549,63 @@ class GateCornerModel {
     Eigen::Vector2d n(-t.y(), t.x());
     if (n.dot(0.5 * (s.a + s.b) - centroid) < 0.0) n = -n;  // from the opening into the ring
     // Start this far inside the opening (the coarse side is off by up to the mask's stride).
-    const double inside = std::clamp(0.1 * len, std::max(2.0, 1.5 * stride), 8.0);
+    const double inside_far = std::max(std::max(2.0, 1.5 * stride), std::min(0.1 * len, 8.0));
+    double inside = refined ? std::min(inside_far, config_.refined_inside_px) : inside_far;
     const double reach = std::clamp(0.35 * len, 4.0, 90.0);  // the band is at most ~0.25 * len
     const double step = len > 160.0 ? 1.0 : 0.5;
     const int plateau = std::max(3, static_cast<int>(std::lround(1.5 / step)));  // samples on the face
-    const int max_samples =
-        std::min(static_cast<int>((inside + reach) / step) + 1, static_cast<int>(prof_.size()));
-    const int count = std::clamp(static_cast<int>(len / 1.5), 3, std::min(config_.samples_per_side, 48));
+    const int count_cap =
+        std::clamp(static_cast<int>(len / 1.5), 3, std::clamp(config_.samples_per_side, 3, 48));
+    int count = refined ? count_cap : std::min(count_cap, std::max(3, config_.first_pass_samples_per_side));
+    const Score score(config_.color);
+    const double x_max = f.width_px - 1.001, y_max = f.height_px - 1.001;
     std::size_t np = 0;
     for (int i = 0; i < count; ++i) {
+      if (i == count - 1 && !refined && count < count_cap &&
+          4 * (np + 1) < 3 * static_cast<std::size_t>(count)) {
+        // Many profiles rejected (something touches the edge): the few points left are not enough
+        // for the final pass's directions; sample the side as densely as the final pass does.
+        count = count_cap;
+        np = 0;
+        i = -1;
+        continue;
+      }
       const double u = 0.12 + 0.76 * (i + 0.5) / count;  // stay clear of the corners
-      const Eigen::Vector2d c = s.a + u * ab - inside * n;
+      Eigen::Vector2d c;
       int ns = 0;
       int run = 0;  // consecutive samples on the front face
       bool in_image = true;
-      for (; ns < max_samples && run < plateau; ++ns) {
-        const Eigen::Vector2d q = c + n * (ns * step);
-        // A profile leaving the image (a side cut by the border) reads no edge: score_at clamps.
-        if (q.x() < 0.0 || q.y() < 0.0 || q.x() > f.width_px - 1.0 || q.y() > f.height_px - 1.0) {
-          in_image = false;
-          break;
+      bool in_opening = true;
+      for (;;) {
+        const int max_samples =
+            std::min(static_cast<int>((inside + reach) / step) + 1, static_cast<int>(prof_.size()));
+        c = s.a + u * ab - inside * n;
+        ns = 0;
+        run = 0;
+        in_image = true;
+        in_opening = true;
+        for (; ns < max_samples && run < plateau; ++ns) {
+          const double qx = c.x() + n.x() * (ns * step);
+          const double qy = c.y() + n.y() * (ns * step);
+          // A profile leaving the image (a side cut by the border) reads no edge.
+          if (!(qx >= 0.0 && qy >= 0.0 && qx <= x_max && qy <= y_max)) {
+            in_image = false;
+            break;
+          }
+          const float v = score.at(f, qx, qy);
+          prof_[static_cast<std::size_t>(ns)] = v;
+          // The profile must start in the opening.
+          if (ns < 2 && v > 0.2f) {
+            in_opening = false;
+            break;
+          }
+          run = v >= 0.8f ? run + 1 : 0;
         }
-        const double v = score_at(f, q.x(), q.y());
-        prof_[static_cast<std::size_t>(ns)] = v;
-        run = v >= 0.8 ? run + 1 : 0;
+        if (in_opening || inside >= inside_far) break;
+        inside = inside_far;  // started on a side face's band: from further in, for the whole side
       }
-      // The profile must start in the opening and end on the front face.
-      if (!in_image || run < plateau || prof_[0] > 0.2 || prof_[1] > 0.2) continue;
+      // The profile must end on the front face.
+      if (!in_image || !in_opening || run < plateau) continue;
       double level = 0.0;  // the front face's level in this profile (noise is clipped at 1)
       for (int j = ns - plateau; j < ns; ++j) level += prof_[static_cast<std::size_t>(j)];
       level /= plateau;
@@ -566,17 +810,20 @@ class GateCornerModel {
   }
 
   GateCornerModelConfig config_;
-  cv::Mat mask_buf_;   // full-frame sized once; the region uses its top-left corner
   cv::Mat score_buf_;  // corner_subpix only
-  std::vector<std::vector<cv::Point>> contours_;
-  std::vector<cv::Vec4i> hierarchy_;
-  std::vector<cv::Point> poly_;
+  // Coarse stage buffers, sized for the whole frame on the first call with that frame size.
+  std::vector<Run> runs_;
+  std::vector<int> row_lo_, row_hi_;  // the chosen hole's row extents, grown by one pixel
+  std::vector<cv::Point> pts_yx_;     // its outline points, sorted by row then column
   std::vector<cv::Point> hull_;
+  std::array<cv::Point, 10> poly_{};
+  std::size_t poly_n_ = 0;
+  int buffers_w_ = 0, buffers_h_ = 0;
   std::vector<cv::Point2f> pts_;
   std::array<Side, 4> sides_{};
   std::array<Eigen::Vector2d, 48> edge_pts_{};
   std::array<bool, 48> keep_{};
-  std::array<double, 256> prof_{};
+  std::array<float, 256> prof_{};
   SquarePnpSolver pnp_{pnp_config()};  // the pose for the parallax model
   std::optional<GatePose> no_previous_;
   std::size_t failures_ = 0;
