@@ -50,8 +50,9 @@ struct GateCornerModelConfig {
   int roi_margin_min_px = 6;
   /// approxPolyDP tolerance as a fraction of the opening's perimeter.
   double approx_epsilon = 0.04;
-  /// The coarse mask samples every n-th pixel, n = target box side / this (1..4).
+  /// The coarse mask samples every n-th pixel, n = target box side / this (1..coarse_stride_max).
   double coarse_px_per_sample = 48.0;
+  int coarse_stride_max = 6;
   /// The opening picked inside the region must overlap the target box by this IoU.
   double min_box_iou = 0.3;
   CornerRefinement refinement = CornerRefinement::edge_lines;
@@ -128,10 +129,12 @@ class GateCornerModel {
 
     const cv::Mat src = as_mat(frame);
     // The coarse opening (holes of the colour mask, hull, polygon) needs pixel accuracy only: on
-    // large targets the mask tests every `stride`-th pixel of every `stride`-th row (1..4: a 200 px
+    // large targets the mask tests every `stride`-th pixel of every `stride`-th row (1..6: a 200 px
     // opening is traced on 1/16 of its pixels); the sub-pixel stage below samples the full frame.
+    // Its cost is the frame's memory (each tested row is read from end to end): prefetched.
     const double box_side = std::max(bx1 - bx0, by1 - by0);
-    const int stride = std::clamp(static_cast<int>(box_side / config_.coarse_px_per_sample), 1, 4);
+    const int stride = std::clamp(static_cast<int>(box_side / config_.coarse_px_per_sample), 1,
+                                  std::max(1, config_.coarse_stride_max));
     const int mw = (roi.width + stride - 1) / stride;
     const int mh = (roi.height + stride - 1) / stride;
     if (mw < 6 || mh < 6) return std::nullopt;
@@ -280,6 +283,11 @@ class GateCornerModel {
     const std::size_t step = 3 * static_cast<std::size_t>(stride);
     for (int y = 1; y < mh - 1; ++y) {
       const std::uint8_t* row = f.row(roi.y + y * stride) + 3 * static_cast<std::size_t>(roi.x);
+      if (y + 1 < mh - 1) {  // the next sampled row is far from this one: ask for it early
+        const std::uint8_t* next = row + f.stride_bytes * static_cast<std::size_t>(stride);
+        for (std::size_t b = 0; b < 3 * static_cast<std::size_t>(roi.width); b += 64)
+          __builtin_prefetch(next + b);
+      }
       const std::size_t begin = runs_.size();
       int x = 1;
       while (x < mw - 1) {
@@ -560,6 +568,7 @@ class GateCornerModel {
     const Score score(config_.color);
     const double x_max = f.width_px - 1.001, y_max = f.height_px - 1.001;
     std::size_t np = 0;
+    double walked = inside + 4.0;  // length of the last profile, px
     for (int i = 0; i < count; ++i) {
       if (i == count - 1 && !refined && count < count_cap &&
           4 * (np + 1) < 3 * static_cast<std::size_t>(count)) {
@@ -571,6 +580,20 @@ class GateCornerModel {
         continue;
       }
       const double u = 0.12 + 0.76 * (i + 0.5) / count;  // stay clear of the corners
+      if (i + 1 < count) {
+        // Each sample of a profile across a horizontal side is on another row of the frame, a cache
+        // miss when the frame is cold: ask for the next profile's pixels (as long as the last one
+        // walked) while this one is read.
+        const double u_next = 0.12 + 0.76 * (i + 1.5) / count;
+        const Eigen::Vector2d c_next = s.a + u_next * ab - inside * n;
+        for (double d = 0.0; d <= walked + 2.0; d += 1.0) {
+          const double qx = c_next.x() + n.x() * d, qy = c_next.y() + n.y() * d;
+          if (!(qx >= 0.0 && qy >= 0.0 && qx <= x_max && qy <= y_max)) break;
+          const std::uint8_t* p = f.row(static_cast<int>(qy)) + 3 * static_cast<std::size_t>(qx);
+          __builtin_prefetch(p);
+          __builtin_prefetch(p + f.stride_bytes);
+        }
+      }
       Eigen::Vector2d c;
       int ns = 0;
       int run = 0;  // consecutive samples on the front face
@@ -604,6 +627,7 @@ class GateCornerModel {
         if (in_opening || inside >= inside_far) break;
         inside = inside_far;  // started on a side face's band: from further in, for the whole side
       }
+      walked = ns * step;
       // The profile must end on the front face.
       if (!in_image || !in_opening || run < plateau) continue;
       double level = 0.0;  // the front face's level in this profile (noise is clipped at 1)
