@@ -35,10 +35,12 @@ double best_iou(const Detections& d, const SynthGateTruth& t, int w, int h) {
   return best;
 }
 
-// The synthetic gates are flat frames without the VQ1 glow: the hole is the opening itself.
+// The synthetic gates are flat frames without the VQ1 glow: the hole is the opening itself, also
+// off-axis.
 ColorGateDetectorConfig synthetic_config() {
   ColorGateDetectorConfig c;
   c.opening_over_hole = 1.0;
+  c.depth_over_hole = 0.0;
   return c;
 }
 
@@ -171,4 +173,55 @@ TEST_CASE("a strided view (a crop of a larger buffer) is read correctly") {
   const Detections d = det.detect(view(frame));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
+}
+
+TEST_CASE("the background beside a close gate, closed by the image border, is no cut opening") {
+  Scene s(8);
+  // A close gate on the right (its ring leaves the image at the top and bottom, the opening is
+  // whole) and a gate-coloured block on the ground left of it, touching the ring: the background
+  // above the block is bounded by the ring's outer edge, the block and the border: convex, two
+  // "ring" sides meeting square, like an opening cut by the border. Across the ring's side lies
+  // the gate's own opening, and a bar bounds one opening.
+  const SynthGateTruth t = s.gate(test::gate_pose(0.6, 0.0, 2.0));
+  REQUIRE(t.outer_px[0].y() < 0.0);
+  REQUIRE(t.outer_px[3].y() > 360.0);
+  const int ring_left_px = static_cast<int>(std::ceil(std::max(t.outer_px[0].x(), t.outer_px[3].x())));
+  cv::rectangle(s.img, cv::Rect(0, 250, ring_left_px + 4, 110), test::gate_orange, cv::FILLED);
+  test::add_noise(s.img, 6.0, s.rng);
+
+  ColorGateDetectorConfig without = synthetic_config();
+  without.drop_background_beside_rings = false;
+  const Detections d_without = ColorGateDetector(without).detect(view(s.img));
+  REQUIRE(d_without.size() == 2);  // the gate and the background region
+  const auto background = std::find_if(d_without.begin(), d_without.end(),
+                                       [&](const Detection& d) { return iou(d.bbox, t, 640, 360) < 0.1; });
+  REQUIRE(background != d_without.end());
+  CHECK(background->bbox.cx < 0.3);
+
+  ColorGateDetector det(synthetic_config());
+  const Detections d = det.detect(view(s.img));
+  REQUIRE(d.size() == 1);
+  CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
+}
+
+TEST_CASE("an opening split by a pole seen through it is one gate") {
+  Scene s(9);
+  const SynthGateTruth probe = test::project_gate(s.cam, test::gate_pose(0.5, 0.2, 8.0));
+  // A gate-coloured pole behind the gate, seen through the opening from above it to below it.
+  const int pole_x = static_cast<int>(std::lround(0.6 * probe.x0 + 0.4 * probe.x1));
+  cv::rectangle(s.img, cv::Rect(pole_x, static_cast<int>(probe.y0) - 60, 6, 200), test::gate_orange,
+                cv::FILLED);
+  const SynthGateTruth t = s.gate(test::gate_pose(0.5, 0.2, 8.0));
+  test::add_noise(s.img, 6.0, s.rng);
+
+  ColorGateDetectorConfig without = synthetic_config();
+  without.merge_split_openings = false;
+  const Detections halves = ColorGateDetector(without).detect(view(s.img));
+  REQUIRE_FALSE(halves.empty());
+  for (const Detection& d : halves) CHECK(iou(d.bbox, t, 640, 360) < 0.7);  // each half: a poor box
+  ColorGateDetector det(synthetic_config());
+  const Detections d = det.detect(view(s.img));
+  REQUIRE(d.size() == 1);
+  CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
+  CHECK(d[0].confidence >= 0.3);
 }

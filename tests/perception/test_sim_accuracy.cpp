@@ -86,11 +86,10 @@ TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, preci
                         << s.false_dets << " of " << s.detections << ") corner median " << median
                         << " px p95 " << p95 << " px, corners missing " << s.corners_missing);
   REQUIRE(s.eligible > 600);
-  // Issue 4's targets: recall >= 0.98, precision >= 0.99, corner median <= 0.5 px, p95 <= 1.5 px.
-  // The corner targets are asserted; detection is asserted just below its targets (measured 0.981
-  // and 0.984 here, see docs/perception.md "Gaps").
-  CHECK(recall >= 0.975);
-  CHECK(precision >= 0.975);
+  // Issue 4's targets, asserted: recall >= 0.98, precision >= 0.99, corner median <= 0.5 px, p95
+  // <= 1.5 px (measured 0.983, 0.993, 0.20 px, 0.83 px; docs/perception.md).
+  CHECK(recall >= 0.98);
+  CHECK(precision >= 0.99);
   CHECK(median <= 0.5);
   CHECK(p95 <= 1.5);
   // Square PnP on those corners (issue 4: position error <= 3 % of range up to 15 m): p95 over the
@@ -197,4 +196,47 @@ TEST_CASE("a gate seen from its back: corners labelled as the image shows them, 
   const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, no_previous, 0.0});
   REQUIRE(pose);
   CHECK((pose->p_cam_gate_m - g.p_cam_gate_m).norm() < 0.02 * g.p_cam_gate_m.norm());
+}
+
+TEST_CASE(
+    "an oblique gate: the box is the mid-plane opening, not the narrower hole the frame's depth leaves") {
+  // Gate 0 of a one-gate track seen 6 m away, 55 deg off its axis: the inner side face nearer the
+  // view's centre hides part of the opening.
+  sim::Track track;
+  track.name = "one";
+  track.gates.push_back(sim::GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
+  sim::RenderOptions options;
+  options.noise_sigma = 2.0;
+  sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, 5);
+  const double off_axis = 55.0 * std::numbers::pi / 180.0, range_m = 6.0;
+  Eigen::Isometry3d T_wb = Eigen::Isometry3d::Identity();
+  T_wb.translation() =
+      Eigen::Vector3d(10.0 - range_m * std::cos(off_axis), range_m * std::sin(off_axis), -2.0);
+  T_wb.linear() = (Eigen::AngleAxisd(-off_axis, Eigen::Vector3d::UnitZ()) *
+                   Eigen::AngleAxisd(-0.35, Eigen::Vector3d::UnitY()))
+                      .toRotationMatrix();
+  test::SimFrame f;
+  f.truth = renderer.render(track, T_wb, 0, f.bgr);
+  REQUIRE(f.truth.gates.size() == 1);
+  const sim::GateTruth& g = f.truth.gates[0];
+  REQUIRE(g.fully_visible);
+
+  ColorGateDetector detector;
+  const Detections d = detector.detect(f.view());
+  REQUIRE(d.size() == 1);
+  ColorGateDetectorConfig flat;
+  flat.depth_over_hole = 0.0;  // as if the frame had no depth
+  const Detections d_flat = ColorGateDetector(flat).detect(f.view());
+  REQUIRE(d_flat.size() == 1);
+  const double iou = test::iou(d[0].bbox, g.bbox), iou_flat = test::iou(d_flat[0].bbox, g.bbox);
+  INFO("box IoU with the mid-plane opening " << iou << ", without the depth model " << iou_flat);
+  CHECK(iou >= 0.8);
+  CHECK(iou_flat <= iou - 0.1);
+  // And the corner model finds the four corners from that box.
+  GateCornerModel corners;
+  const auto c = corners.locate(f.view(), d[0]);
+  REQUIRE(c);
+  REQUIRE(c->complete());
+  const auto truth = test::image_ordered_corners(g);
+  for (std::size_t k = 0; k < 4; ++k) CHECK((c->px[k] - truth[k]).norm() < 1.5);
 }

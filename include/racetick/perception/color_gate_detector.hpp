@@ -2,7 +2,10 @@
 // on a downscaled frame, finds the square frame's inner opening as a hole of the ring (contours with
 // hierarchy), keeps quadrilateral holes with a gate-like ring around them and returns the opening's
 // normalised YOLO-style box with a confidence from the shape fit. Openings cut by the image border
-// (what the camera sees in TRANSIT) are still found, with a lower confidence.
+// (what the camera sees in TRANSIT) are still found, with a lower confidence. An opening split in
+// two by a pole seen through it is merged back; the background beside a close gate, closed by the
+// image border, is not taken for a cut opening (a ring's bar bounds one opening); off-axis, the box
+// is widened from the hole the frame's depth leaves to the mid-plane opening (GATE_3D).
 #pragma once
 
 #include <algorithm>
@@ -61,6 +64,19 @@ struct ColorGateDetectorConfig {
   /// reaches 5 cm into the 1.5 m opening, so the hole is 1.4 / 1.5 of it: the box is grown about its
   /// centre by this factor (and clipped to the image). 1.0 for a mask without a glow.
   double opening_over_hole = 1.5 / 1.4;
+  /// Frame depth over the hole's side (0.26 m / 1.4 m). Off-axis the frame's inner side faces hide
+  /// part of the opening across the view: the hole is narrower than the mid-plane opening the box
+  /// stands for (GATE_3D). From the hole's elongation the view angle is solved and the box's narrow
+  /// side grown to the mid-plane width. 0 for flat gates.
+  double depth_over_hole = 0.26 / 1.4;
+  /// Two holes of one ring split by a thin bar are merged when the union's bounding box is at most
+  /// this over the sum of theirs and the holes fill at least merge_min_fill of the union's hull.
+  bool merge_split_openings = true;
+  double merge_max_rect_growth = 1.3;
+  double merge_min_fill = 0.75;
+  /// Drop a cut opening whose ring side is the bar of another, better opening (the background beside
+  /// a close gate, closed by the image border; see drop_background_beside_rings).
+  bool drop_background_beside_rings = true;
   /// Confidence multiplier for openings cut by the image border (corners out of view).
   double border_confidence_factor = 0.6;
   /// Candidates below this confidence are dropped.
@@ -76,6 +92,7 @@ class ColorGateDetector {
     hierarchy_.reserve(1024);
     poly_.reserve(64);
     hull_.reserve(1024);
+    merged_.reserve(2048);
   }
 
   [[nodiscard]] const ColorGateDetectorConfig& config() const noexcept { return config_; }
@@ -102,6 +119,16 @@ class ColorGateDetector {
   struct Candidate {
     BBoxNorm bbox;
     double confidence = 0.0;
+    int hole = -1;                                // index of the hole's contour in contours_
+    int hole2 = -1;                               // the second hole of a merged (split) opening, else -1
+    double solidity = 0.0;                        // hole area / its hull's area
+    double narrow_growth = 1.0;                   // extra growth of the box's narrow side (oblique views)
+    bool narrow_x = true;                         // the narrow side is the box's width
+    bool cut = false;                             // opening cut by the image border
+    int hole_extent = 0;                          // larger side of the hole's bounding box (detection px)
+    std::uint8_t ring_sides = 0;                  // cut openings: polygon sides that are not the image border
+    std::array<cv::Point, 8> side_a{}, side_b{};  // ... their end points
+    cv::Point2d centroid;                         // of the fitted polygon
   };
 
   void run(const ImageView& frame, Detections& out) {
@@ -130,6 +157,7 @@ class ColorGateDetector {
     cv::findContours(mask_, contours_, hierarchy_, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
 
     std::size_t n = 0;
+    n_holes_ = 0;
     last_holes_ = 0;
     const double min_side = config_.min_opening_px / std::max(sx, sy);
     for (std::size_t i = 0; i < contours_.size(); ++i) {
@@ -139,34 +167,14 @@ class ColorGateDetector {
       const std::vector<cv::Point>& hole = contours_[i];
       const cv::Rect r = cv::boundingRect(hole);
       if (std::max(r.width, r.height) - 1 < min_side || std::min(r.width, r.height) < 5) continue;
+      if (n_holes_ < holes_.size()) holes_[n_holes_++] = HoleRef{static_cast<int>(i), parent, r, false};
       Candidate c;
-      if (!evaluate(static_cast<int>(i), r, w, h, c)) continue;
-      // Box of the opening in continuous full-resolution coordinates: the hole contour runs on the
-      // ring pixels bordering the opening, so the opening starts one pixel inside it (except where
-      // the image border closes it).
-      const double x0 = (r.x <= 0 ? 0.0 : r.x + 1.0) * sx;
-      const double y0 = (r.y <= 0 ? 0.0 : r.y + 1.0) * sy;
-      const double x1 = (r.x + r.width >= w ? w : r.x + r.width - 1.0) * sx;
-      const double y1 = (r.y + r.height >= h ? h : r.y + r.height - 1.0) * sy;
-      // Grown about the hole's centre to the opening; a side closed by the image border stays there.
-      const double gx = 0.5 * (config_.opening_over_hole - 1.0) * (x1 - x0);
-      const double gy = 0.5 * (config_.opening_over_hole - 1.0) * (y1 - y0);
-      const double ox0 = r.x <= 0 ? x0 : std::max(0.0, x0 - gx);
-      const double oy0 = r.y <= 0 ? y0 : std::max(0.0, y0 - gy);
-      const double ox1 = r.x + r.width >= w ? x1 : std::min(static_cast<double>(frame.width_px), x1 + gx);
-      const double oy1 = r.y + r.height >= h ? y1 : std::min(static_cast<double>(frame.height_px), y1 + gy);
-      c.bbox = BBoxNorm{0.5 * (ox0 + ox1) / frame.width_px, 0.5 * (oy0 + oy1) / frame.height_px,
-                        (ox1 - ox0) / frame.width_px, (oy1 - oy0) / frame.height_px};
-      if (c.confidence < config_.min_confidence) continue;
-      if (n < candidates_.size()) {
-        candidates_[n++] = c;
-      } else {  // keep the best: replace the weakest when a better one comes
-        auto weakest = std::min_element(
-            candidates_.begin(), candidates_.end(),
-            [](const Candidate& a, const Candidate& b) { return a.confidence < b.confidence; });
-        if (c.confidence > weakest->confidence) *weakest = c;
-      }
+      c.hole = static_cast<int>(i);
+      if (!evaluate(hole, cv::contourArea(hole), static_cast<int>(i), r, w, h, c)) continue;
+      add_candidate(c, r, frame, w, h, n);
     }
+    if (config_.merge_split_openings) n = merge_split_openings(frame, w, h, n);
+    if (config_.drop_background_beside_rings) n = drop_background_beside_rings(n);
     std::sort(candidates_.begin(), candidates_.begin() + static_cast<std::ptrdiff_t>(n),
               [](const Candidate& a, const Candidate& b) { return a.confidence > b.confidence; });
     for (std::size_t k = 0; k < n; ++k) {
@@ -174,11 +182,90 @@ class ColorGateDetector {
     }
   }
 
+  // Sets the candidate's box from the hole's bounding box `r` (detection px) and keeps it among
+  // the best candidates_.size().
+  void add_candidate(Candidate& c, const cv::Rect& r, const ImageView& frame, int w, int h, std::size_t& n) {
+    const double sx = static_cast<double>(frame.width_px) / w;  // full px per detection px
+    const double sy = static_cast<double>(frame.height_px) / h;
+    c.hole_extent = std::max(r.width, r.height);
+    // Box of the opening in continuous full-resolution coordinates: the hole contour runs on the
+    // ring pixels bordering the opening, so the opening starts one pixel inside it (except where
+    // the image border closes it).
+    const double x0 = (r.x <= 0 ? 0.0 : r.x + 1.0) * sx;
+    const double y0 = (r.y <= 0 ? 0.0 : r.y + 1.0) * sy;
+    const double x1 = (r.x + r.width >= w ? w : r.x + r.width - 1.0) * sx;
+    const double y1 = (r.y + r.height >= h ? h : r.y + r.height - 1.0) * sy;
+    // Grown about the hole's centre to the opening; a side closed by the image border stays there.
+    const double grow_x = config_.opening_over_hole * (c.narrow_x ? c.narrow_growth : 1.0);
+    const double grow_y = config_.opening_over_hole * (c.narrow_x ? 1.0 : c.narrow_growth);
+    const double gx = 0.5 * (grow_x - 1.0) * (x1 - x0);
+    const double gy = 0.5 * (grow_y - 1.0) * (y1 - y0);
+    const double ox0 = r.x <= 0 ? x0 : std::max(0.0, x0 - gx);
+    const double oy0 = r.y <= 0 ? y0 : std::max(0.0, y0 - gy);
+    const double ox1 = r.x + r.width >= w ? x1 : std::min(static_cast<double>(frame.width_px), x1 + gx);
+    const double oy1 = r.y + r.height >= h ? y1 : std::min(static_cast<double>(frame.height_px), y1 + gy);
+    c.bbox = BBoxNorm{0.5 * (ox0 + ox1) / frame.width_px, 0.5 * (oy0 + oy1) / frame.height_px,
+                      (ox1 - ox0) / frame.width_px, (oy1 - oy0) / frame.height_px};
+    if (c.confidence < config_.min_confidence) return;
+    if (n < candidates_.size()) {
+      candidates_[n++] = c;
+    } else {  // keep the best: replace the weakest when a better one comes
+      auto weakest = std::min_element(
+          candidates_.begin(), candidates_.end(),
+          [](const Candidate& a, const Candidate& b) { return a.confidence < b.confidence; });
+      if (c.confidence > weakest->confidence) *weakest = c;
+    }
+  }
+
+  // A pole or a bar (a distractor, a far gate's side) seen through an opening and touching two of
+  // its edges splits the opening into two holes of the same ring, each a poor or a wrong gate. Two
+  // neighbouring holes of one ring whose union is a good opening (their hull a quadrilateral they
+  // fill to merge_min_fill, the rest being the bar) replace their own candidates by the union's.
+  std::size_t merge_split_openings(const ImageView& frame, int w, int h, std::size_t n) {
+    for (std::size_t a = 0; a < n_holes_; ++a) {
+      for (std::size_t b = a + 1; b < n_holes_; ++b) {
+        HoleRef& ha = holes_[a];
+        HoleRef& hb = holes_[b];
+        if (ha.merged || hb.merged || ha.parent != hb.parent) continue;
+        const cv::Rect u = ha.rect | hb.rect;
+        // Only whole openings: the background between gates, closed by the image border, is
+        // split into many holes of the border's ring.
+        if (u.x <= 0 || u.y <= 0 || u.x + u.width >= w || u.y + u.height >= h) continue;
+        // Side by side, not one inside the other (a far gate seen through an opening, its ring
+        // touching the opening's edge, is a hole inside the opening's box).
+        const double overlap = static_cast<double>((ha.rect & hb.rect).area());
+        if (overlap > 0.5 * std::min(ha.rect.area(), hb.rect.area())) continue;
+        const double rect_sum = static_cast<double>(ha.rect.area() + hb.rect.area());
+        if (static_cast<double>(u.area()) > config_.merge_max_rect_growth * rect_sum) continue;
+        const std::vector<cv::Point>& ca = contours_[static_cast<std::size_t>(ha.contour)];
+        const std::vector<cv::Point>& cb = contours_[static_cast<std::size_t>(hb.contour)];
+        merged_.assign(ca.begin(), ca.end());
+        merged_.insert(merged_.end(), cb.begin(), cb.end());
+        const double area = cv::contourArea(ca) + cv::contourArea(cb);
+        Candidate c;
+        c.hole = ha.contour;
+        c.hole2 = hb.contour;
+        // evaluate() measures solidity against the union's hull: the bar must be thin.
+        if (!evaluate(merged_, area, -1, u, w, h, c) || c.solidity < config_.merge_min_fill) continue;
+        std::size_t kept = 0;  // the halves' own candidates give way to the union
+        for (std::size_t k = 0; k < n; ++k) {
+          const int hk = candidates_[k].hole;
+          if (hk != ha.contour && hk != hb.contour) candidates_[kept++] = candidates_[k];
+        }
+        n = kept;
+        add_candidate(c, u, frame, w, h, n);
+        ha.merged = hb.merged = true;  // a hole is merged once (a second bar: left as it is)
+      }
+    }
+    return n;
+  }
+
   // Shape tests on hole contour `i`. Fills the confidence; false when it is not a gate opening.
-  bool evaluate(int i, const cv::Rect& r, int w, int h, Candidate& c) {
-    const std::vector<cv::Point>& hole = contours_[static_cast<std::size_t>(i)];
+  // `hole`: its points (a contour, or two merged); `i`: its contour index, -1 when merged (the ring
+  // around it is then not tested).
+  bool evaluate(const std::vector<cv::Point>& hole, double hole_area, int i, const cv::Rect& r, int w, int h,
+                Candidate& c) {
     const bool on_border = r.x <= 0 || r.y <= 0 || r.x + r.width >= w || r.y + r.height >= h;
-    const double hole_area = cv::contourArea(hole);
     if (hole_area < 4.0) return false;
     // The polygon is fitted to the hole's convex hull: a gate further away, seen through this
     // opening and touching its edge, notches the hole, but the opening itself is convex. The
@@ -188,6 +275,7 @@ class ColorGateDetector {
     if (hull_area < 4.0) return false;
     const double solidity = hole_area / hull_area;
     if (solidity < config_.min_solidity) return false;
+    c.solidity = solidity;
     const double hull_perimeter = cv::arcLength(hull_, true);
     if (on_border) {
       cv::approxPolyDP(hull_, poly_, std::max(0.8, config_.approx_epsilon * hull_perimeter), true);
@@ -213,11 +301,17 @@ class ColorGateDetector {
     if (!on_border) {
       if (poly_.size() != 4) return false;
       if (!angles_ok()) return false;
+      c.narrow_x = r.width < r.height;
+      c.narrow_growth = oblique_growth(quad_elongation());
       // The ring around the opening: when the parent component holds only this hole and is seen
       // whole, its outer area over the hole's area must be frame-like. Distractor frames with a
       // thin or huge border fail here; solid blobs never have a hole at all.
       const int parent = hierarchy_[static_cast<std::size_t>(i)][3];
       double ring_score = 0.75;  // unknown (ring merged with the border or another gate)
+      if (i < 0) {
+        c.confidence = std::clamp(0.3 + 0.7 * quad_score * (0.4 + 0.6 * ring_score), 0.0, 1.0);
+        return true;
+      }
       const std::vector<cv::Point>& outer = contours_[static_cast<std::size_t>(parent)];
       const cv::Rect pr = cv::boundingRect(outer);
       const bool parent_whole = pr.x > 0 && pr.y > 0 && pr.x + pr.width < w && pr.y + pr.height < h;
@@ -243,16 +337,24 @@ class ColorGateDetector {
     double real_len = 0.0;
     double perimeter = 0.0;
     const std::size_t m = poly_.size();
+    if (m > 8) return false;
+    cv::Point2d centroid(0.0, 0.0);
     for (std::size_t k = 0; k < m; ++k) {
       const cv::Point& a = poly_[k];
       const cv::Point& b = poly_[(k + 1) % m];
+      centroid += cv::Point2d(a) / static_cast<double>(m);
       const double len = std::hypot(a.x - b.x, a.y - b.y);
       perimeter += len;
       if (on_frame(a, b, w, h)) continue;
+      c.side_a[static_cast<std::size_t>(real_sides)] = a;
+      c.side_b[static_cast<std::size_t>(real_sides)] = b;
       ++real_sides;
       real_len += len;
     }
-    if (real_sides < 2 || real_sides > 4 || m > 8 || real_len < 0.4 * perimeter) return false;
+    if (real_sides < 2 || real_sides > 4 || real_len < 0.4 * perimeter) return false;
+    c.cut = true;
+    c.ring_sides = static_cast<std::uint8_t>(real_sides);
+    c.centroid = centroid;
     // At least one seen corner of the opening: two consecutive ring sides meeting at a square-ish
     // angle (two nearly collinear pieces of one outer edge are not a corner).
     bool corner_seen = false;
@@ -271,6 +373,66 @@ class ColorGateDetector {
     return true;
   }
 
+  // A bar of the ring bounds one opening. The background beside a close gate, closed by the image
+  // border, looks like a cut opening whose ring is that gate's bar, but across the bar lies the
+  // gate's own opening. A cut candidate is dropped when, crossing the mask outward from the middle
+  // of one of its ring sides, the first background beyond the bar is inside an opening that is
+  // whole (or cut and more confident), and the bar is no wider than that opening (a near ring
+  // crossed into a small far gate's hole is wider). Returns the number of candidates kept.
+  std::size_t drop_background_beside_rings(std::size_t n) {
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const Candidate& c = candidates_[k];
+      if (!c.cut || !beside_other_opening(c, n)) candidates_[kept++] = candidates_[k];
+    }
+    return kept;
+  }
+
+  [[nodiscard]] bool beside_other_opening(const Candidate& c, std::size_t n) const {
+    const int w = mask_.cols, h = mask_.rows;
+    for (std::size_t s = 0; s < c.ring_sides; ++s) {
+      const cv::Point2d a(c.side_a[s]), b(c.side_b[s]);
+      const cv::Point2d mid = 0.5 * (a + b);
+      cv::Point2d nrm(b.y - a.y, a.x - b.x);
+      const double len = std::hypot(nrm.x, nrm.y);
+      if (len < 4.0) continue;
+      nrm /= len;
+      if (nrm.dot(mid - c.centroid) < 0.0) nrm = -nrm;  // outward, into the ring
+      // Walk: up to 3 px of the opening (the hull runs inside notches), the ring, then background.
+      int ring_px = 0;
+      bool in_ring = false;
+      cv::Point q(-1, -1);
+      const int max_steps = w + h;
+      for (int t = 0; t < max_steps; ++t) {
+        const int x = static_cast<int>(std::lround(mid.x + t * nrm.x));
+        const int y = static_cast<int>(std::lround(mid.y + t * nrm.y));
+        if (x < 1 || y < 1 || x >= w - 1 || y >= h - 1) break;  // reached the painted border
+        const bool ring = mask_.at<std::uint8_t>(y, x) != 0;
+        if (ring) {
+          in_ring = true;
+          ++ring_px;
+        } else if (in_ring) {
+          q = cv::Point(x, y);
+          break;
+        } else if (t > 3) {
+          break;  // no ring behind this side
+        }
+      }
+      if (q.x < 0) continue;
+      for (std::size_t j = 0; j < n; ++j) {
+        const Candidate& o = candidates_[j];
+        if (o.hole == c.hole || o.hole2 == c.hole || (o.cut && o.confidence <= c.confidence)) continue;
+        if (ring_px > o.hole_extent) continue;
+        const cv::Point2f qf(static_cast<float>(q.x), static_cast<float>(q.y));
+        for (const int hole : {o.hole, o.hole2}) {
+          if (hole >= 0 && cv::pointPolygonTest(contours_[static_cast<std::size_t>(hole)], qf, false) >= 0.0)
+            return true;
+        }
+      }
+    }
+    return false;
+  }
+
   // A polygon side along the painted image frame. The hole's trace runs one pixel inside the painted
   // frame, and the polygon fitted to its hull leaves the frame's corners diagonally, a pixel or two
   // further in: three pixels of tolerance (a side counted as real there would make the background
@@ -278,6 +440,18 @@ class ColorGateDetector {
   static bool on_frame(const cv::Point& a, const cv::Point& b, int w, int h) noexcept {
     return (a.x <= 3 && b.x <= 3) || (a.y <= 3 && b.y <= 3) || (a.x >= w - 4 && b.x >= w - 4) ||
            (a.y >= h - 4 && b.y >= h - 4);
+  }
+
+  // Mid-plane width over hole width across the view, for a hole of this elongation (long / short)
+  // seen at angle t off-axis: hole short / long = cos t - depth_over_hole sin t, the mid-plane
+  // opening's = cos t (perspective neglected).
+  [[nodiscard]] double oblique_growth(double elongation) const noexcept {
+    const double d = std::max(0.0, config_.depth_over_hole);
+    const double short_over_long = 1.0 / std::max(1.0, elongation);
+    const double amplitude = std::hypot(1.0, d);
+    const double t = std::acos(std::min(1.0, short_over_long / amplitude)) - std::atan(d);
+    if (t <= 0.0) return 1.0;
+    return std::clamp(std::cos(t) / short_over_long, 1.0, 2.0);
   }
 
   // Long over short extent of the fitted quadrilateral (poly_, 4 vertices): mean of opposite sides.
@@ -313,7 +487,16 @@ class ColorGateDetector {
   std::vector<cv::Vec4i> hierarchy_;
   std::vector<cv::Point> poly_;
   std::vector<cv::Point> hull_;
+  struct HoleRef {
+    int contour = -1;
+    int parent = -1;
+    cv::Rect rect;
+    bool merged = false;
+  };
   std::array<Candidate, 32> candidates_{};
+  std::array<HoleRef, 64> holes_{};  // holes of the last frame that passed the size filter
+  std::size_t n_holes_ = 0;
+  std::vector<cv::Point> merged_;  // two split holes' points
   std::size_t failures_ = 0;
   std::size_t last_holes_ = 0;
 };
