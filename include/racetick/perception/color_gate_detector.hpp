@@ -306,12 +306,12 @@ class ColorGateDetector {
       // The ring around the opening: when the parent component holds only this hole and is seen
       // whole, its outer area over the hole's area must be frame-like. Distractor frames with a
       // thin or huge border fail here; solid blobs never have a hole at all.
-      const int parent = hierarchy_[static_cast<std::size_t>(i)][3];
       double ring_score = 0.75;  // unknown (ring merged with the border or another gate)
-      if (i < 0) {
+      if (i < 0) {               // two merged holes: the pole between them is part of the ring, no ratio test
         c.confidence = std::clamp(0.3 + 0.7 * quad_score * (0.4 + 0.6 * ring_score), 0.0, 1.0);
         return true;
       }
+      const int parent = hierarchy_[static_cast<std::size_t>(i)][3];
       const std::vector<cv::Point>& outer = contours_[static_cast<std::size_t>(parent)];
       const cv::Rect pr = cv::boundingRect(outer);
       const bool parent_whole = pr.x > 0 && pr.y > 0 && pr.x + pr.width < w && pr.y + pr.height < h;
