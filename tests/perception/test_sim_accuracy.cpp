@@ -70,6 +70,19 @@ double quantile(std::vector<double> v, double q) {
   return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
 }
 
+// One frame of a one-gate track (gate 0 at N 10 m, 2 m up, facing north), seen from body pose T_wb.
+test::SimFrame render_one_gate(const Eigen::Isometry3d& T_wb, std::uint64_t seed) {
+  sim::Track track;
+  track.name = "one";
+  track.gates.push_back(sim::GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
+  sim::RenderOptions options;
+  options.noise_sigma = 2.0;
+  sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, seed);
+  test::SimFrame f;
+  f.truth = renderer.render(track, T_wb, 0, f.bgr);
+  return f;
+}
+
 }  // namespace
 
 TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, precision and corner error") {
@@ -157,19 +170,12 @@ TEST_CASE("corner model on close, off-axis gates: the depth-parallax model puts 
 
 TEST_CASE("a gate seen from its back: corners labelled as the image shows them, PnP gives its position") {
   // Behind gate 0 of a one-gate track, looking back at it: the frame looks like its front mirrored.
-  sim::Track track;
-  track.name = "one";
-  track.gates.push_back(sim::GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
-  sim::RenderOptions options;
-  options.noise_sigma = 2.0;
-  sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, 3);
   Eigen::Isometry3d T_wb = Eigen::Isometry3d::Identity();
   T_wb.linear() = (Eigen::AngleAxisd(std::numbers::pi - 0.15, Eigen::Vector3d::UnitZ()) *
                    Eigen::AngleAxisd(-0.30, Eigen::Vector3d::UnitY()))
                       .toRotationMatrix();
   T_wb.translation() = Eigen::Vector3d(17.0, 0.8, -2.3);
-  test::SimFrame f;
-  f.truth = renderer.render(track, T_wb, 0, f.bgr);
+  const test::SimFrame f = render_one_gate(T_wb, 3);
   REQUIRE(f.truth.gates.size() == 1);
   const sim::GateTruth& g = f.truth.gates[0];
   REQUIRE(g.fully_visible);
@@ -202,12 +208,6 @@ TEST_CASE(
     "an oblique gate: the box is the mid-plane opening, not the narrower hole the frame's depth leaves") {
   // Gate 0 of a one-gate track seen 6 m away, 55 deg off its axis: the inner side face nearer the
   // view's centre hides part of the opening.
-  sim::Track track;
-  track.name = "one";
-  track.gates.push_back(sim::GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
-  sim::RenderOptions options;
-  options.noise_sigma = 2.0;
-  sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, 5);
   const double off_axis = 55.0 * std::numbers::pi / 180.0, range_m = 6.0;
   Eigen::Isometry3d T_wb = Eigen::Isometry3d::Identity();
   T_wb.translation() =
@@ -215,8 +215,7 @@ TEST_CASE(
   T_wb.linear() = (Eigen::AngleAxisd(-off_axis, Eigen::Vector3d::UnitZ()) *
                    Eigen::AngleAxisd(-0.35, Eigen::Vector3d::UnitY()))
                       .toRotationMatrix();
-  test::SimFrame f;
-  f.truth = renderer.render(track, T_wb, 0, f.bgr);
+  const test::SimFrame f = render_one_gate(T_wb, 5);
   REQUIRE(f.truth.gates.size() == 1);
   const sim::GateTruth& g = f.truth.gates[0];
   REQUIRE(g.fully_visible);

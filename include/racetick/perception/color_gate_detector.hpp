@@ -119,14 +119,14 @@ class ColorGateDetector {
   struct Candidate {
     BBoxNorm bbox;
     double confidence = 0.0;
-    int hole = -1;                                // index of the hole's contour in contours_
-    int hole2 = -1;                               // the second hole of a merged (split) opening, else -1
-    double solidity = 0.0;                        // hole area / its hull's area
-    double narrow_growth = 1.0;                   // extra growth of the box's narrow side (oblique views)
-    bool narrow_x = true;                         // the narrow side is the box's width
-    bool cut = false;                             // opening cut by the image border
-    int hole_extent = 0;                          // larger side of the hole's bounding box (detection px)
-    std::uint8_t ring_sides = 0;                  // cut openings: polygon sides that are not the image border
+    int hole = -1;               // index of the hole's contour in contours_
+    int hole2 = -1;              // the second hole of a merged (split) opening, else -1
+    double solidity = 0.0;       // hole area / its hull's area
+    double narrow_growth = 1.0;  // extra growth of the box's narrow side (oblique views)
+    bool narrow_x = true;        // the narrow side is the box's width
+    int hole_extent = 0;         // larger side of the hole's bounding box (detection px)
+    // Polygon sides that are not the image border; > 0 only for an opening cut by the border.
+    std::uint8_t ring_sides = 0;
     std::array<cv::Point, 8> side_a{}, side_b{};  // ... their end points
     cv::Point2d centroid;                         // of the fitted polygon
   };
@@ -352,7 +352,6 @@ class ColorGateDetector {
       real_len += len;
     }
     if (real_sides < 2 || real_sides > 4 || real_len < 0.4 * perimeter) return false;
-    c.cut = true;
     c.ring_sides = static_cast<std::uint8_t>(real_sides);
     c.centroid = centroid;
     // At least one seen corner of the opening: two consecutive ring sides meeting at a square-ish
@@ -383,7 +382,7 @@ class ColorGateDetector {
     std::size_t kept = 0;
     for (std::size_t k = 0; k < n; ++k) {
       const Candidate& c = candidates_[k];
-      if (!c.cut || !beside_other_opening(c, n)) candidates_[kept++] = candidates_[k];
+      if (c.ring_sides == 0 || !beside_other_opening(c, n)) candidates_[kept++] = candidates_[k];
     }
     return kept;
   }
@@ -421,7 +420,8 @@ class ColorGateDetector {
       if (q.x < 0) continue;
       for (std::size_t j = 0; j < n; ++j) {
         const Candidate& o = candidates_[j];
-        if (o.hole == c.hole || o.hole2 == c.hole || (o.cut && o.confidence <= c.confidence)) continue;
+        if (o.hole == c.hole || o.hole2 == c.hole || (o.ring_sides > 0 && o.confidence <= c.confidence))
+          continue;
         if (ring_px > o.hole_extent) continue;
         const cv::Point2f qf(static_cast<float>(q.x), static_cast<float>(q.y));
         for (const int hole : {o.hole, o.hole2}) {
