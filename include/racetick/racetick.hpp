@@ -24,7 +24,7 @@
 #include "racetick/core/tick_record.hpp"
 #include "racetick/perception/target_selector.hpp"
 #include "racetick/runtime/race_tick.hpp"
-#include "racetick/state/race_state.hpp"
+#include "racetick/core/race_state.hpp"
 #include "racetick/state/race_state_machine.hpp"
 #include "racetick/state/state_behaviours.hpp"
 #include "racetick/version.hpp"

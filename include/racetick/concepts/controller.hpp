@@ -13,7 +13,7 @@
 #include "racetick/core/fused_gate.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/telemetry.hpp"
-#include "racetick/state/race_state.hpp"
+#include "racetick/core/race_state.hpp"
 
 namespace racetick {
 

@@ -11,10 +11,9 @@
 #include "racetick/core/detection.hpp"
 #include "racetick/core/fused_gate.hpp"
 #include "racetick/core/gate.hpp"
+#include "racetick/core/race_state.hpp"
 #include "racetick/core/stage.hpp"
 #include "racetick/core/telemetry.hpp"
-#include "racetick/state/race_state.hpp"
-#include "racetick/state/race_state_machine.hpp"
 
 namespace racetick {
 

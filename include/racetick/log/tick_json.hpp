@@ -17,7 +17,7 @@
 
 #include "racetick/core/stage.hpp"
 #include "racetick/core/tick_record.hpp"
-#include "racetick/state/race_state.hpp"
+#include "racetick/core/race_state.hpp"
 
 namespace racetick {
 

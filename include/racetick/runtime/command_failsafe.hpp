@@ -10,7 +10,7 @@
 #include <cstdint>
 
 #include "racetick/core/command.hpp"
-#include "racetick/state/race_state.hpp"
+#include "racetick/core/race_state.hpp"
 
 namespace racetick {
 

@@ -31,7 +31,7 @@
 #include "racetick/perception/corner_keypoints.hpp"
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/sim/simulator.hpp"
-#include "racetick/state/race_state.hpp"
+#include "racetick/core/race_state.hpp"
 
 namespace racetick::sim {
 

@@ -1,19 +1,7 @@
-// RaceStateMachine: the six-state race logic of DESIGN.md, deterministic (a pure function of its
-// inputs and its own counters; no clocks, no I/O).
-//
-//   IDLE     --first gate detected------------------------------> APPROACH
-//   SEEK     --gate reacquired----------------------------------> APPROACH
-//   APPROACH --dist < 2.5 m AND closing > 0.1 m/frame, 3 frames--> TRANSIT
-//   APPROACH --no gate detected for N frames--------------------> SEEK
-//   TRANSIT  --dist increasing after commit (passed)------------> APPROACH (next gate) | DONE (last)
-//   TRANSIT  --no pass within the transit timeout---------------> SEEK
-//   SEEK/APPROACH/TRANSIT --crash (collision, accel spike, attitude or altitude excursion)--> RECOVER
-//   RECOVER  --level attitude regained AND gate in frame---------> APPROACH
-//   RECOVER  --level attitude regained, no gate for N frames-----> SEEK   (SEEK's own entry rule)
-//   DONE     terminal.
-//
-// The pass-through rule is the seed's: a plain distance threshold false-triggers on PnP noise at
-// close range, so commitment needs closing motion over several consecutive frames.
+// RaceStateMachine: the six race states and their transitions (docs/architecture.md, "The race state
+// machine"), deterministic: a pure function of its inputs and its own counters, no clocks, no I/O. The
+// pass-through rule is the seed design's: a plain distance threshold false-triggers on PnP noise at close
+// range, so commitment needs closing motion over several consecutive frames.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,8 +13,8 @@
 #include <numbers>
 #include <optional>
 
+#include "racetick/core/race_state.hpp"
 #include "racetick/core/telemetry.hpp"
-#include "racetick/state/race_state.hpp"
 
 namespace racetick {
 
@@ -59,35 +47,11 @@ struct RaceStateConfig {
   int recover_min_frames = 6;  ///< level-off is held at least this long
 };
 
-enum class RecoverCause : std::uint8_t { none = 0, collision, accel_spike, attitude, altitude };
-
-inline constexpr const char* to_string(RecoverCause c) noexcept {
-  switch (c) {
-    case RecoverCause::collision: return "collision";
-    case RecoverCause::accel_spike: return "accel_spike";
-    case RecoverCause::attitude: return "attitude";
-    case RecoverCause::altitude: return "altitude";
-    case RecoverCause::none: break;
-  }
-  return "none";
-}
-
 /// What the state machine sees each frame.
 struct StateInput {
   bool target_detected = false;          ///< perception found the target gate in this frame
   std::optional<double> distance_m;      ///< fused range to the target gate, when it has an estimate
   const Telemetry* telemetry = nullptr;  ///< may be null (no crash checks then)
-};
-
-/// What happened in one step.
-struct StateStep {
-  RaceState from = RaceState::idle;
-  RaceState to = RaceState::idle;
-  bool gate_passed = false;  ///< a gate was passed this frame (counted once)
-  int gates_passed = 0;      ///< total after this step
-  RecoverCause recover_cause = RecoverCause::none;
-
-  [[nodiscard]] bool changed() const noexcept { return from != to; }
 };
 
 /// Tilt of the body z axis from the world down axis, radians.

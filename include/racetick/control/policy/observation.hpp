@@ -15,7 +15,7 @@
 #include "racetick/concepts/controller.hpp"
 #include "racetick/core/camera.hpp"
 #include "racetick/core/telemetry.hpp"
-#include "racetick/state/race_state.hpp"
+#include "racetick/core/race_state.hpp"
 
 namespace racetick::obs {
 

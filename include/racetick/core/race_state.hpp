@@ -1,4 +1,5 @@
-// The six race states and their names (as written in the log).
+// The race state machine's vocabulary: the six race states and their names (as written in the log),
+// why RECOVER was entered, and what one step of the machine did (state/race_state_machine.hpp).
 #pragma once
 
 #include <array>
@@ -31,5 +32,29 @@ inline constexpr bool is_flying(RaceState s) noexcept {
   return s == RaceState::seek || s == RaceState::approach || s == RaceState::transit ||
          s == RaceState::recover;
 }
+
+enum class RecoverCause : std::uint8_t { none = 0, collision, accel_spike, attitude, altitude };
+
+inline constexpr const char* to_string(RecoverCause c) noexcept {
+  switch (c) {
+    case RecoverCause::collision: return "collision";
+    case RecoverCause::accel_spike: return "accel_spike";
+    case RecoverCause::attitude: return "attitude";
+    case RecoverCause::altitude: return "altitude";
+    case RecoverCause::none: break;
+  }
+  return "none";
+}
+
+/// What happened in one step.
+struct StateStep {
+  RaceState from = RaceState::idle;
+  RaceState to = RaceState::idle;
+  bool gate_passed = false;  ///< a gate was passed this frame (counted once)
+  int gates_passed = 0;      ///< total after this step
+  RecoverCause recover_cause = RecoverCause::none;
+
+  [[nodiscard]] bool changed() const noexcept { return from != to; }
+};
 
 }  // namespace racetick
