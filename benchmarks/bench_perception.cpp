@@ -13,7 +13,7 @@
 
 #include "../tests/perception/sim_frames.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
-#include "racetick/perception/corner_keypoints.hpp"
+#include "racetick/perception/gate_corner_model.hpp"
 #include "racetick/sim/renderer.hpp"
 #include "racetick/sim/track.hpp"
 

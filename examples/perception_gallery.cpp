@@ -8,7 +8,7 @@
 
 #include "../tests/perception/sim_frames.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
-#include "racetick/perception/corner_keypoints.hpp"
+#include "racetick/perception/gate_corner_model.hpp"
 
 using namespace racetick;
 

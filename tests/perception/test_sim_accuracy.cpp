@@ -10,7 +10,7 @@
 #include "perception/sim_frames.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
-#include "racetick/perception/corner_keypoints.hpp"
+#include "racetick/perception/gate_corner_model.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick;

@@ -28,7 +28,7 @@
 #include "racetick/estimation/samd.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
-#include "racetick/perception/corner_keypoints.hpp"
+#include "racetick/perception/gate_corner_model.hpp"
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/sim/simulator.hpp"
 #include "racetick/core/race_state.hpp"

@@ -1,4 +1,4 @@
-#include "racetick/perception/corner_keypoints.hpp"
+#include "racetick/perception/gate_corner_model.hpp"
 
 #include <algorithm>
 #include <random>
