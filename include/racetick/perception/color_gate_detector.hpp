@@ -1,11 +1,8 @@
-// ColorGateDetector: a racetick::Detector for highlighted (VQ1) gates. Thresholds the gate colour
-// on a downscaled frame, finds the square frame's inner opening as a hole of the ring (contours with
+// ColorGateDetector: a racetick::Detector for highlighted (VQ1) gates. Thresholds the gate colour on
+// a downscaled frame, finds the square frame's inner opening as a hole of the ring (contours with
 // hierarchy), keeps quadrilateral holes with a gate-like ring around them and returns the opening's
-// normalised YOLO-style box with a confidence from the shape fit. Openings cut by the image border
-// (what the camera sees in TRANSIT) are still found, with a lower confidence. An opening split in
-// two by a pole seen through it is merged back; the background beside a close gate, closed by the
-// image border, is not taken for a cut opening (a ring's bar bounds one opening); off-axis, the box
-// is widened from the hole the frame's depth leaves to the mid-plane opening (GATE_3D).
+// normalised YOLO-style box with a confidence from the shape fit. Openings cut by the image border,
+// and openings split in two by a pole seen through them, are still found.
 #pragma once
 
 #include <algorithm>
@@ -19,6 +16,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "racetick/concepts/detector.hpp"
+#include "racetick/perception/detail/gate_candidates.hpp"
+#include "racetick/perception/detail/opening_box.hpp"
+#include "racetick/perception/detail/polygon_border.hpp"
+#include "racetick/perception/detail/quad_shape.hpp"
+#include "racetick/perception/detail/ring_crossing.hpp"
 #include "racetick/perception/gate_color.hpp"
 
 namespace racetick {
@@ -32,8 +34,8 @@ inline GateColor detector_gate_color() noexcept {
 }
 
 struct ColorGateDetectorConfig {
-  /// Detection runs on the frame resized by this factor (0 < scale <= 1). 0.5 halves the work per
-  /// pixel stage by 4 and still finds 20 px openings (10 px at half scale) reliably.
+  /// Detection runs on the frame resized by this factor (0 < scale <= 1). 0.5 quarters the work per
+  /// pixel stage and still finds 20 px openings (10 px at half scale).
   double scale = 0.5;
   GateColor color = detector_gate_color();
   /// Openings whose longer side is below this (full-resolution px, ~40 m for the default camera) are
@@ -75,7 +77,7 @@ struct ColorGateDetectorConfig {
   double merge_max_rect_growth = 1.3;
   double merge_min_fill = 0.75;
   /// Drop a cut opening whose ring side is the bar of another, better opening (the background beside
-  /// a close gate, closed by the image border; see drop_background_beside_rings).
+  /// a close gate, closed by the image border: a ring's bar bounds one opening).
   bool drop_background_beside_rings = true;
   /// Confidence multiplier for openings cut by the image border (corners out of view).
   double border_confidence_factor = 0.6;
@@ -116,20 +118,13 @@ class ColorGateDetector {
   }
 
  private:
-  struct Candidate {
-    BBoxNorm bbox;
-    double confidence = 0.0;
-    int hole = -1;               // index of the hole's contour in contours_
-    int hole2 = -1;              // the second hole of a merged (split) opening, else -1
-    double solidity = 0.0;       // hole area / its hull's area
-    double narrow_growth = 1.0;  // extra growth of the box's narrow side (oblique views)
-    bool narrow_x = true;        // the narrow side is the box's width
-    int hole_extent = 0;         // larger side of the hole's bounding box (detection px)
-    // Polygon sides that are not the image border; > 0 only for an opening cut by the border.
-    std::uint8_t ring_sides = 0;
-    std::array<cv::Point, 8> side_a{}, side_b{};  // ... their end points
-    cv::Point2d centroid;                         // of the fitted polygon
-  };
+  using Candidate = detail::GateCandidate;
+
+  // A polygon side along the painted image frame. The hole's trace runs one pixel inside the painted
+  // frame, and the polygon fitted to its hull leaves the frame's corners diagonally, a pixel or two
+  // further in: three pixels of tolerance (a side counted as real there would make the background
+  // beside a gate look like a cut opening with two ring sides).
+  static constexpr int frame_tolerance_px = 3;
 
   void run(const ImageView& frame, Detections& out) {
     const cv::Mat src = as_mat(frame);
@@ -167,7 +162,8 @@ class ColorGateDetector {
       const std::vector<cv::Point>& hole = contours_[i];
       const cv::Rect r = cv::boundingRect(hole);
       if (std::max(r.width, r.height) - 1 < min_side || std::min(r.width, r.height) < 5) continue;
-      if (n_holes_ < holes_.size()) holes_[n_holes_++] = HoleRef{static_cast<int>(i), parent, r, false};
+      if (n_holes_ < holes_.size())
+        holes_[n_holes_++] = detail::HoleRef{static_cast<int>(i), parent, r, false};
       Candidate c;
       c.hole = static_cast<int>(i);
       if (!evaluate(hole, cv::contourArea(hole), static_cast<int>(i), r, w, h, c)) continue;
@@ -185,36 +181,12 @@ class ColorGateDetector {
   // Sets the candidate's box from the hole's bounding box `r` (detection px) and keeps it among
   // the best candidates_.size().
   void add_candidate(Candidate& c, const cv::Rect& r, const ImageView& frame, int w, int h, std::size_t& n) {
-    const double sx = static_cast<double>(frame.width_px) / w;  // full px per detection px
-    const double sy = static_cast<double>(frame.height_px) / h;
     c.hole_extent = std::max(r.width, r.height);
-    // Box of the opening in continuous full-resolution coordinates: the hole contour runs on the
-    // ring pixels bordering the opening, so the opening starts one pixel inside it (except where
-    // the image border closes it).
-    const double x0 = (r.x <= 0 ? 0.0 : r.x + 1.0) * sx;
-    const double y0 = (r.y <= 0 ? 0.0 : r.y + 1.0) * sy;
-    const double x1 = (r.x + r.width >= w ? w : r.x + r.width - 1.0) * sx;
-    const double y1 = (r.y + r.height >= h ? h : r.y + r.height - 1.0) * sy;
-    // Grown about the hole's centre to the opening; a side closed by the image border stays there.
     const double grow_x = config_.opening_over_hole * (c.narrow_x ? c.narrow_growth : 1.0);
     const double grow_y = config_.opening_over_hole * (c.narrow_x ? 1.0 : c.narrow_growth);
-    const double gx = 0.5 * (grow_x - 1.0) * (x1 - x0);
-    const double gy = 0.5 * (grow_y - 1.0) * (y1 - y0);
-    const double ox0 = r.x <= 0 ? x0 : std::max(0.0, x0 - gx);
-    const double oy0 = r.y <= 0 ? y0 : std::max(0.0, y0 - gy);
-    const double ox1 = r.x + r.width >= w ? x1 : std::min(static_cast<double>(frame.width_px), x1 + gx);
-    const double oy1 = r.y + r.height >= h ? y1 : std::min(static_cast<double>(frame.height_px), y1 + gy);
-    c.bbox = BBoxNorm{0.5 * (ox0 + ox1) / frame.width_px, 0.5 * (oy0 + oy1) / frame.height_px,
-                      (ox1 - ox0) / frame.width_px, (oy1 - oy0) / frame.height_px};
+    c.bbox = detail::opening_box(r, w, h, frame.width_px, frame.height_px, grow_x, grow_y);
     if (c.confidence < config_.min_confidence) return;
-    if (n < candidates_.size()) {
-      candidates_[n++] = c;
-    } else {  // keep the best: replace the weakest when a better one comes
-      auto weakest = std::min_element(
-          candidates_.begin(), candidates_.end(),
-          [](const Candidate& a, const Candidate& b) { return a.confidence < b.confidence; });
-      if (c.confidence > weakest->confidence) *weakest = c;
-    }
+    detail::keep_best(candidates_, n, c);
   }
 
   // A pole or a bar (a distractor, a far gate's side) seen through an opening and touching two of
@@ -224,8 +196,8 @@ class ColorGateDetector {
   std::size_t merge_split_openings(const ImageView& frame, int w, int h, std::size_t n) {
     for (std::size_t a = 0; a < n_holes_; ++a) {
       for (std::size_t b = a + 1; b < n_holes_; ++b) {
-        HoleRef& ha = holes_[a];
-        HoleRef& hb = holes_[b];
+        detail::HoleRef& ha = holes_[a];
+        detail::HoleRef& hb = holes_[b];
         if (ha.merged || hb.merged || ha.parent != hb.parent) continue;
         const cv::Rect u = ha.rect | hb.rect;
         // Only whole openings: the background between gates, closed by the image border, is
@@ -297,20 +269,19 @@ class ColorGateDetector {
     const double quad_score =
         std::clamp(1.0 - 3.0 * std::abs(1.0 - fill), 0.0, 1.0) *
         std::clamp(0.4 + 0.6 * (solidity - config_.min_solidity) / (1.0 - config_.min_solidity), 0.0, 1.0);
+    const double cos_max = detail::cos_deg(config_.min_corner_angle_deg);
+    if (on_border) return evaluate_cut(w, h, cos_max, quad_score, c);
 
-    if (!on_border) {
-      if (poly_.size() != 4) return false;
-      if (!angles_ok()) return false;
-      c.narrow_x = r.width < r.height;
-      c.narrow_growth = oblique_growth(quad_elongation());
-      // The ring around the opening: when the parent component holds only this hole and is seen
-      // whole, its outer area over the hole's area must be frame-like. Distractor frames with a
-      // thin or huge border fail here; solid blobs never have a hole at all.
-      double ring_score = 0.75;  // unknown (ring merged with the border or another gate)
-      if (i < 0) {               // two merged holes: the pole between them is part of the ring, no ratio test
-        c.confidence = std::clamp(0.3 + 0.7 * quad_score * (0.4 + 0.6 * ring_score), 0.0, 1.0);
-        return true;
-      }
+    if (poly_.size() != 4 || !detail::quad_angles_within(poly_, cos_max)) return false;
+    const double elongation = detail::quad_elongation(poly_);
+    c.narrow_x = r.width < r.height;
+    c.narrow_growth = detail::oblique_growth(elongation, config_.depth_over_hole);
+    // The ring around the opening: when the parent component holds only this hole and is seen
+    // whole, its outer area over the hole's area must be frame-like. Distractor frames with a
+    // thin or huge border fail here; solid blobs never have a hole at all. Two merged holes: the
+    // pole between them is part of the ring, no ratio test.
+    double ring_score = 0.75;  // unknown (ring merged with the border or another gate)
+    if (i >= 0) {
       const int parent = hierarchy_[static_cast<std::size_t>(i)][3];
       const std::vector<cv::Point>& outer = contours_[static_cast<std::size_t>(parent)];
       const cv::Rect pr = cv::boundingRect(outer);
@@ -319,25 +290,28 @@ class ColorGateDetector {
                                hierarchy_[static_cast<std::size_t>(i)][0] < 0;
       if (parent_whole && single_hole) {
         const double ratio = cv::contourArea(outer) / hole_area;
-        const double ratio_max =
-            std::min(config_.ring_ratio_max, config_.ring_ratio_max_square * quad_elongation());
+        const double ratio_max = std::min(config_.ring_ratio_max, config_.ring_ratio_max_square * elongation);
         if (ratio < config_.ring_ratio_min || ratio > ratio_max) return false;
         const double nominal =
             std::clamp(ratio, config_.ring_ratio_nominal_lo, config_.ring_ratio_nominal_hi);
         const double d = std::log(ratio / nominal) / 0.35;
         ring_score = std::exp(-0.5 * d * d);
       }
-      c.confidence = std::clamp(0.3 + 0.7 * quad_score * (0.4 + 0.6 * ring_score), 0.0, 1.0);
-      return true;
     }
-    // Cut by the border: the polygon's sides along the image border are not gate edges. A cut
-    // opening is convex with at least two real (ring) sides; the background outside a gate is
-    // either not convex (a ring corner pokes into it) or bounded by a single ring side.
+    c.confidence = std::clamp(0.3 + 0.7 * quad_score * (0.4 + 0.6 * ring_score), 0.0, 1.0);
+    return true;
+  }
+
+  // An opening cut by the border (poly_ fitted): the polygon's sides along the image border are
+  // not gate edges. A cut opening is convex with at least two real (ring) sides; the background
+  // outside a gate is either not convex (a ring corner pokes into it) or bounded by a single ring
+  // side. At least one corner of the opening must be seen.
+  bool evaluate_cut(int w, int h, double cos_max, double quad_score, Candidate& c) const {
     int real_sides = 0;
     double real_len = 0.0;
     double perimeter = 0.0;
     const std::size_t m = poly_.size();
-    if (m > 8) return false;
+    if (m > detail::max_cut_polygon_vertices) return false;
     cv::Point2d centroid(0.0, 0.0);
     for (std::size_t k = 0; k < m; ++k) {
       const cv::Point& a = poly_[k];
@@ -345,7 +319,7 @@ class ColorGateDetector {
       centroid += cv::Point2d(a) / static_cast<double>(m);
       const double len = std::hypot(a.x - b.x, a.y - b.y);
       perimeter += len;
-      if (on_frame(a, b, w, h)) continue;
+      if (detail::side_on_border(a, b, w, h, frame_tolerance_px)) continue;
       c.side_a[static_cast<std::size_t>(real_sides)] = a;
       c.side_b[static_cast<std::size_t>(real_sides)] = b;
       ++real_sides;
@@ -354,20 +328,7 @@ class ColorGateDetector {
     if (real_sides < 2 || real_sides > 4 || real_len < 0.4 * perimeter) return false;
     c.ring_sides = static_cast<std::uint8_t>(real_sides);
     c.centroid = centroid;
-    // At least one seen corner of the opening: two consecutive ring sides meeting at a square-ish
-    // angle (two nearly collinear pieces of one outer edge are not a corner).
-    bool corner_seen = false;
-    const double cos_max = std::cos(config_.min_corner_angle_deg * 3.14159265358979323846 / 180.0);
-    for (std::size_t k = 0; k < m && !corner_seen; ++k) {
-      const cv::Point& p0 = poly_[(k + m - 1) % m];
-      const cv::Point& p1 = poly_[k];
-      const cv::Point& p2 = poly_[(k + 1) % m];
-      if (on_frame(p0, p1, w, h) || on_frame(p1, p2, w, h)) continue;
-      const cv::Point2d u = cv::Point2d(p0 - p1), v = cv::Point2d(p2 - p1);
-      const double cos_angle = u.dot(v) / (std::hypot(u.x, u.y) * std::hypot(v.x, v.y) + 1e-12);
-      corner_seen = std::abs(cos_angle) <= cos_max;
-    }
-    if (!corner_seen) return false;
+    if (!detail::seen_corner(poly_, w, h, frame_tolerance_px, cos_max)) return false;
     c.confidence = std::clamp((0.3 + 0.7 * quad_score * 0.85) * config_.border_confidence_factor, 0.0, 1.0);
     return true;
   }
@@ -388,7 +349,6 @@ class ColorGateDetector {
   }
 
   [[nodiscard]] bool beside_other_opening(const Candidate& c, std::size_t n) const {
-    const int w = mask_.cols, h = mask_.rows;
     for (std::size_t s = 0; s < c.ring_sides; ++s) {
       const cv::Point2d a(c.side_a[s]), b(c.side_b[s]);
       const cv::Point2d mid = 0.5 * (a + b);
@@ -397,26 +357,8 @@ class ColorGateDetector {
       if (len < 4.0) continue;
       nrm /= len;
       if (nrm.dot(mid - c.centroid) < 0.0) nrm = -nrm;  // outward, into the ring
-      // Walk: up to 3 px of the opening (the hull runs inside notches), the ring, then background.
       int ring_px = 0;
-      bool in_ring = false;
-      cv::Point q(-1, -1);
-      const int max_steps = w + h;
-      for (int t = 0; t < max_steps; ++t) {
-        const int x = static_cast<int>(std::lround(mid.x + t * nrm.x));
-        const int y = static_cast<int>(std::lround(mid.y + t * nrm.y));
-        if (x < 1 || y < 1 || x >= w - 1 || y >= h - 1) break;  // reached the painted border
-        const bool ring = mask_.at<std::uint8_t>(y, x) != 0;
-        if (ring) {
-          in_ring = true;
-          ++ring_px;
-        } else if (in_ring) {
-          q = cv::Point(x, y);
-          break;
-        } else if (t > 3) {
-          break;  // no ring behind this side
-        }
-      }
+      const cv::Point q = detail::first_background_beyond_ring(mask_, mid, nrm, ring_px);
       if (q.x < 0) continue;
       for (std::size_t j = 0; j < n; ++j) {
         const Candidate& o = candidates_[j];
@@ -433,53 +375,6 @@ class ColorGateDetector {
     return false;
   }
 
-  // A polygon side along the painted image frame. The hole's trace runs one pixel inside the painted
-  // frame, and the polygon fitted to its hull leaves the frame's corners diagonally, a pixel or two
-  // further in: three pixels of tolerance (a side counted as real there would make the background
-  // beside a gate look like a cut opening with two ring sides).
-  static bool on_frame(const cv::Point& a, const cv::Point& b, int w, int h) noexcept {
-    return (a.x <= 3 && b.x <= 3) || (a.y <= 3 && b.y <= 3) || (a.x >= w - 4 && b.x >= w - 4) ||
-           (a.y >= h - 4 && b.y >= h - 4);
-  }
-
-  // Mid-plane width over hole width across the view, for a hole of this elongation (long / short)
-  // seen at angle t off-axis: hole short / long = cos t - depth_over_hole sin t, the mid-plane
-  // opening's = cos t (perspective neglected).
-  [[nodiscard]] double oblique_growth(double elongation) const noexcept {
-    const double d = std::max(0.0, config_.depth_over_hole);
-    const double short_over_long = 1.0 / std::max(1.0, elongation);
-    const double amplitude = std::hypot(1.0, d);
-    const double t = std::acos(std::min(1.0, short_over_long / amplitude)) - std::atan(d);
-    if (t <= 0.0) return 1.0;
-    return std::clamp(std::cos(t) / short_over_long, 1.0, 2.0);
-  }
-
-  // Long over short extent of the fitted quadrilateral (poly_, 4 vertices): mean of opposite sides.
-  [[nodiscard]] double quad_elongation() const noexcept {
-    std::array<double, 4> len{};
-    for (std::size_t k = 0; k < 4; ++k) {
-      const cv::Point d = poly_[(k + 1) % 4] - poly_[k];
-      len[k] = std::hypot(d.x, d.y);
-    }
-    const double a = len[0] + len[2], b = len[1] + len[3];
-    return std::max(a, b) / std::max(1e-9, std::min(a, b));
-  }
-
-  [[nodiscard]] bool angles_ok() const noexcept {
-    const double cos_max = std::cos(config_.min_corner_angle_deg * 3.14159265358979323846 / 180.0);
-    for (std::size_t k = 0; k < 4; ++k) {
-      const cv::Point2d p(poly_[k]);
-      const cv::Point2d a = cv::Point2d(poly_[(k + 3) % 4]) - p;
-      const cv::Point2d b = cv::Point2d(poly_[(k + 1) % 4]) - p;
-      const double na = std::hypot(a.x, a.y);
-      const double nb = std::hypot(b.x, b.y);
-      if (na <= 0.0 || nb <= 0.0) return false;
-      // An angle outside [min, 180 - min] has |cos| above cos(min).
-      if (std::abs(a.dot(b) / (na * nb)) > cos_max) return false;
-    }
-    return true;
-  }
-
   ColorGateDetectorConfig config_;
   cv::Mat small_;  // downscaled frame, reused
   cv::Mat mask_;   // gate-colour mask at detection scale, reused
@@ -487,14 +382,9 @@ class ColorGateDetector {
   std::vector<cv::Vec4i> hierarchy_;
   std::vector<cv::Point> poly_;
   std::vector<cv::Point> hull_;
-  struct HoleRef {
-    int contour = -1;
-    int parent = -1;
-    cv::Rect rect;
-    bool merged = false;
-  };
-  std::array<Candidate, 32> candidates_{};
-  std::array<HoleRef, 64> holes_{};  // holes of the last frame that passed the size filter
+  detail::GateCandidates candidates_{};
+  std::array<detail::HoleRef, detail::max_tracked_holes>
+      holes_{};  // holes of the last frame that passed the size filter
   std::size_t n_holes_ = 0;
   std::vector<cv::Point> merged_;  // two split holes' points
   std::size_t failures_ = 0;

@@ -1,16 +1,6 @@
-// ContinuitySelector: the default TargetSelector.
-// - Keeps the current target across frames: the candidate nearest to where the fused estimate
-//   projects (or to last frame's target box) wins, inside a gate that scales with the box size;
-//   with gate ids, the current target's id wins outright.
-// - Never re-targets the gate just passed: detections carrying its id are skipped, and for a few
-//   frames after a pass a box that is still huge or cut by the image border (the passed gate's
-//   frame beside the drone) is not taken as the new target.
-// - A new target is the next gate in sequence when detections carry ids, else the most
-//   prominent candidate (largest box weighted by confidence): in a race the next gate is the
-//   nearest one ahead.
-// - While the fused track (vision or a map prior) says where the target is, a candidate must also
-//   have the size the track expects (within its range uncertainty), and when the track puts the
-//   target out of view nothing is taken: another gate in view is not the target.
+// ContinuitySelector: the default TargetSelector. Keeps the current target across frames, never
+// re-targets the gate just passed, takes the next gate in sequence (or the most prominent candidate)
+// as a new target, and checks candidates against the fused track's position and size.
 #pragma once
 
 #include <algorithm>
@@ -45,6 +35,18 @@ struct ContinuitySelectorConfig {
   double out_of_view_margin = 0.05;
 };
 
+/// - Keeps the current target across frames: the candidate nearest to where the fused estimate
+///   projects (or to last frame's target box) wins, inside a gate that scales with the box size;
+///   with gate ids, the current target's id wins outright.
+/// - Never re-targets the gate just passed: detections carrying its id are skipped, and for a few
+///   frames after a pass a box that is still huge or cut by the image border (the passed gate's
+///   frame beside the drone) is not taken as the new target.
+/// - A new target is the next gate in sequence when detections carry ids, else the most
+///   prominent candidate (largest box weighted by confidence): in a race the next gate is the
+///   nearest one ahead.
+/// - While the fused track (vision or a map prior) says where the target is, a candidate must also
+///   have the size the track expects (within its range uncertainty), and when the track puts the
+///   target out of view nothing is taken: another gate in view is not the target.
 class ContinuitySelector {
  public:
   explicit ContinuitySelector(ContinuitySelectorConfig config = {}) noexcept : config_(config) {}
