@@ -8,17 +8,9 @@
 
 using namespace racetick;
 using racetick::test::SynthGateTruth;
+using racetick::test::view;
 
 namespace {
-
-ImageView view(const cv::Mat& img) {
-  ImageView v;
-  v.data = img.data;
-  v.width_px = img.cols;
-  v.height_px = img.rows;
-  v.stride_bytes = img.step[0];
-  return v;
-}
 
 double iou(const BBoxNorm& b, const SynthGateTruth& t, int w, int h) {
   const double x0 = (b.cx - 0.5 * b.w) * w, x1 = (b.cx + 0.5 * b.w) * w;

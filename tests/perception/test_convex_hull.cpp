@@ -9,6 +9,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "perception/mask_rows.hpp"
 #include "racetick/perception/detail/douglas_peucker.hpp"
 #include "support/catch.hpp"
 
@@ -36,24 +37,11 @@ std::vector<cv::Point> hull_of(const std::vector<cv::Point>& pts_yx) {
   return hull;
 }
 
-// The leftmost and rightmost pixel of each row of a filled polygon (what the corner model feeds the
-// hull: the grown outline of a hole).
-std::vector<cv::Point> row_extents(const std::vector<cv::Point>& polygon, cv::Size size) {
+// The grown outline of a hole shaped like `polygon`, as the corner model feeds the hull.
+std::vector<cv::Point> filled_outline(const std::vector<cv::Point>& polygon, cv::Size size) {
   cv::Mat m = cv::Mat::zeros(size, CV_8UC1);
   cv::fillConvexPoly(m, polygon.data(), static_cast<int>(polygon.size()), 255);
-  std::vector<cv::Point> out;
-  for (int y = 0; y < m.rows; ++y) {
-    int lo = -1, hi = -1;
-    for (int x = 0; x < m.cols; ++x) {
-      if (m.at<std::uint8_t>(y, x) == 0) continue;
-      if (lo < 0) lo = x;
-      hi = x;
-    }
-    if (lo < 0) continue;
-    out.emplace_back(lo, y);
-    if (hi > lo) out.emplace_back(hi, y);
-  }
-  return out;
+  return racetick::test::row_extents(m);
 }
 
 }  // namespace
@@ -98,7 +86,7 @@ TEST_CASE("convex hull agrees with cv::convexHull on random point sets") {
 
 TEST_CASE("Douglas-Peucker on the hull of a rasterised quadrilateral: its 4 corners, as cv::approxPolyDP") {
   const std::vector<cv::Point> quad{{20, 8}, {83, 19}, {74, 77}, {13, 66}};
-  const std::vector<cv::Point> hull = hull_of(row_extents(quad, cv::Size(100, 90)));
+  const std::vector<cv::Point> hull = hull_of(filled_outline(quad, cv::Size(100, 90)));
   const double eps = 0.04 * cv::arcLength(hull, true);
   SmallPolygon poly;
   REQUIRE(douglas_peucker_closed(hull.data(), hull.size(), eps, poly));

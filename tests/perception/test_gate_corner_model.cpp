@@ -9,17 +9,9 @@
 
 using namespace racetick;
 using racetick::test::SynthGateTruth;
+using racetick::test::view;
 
 namespace {
-
-ImageView view(const cv::Mat& img) {
-  ImageView v;
-  v.data = img.data;
-  v.width_px = img.cols;
-  v.height_px = img.rows;
-  v.stride_bytes = img.step[0];
-  return v;
-}
 
 // The detector's job done by hand: the truth box of the opening, slightly off as a detector's is.
 Detection target_of(const SynthGateTruth& t, int w = 640, int h = 360, double jitter_px = 1.0) {

@@ -8,6 +8,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "perception/mask_rows.hpp"
 #include "support/catch.hpp"
 
 using racetick::detail::HoleLabelling;
@@ -119,17 +120,6 @@ TEST_CASE("hole labelling: the grown outline is each row's extent of the hole di
   hole.setTo(0, gate != 0);
   cv::Mat grown;
   cv::dilate(hole, grown, cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3)));
-  std::vector<cv::Point> expected;
-  for (int y = 0; y < grown.rows; ++y) {
-    int lo = -1, hi = -1;
-    for (int x = 0; x < grown.cols; ++x) {
-      if (grown.at<std::uint8_t>(y, x) == 0) continue;
-      if (lo < 0) lo = x;
-      hi = x;
-    }
-    if (lo < 0) continue;
-    expected.emplace_back(lo, y);
-    if (hi > lo) expected.emplace_back(hi, y);
-  }
+  const std::vector<cv::Point> expected = racetick::test::row_extents(grown);
   CHECK(pts == expected);
 }
