@@ -1,13 +1,9 @@
 // run_files: the files of a run directory and how they are written so a crash never tears them:
-// ticks.jsonl lines go out with one write(2) each on an O_APPEND descriptor, frames and meta.json are
-// written under a temporary name and rename(2)d into place. Also PNG/PPM encoding and meta.json.
+// ticks.jsonl lines go out with one write(2) each on an O_APPEND descriptor (LineFile), frames and
+// meta.json are written under a temporary name and rename(2)d into place (write_file_atomic; both in
+// log/detail/posix_files.hpp). Also frame names, PNG settings and meta.json.
 #pragma once
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -25,6 +21,7 @@
 
 #include "racetick/core/camera.hpp"
 #include "racetick/core/gate.hpp"
+#include "racetick/log/detail/posix_files.hpp"
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/version.hpp"
 
@@ -35,11 +32,9 @@ inline constexpr const char* meta_file_name = "meta.json";
 inline constexpr const char* summary_file_name = "summary.json";
 inline constexpr const char* frames_dir_name = "frames";
 
-/// PNG settings. Measured on noisy 640x360 frames (docs/logging.md, bench_log --png-study): giving
-/// OpenCV a compression level switches libpng to adaptive row filtering (five filters tried per row),
-/// which doubles the encode cost; leaving the level out keeps OpenCV's speed path (zlib level 1, the
-/// SUB row filter) and the strategy can still be chosen. Huffman-only on that path is the fastest
-/// lossless setting measured, at a size within a few percent of the best.
+/// PNG settings. The default leaves the compression level out, which keeps OpenCV's speed path (zlib
+/// level 1, the SUB row filter; any level switches libpng to adaptive row filtering), with the
+/// Huffman-only strategy: on noisy camera frames LZ77 matching finds little (docs/logging.md).
 struct PngSettings {
   int compression = -1;  ///< cv::IMWRITE_PNG_COMPRESSION 0..9; < 0: not passed (OpenCV's speed path)
   int strategy = cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY;  ///< cv::IMWRITE_PNG_STRATEGY_*
@@ -64,7 +59,8 @@ inline const char* png_strategy_name(int strategy) {
 /// "000014" for frame 14: six digits at least, more when needed; a frame without an id (< 0) is
 /// named by its sequence number instead, "seq000003".
 inline std::string frame_stem(std::int64_t frame_id, std::uint64_t seq) {
-  char buf[40];
+  constexpr std::size_t max_stem_chars = 40;  // "seq" + 20 digits of a 64-bit number, with room
+  char buf[max_stem_chars];
   if (frame_id >= 0) {
     std::snprintf(buf, sizeof buf, "%06lld", static_cast<long long>(frame_id));
   } else {
@@ -77,95 +73,6 @@ inline std::string frame_rel_path(std::int64_t frame_id, std::uint64_t seq, std:
   std::string s = std::string(frames_dir_name) + "/" + frame_stem(frame_id, seq);
   s += ext;
   return s;
-}
-
-/// ticks.jsonl: append-only, one write(2) per line. Kernel appends with O_APPEND are atomic with
-/// respect to the file offset, and a line is only ever handed over whole, so a kill -9 can leave at
-/// most a short last line (when the kernel itself was interrupted mid-copy: disk full, signal).
-class LineFile {
- public:
-  LineFile() = default;
-  explicit LineFile(const std::filesystem::path& path) { open(path); }
-  LineFile(const LineFile&) = delete;
-  LineFile& operator=(const LineFile&) = delete;
-  LineFile(LineFile&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
-  LineFile& operator=(LineFile&& o) noexcept {
-    if (this != &o) {
-      close();
-      fd_ = o.fd_;
-      o.fd_ = -1;
-    }
-    return *this;
-  }
-  ~LineFile() { close(); }
-
-  void open(const std::filesystem::path& path) {
-    close();
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd_ < 0) {
-      throw std::runtime_error("racetick log: cannot open " + path.string() +
-                               " for appending: " + std::strerror(errno));
-    }
-  }
-  [[nodiscard]] bool is_open() const noexcept { return fd_ >= 0; }
-
-  /// Writes the whole line (it must end with '\n'). One write(2) in the normal case; a short write
-  /// (disk full, signal) is continued so the line is not left torn when space comes back.
-  bool append(std::string_view line) noexcept {
-    if (fd_ < 0) return false;
-    const char* p = line.data();
-    std::size_t left = line.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fd_, p, left);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        return false;
-      }
-      p += n;
-      left -= static_cast<std::size_t>(n);
-    }
-    return true;
-  }
-  bool sync() noexcept { return fd_ >= 0 && ::fdatasync(fd_) == 0; }
-  void close() noexcept {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
-  }
-
- private:
-  int fd_ = -1;
-};
-
-/// Writes `bytes` to dir/name through dir/.name.tmp and rename(2): readers (and a crash) see either
-/// no file or the whole file. Returns false on any error (the temporary is removed).
-inline bool write_file_atomic(const std::filesystem::path& dir, const std::string& name, const void* bytes,
-                              std::size_t size, bool fsync_file = false) noexcept {
-  const std::string final_path = (dir / name).string();
-  const std::string tmp_path = (dir / ("." + name + ".tmp")).string();
-  const int fd = ::open(tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return false;
-  const char* p = static_cast<const char*>(bytes);
-  std::size_t left = size;
-  bool ok = true;
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ok = false;
-      break;
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  if (ok && fsync_file) ok = ::fdatasync(fd) == 0;
-  ok = (::close(fd) == 0) && ok;
-  if (ok) ok = ::rename(tmp_path.c_str(), final_path.c_str()) == 0;
-  if (!ok) ::unlink(tmp_path.c_str());
-  return ok;
-}
-inline bool write_file_atomic(const std::filesystem::path& dir, const std::string& name,
-                              std::string_view text, bool fsync_file = false) noexcept {
-  return write_file_atomic(dir, name, text.data(), text.size(), fsync_file);
 }
 
 /// What a run directory that already holds a log gets (AsyncLoggerConfig::existing_run).
@@ -233,9 +140,11 @@ inline std::string utc_now_iso8601() {
       std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
   std::tm tm{};
   gmtime_r(&secs, &tm);
-  char buf[40];
+  constexpr std::size_t seconds_chars = 40;               // "2026-12-13T14:05:09" and its NUL, with room
+  constexpr std::size_t stamp_chars = seconds_chars + 8;  // + ".123Z"
+  char buf[seconds_chars];
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  char out[48];
+  char out[stamp_chars];
   std::snprintf(out, sizeof out, "%s.%03dZ", buf, static_cast<int>(ms));
   return out;
 }
@@ -385,58 +294,6 @@ inline nlohmann::json meta_to_json(const RunMeta& m, const nlohmann::json& logge
   j["logger"] = logger_settings;
   if (!m.extra.empty()) j["extra"] = m.extra;
   return j;
-}
-
-/// Reads a binary PPM (P6, maxval 255) as written by cv::imencode(".ppm") into a BGR image; empty
-/// on any error. The encoder threads use this rather than cv::imread: imread probes every decoder,
-/// GDAL's among them, whose internal mutexes ThreadSanitizer reports as a lock-order inversion when
-/// two threads decode at once.
-inline cv::Mat read_ppm(const std::filesystem::path& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return {};
-  std::vector<char> bytes;
-  char chunk[1 << 16];
-  for (;;) {
-    const ssize_t n = ::read(fd, chunk, sizeof chunk);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    bytes.insert(bytes.end(), chunk, chunk + n);
-  }
-  ::close(fd);
-  std::size_t pos = 0;
-  auto skip_space = [&] {
-    while (pos < bytes.size()) {
-      if (bytes[pos] == '#') {
-        while (pos < bytes.size() && bytes[pos] != '\n') ++pos;
-      } else if (bytes[pos] == ' ' || bytes[pos] == '\n' || bytes[pos] == '\r' || bytes[pos] == '\t') {
-        ++pos;
-      } else {
-        break;
-      }
-    }
-  };
-  auto number = [&]() -> long {
-    skip_space();
-    long v = 0;
-    bool any = false;
-    while (pos < bytes.size() && bytes[pos] >= '0' && bytes[pos] <= '9') {
-      v = v * 10 + (bytes[pos++] - '0');
-      any = true;
-      if (v > 1000000) return -1;
-    }
-    return any ? v : -1;
-  };
-  if (bytes.size() < 2 || bytes[0] != 'P' || bytes[1] != '6') return {};
-  pos = 2;
-  const long w = number(), h = number(), maxval = number();
-  if (w <= 0 || h <= 0 || maxval != 255 || pos >= bytes.size()) return {};
-  ++pos;  // the single whitespace after maxval
-  const std::size_t need = static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3;
-  if (bytes.size() - pos < need) return {};
-  const cv::Mat rgb(static_cast<int>(h), static_cast<int>(w), CV_8UC3, bytes.data() + pos);
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  return bgr;
 }
 
 /// Wraps a tightly packed BGR buffer (no copy).
