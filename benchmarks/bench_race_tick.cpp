@@ -290,7 +290,7 @@ Scene race_scene(const std::string& track_name, sim::Look look, int n_frames, co
   sim::SimConfig sc;
   sc.render.look = look;
   const sim::Track track =
-      sim::Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/" + track_name + ".json");
+      racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + track_name + ".json");
   sim::Simulator simulator(sc, track);
   sim::TruthSource truth{&simulator};
   PidPilotConfig pc = pilot;

@@ -37,7 +37,8 @@ int main(int argc, char** argv) {
     if (a == "--frames") frames = std::max(10, std::atoi(argv[i + 1]));
     if (a == "--track") track_name = argv[i + 1];
   }
-  const Track track = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/" + track_name + ".json");
+  const Track track =
+      racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + track_name + ".json");
   std::printf("bench_sim: %d frames per row, track %s, 640x360, one thread\n", frames, track_name.c_str());
   std::printf("%-28s %9s %9s %9s %12s %12s\n", "case", "p50 ms", "p99 ms", "max ms", "fps (mean)",
               "fps (1/p50)");

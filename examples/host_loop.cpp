@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
   try {
     const Options opt = parse(argc, argv);
     const std::string track_file = std::string(RACETICK_DATA_DIR) + "/tracks/" + opt.track + ".json";
-    const sim::Track track = sim::Track::load(track_file);
+    const sim::Track track = racetick::load_track_map(track_file);
 
     // The vision race's configuration, as race_sim --pipeline vision composes it.
     sim::SimConfig sc;

@@ -384,7 +384,7 @@ int main(int argc, char** argv) {
   try {
     const Options o = parse(argc, argv);
     const std::string track_file = track_path(o.track);
-    const sim::Track track = sim::Track::load(track_file);
+    const sim::Track track = racetick::load_track_map(track_file);
     PidPilotConfig pilot_cfg = PidPilotConfig::from_json(o.pilot_config);
     std::optional<MlpPolicy> policy;
     if (o.controller == "ppo") policy.emplace(MlpPolicy::from_json(o.weights));

@@ -163,7 +163,8 @@ int main(int argc, char** argv) {
   }
   if (!docs_dir.empty()) {
     // The documentation frames: height_turns, just after gate 0, banking towards gate 1 (gates 1-3 in view).
-    const Track track = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json");
+    const Track track =
+        racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json");
     const Eigen::Vector3d p(11.5, 0.6, -2.4);
     const Eigen::Vector3d to = track.gates[1].p_world_ned_m - p;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -194,7 +195,7 @@ int main(int argc, char** argv) {
     const std::string path = name.find('/') != std::string::npos
                                  ? name
                                  : std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
-    const Track track = Track::load(path);
+    const Track track = racetick::load_track_map(path);
     SimConfig cfg;
     cfg.render.look = look;
     cfg.seed = 7;

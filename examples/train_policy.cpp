@@ -106,7 +106,7 @@ sim::RaceResult fly(const std::string& track, std::uint64_t seed, Controller con
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = false;
-  sim::Simulator simulator(sc, sim::Track::load(track_file(track)));
+  sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
   sim::TruthSource truth{&simulator};
   sim::TruthRaceTick<Controller, SquarePnpSolver> tick(
       sim::race_tick_config_for(simulator), sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
@@ -293,7 +293,7 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     std::mt19937 rng(static_cast<std::mt19937::result_type>(seed));
     sim::SimConfig probe_cfg;
-    const sim::Simulator probe(probe_cfg, sim::Track::load(track_file("circuit")));
+    const sim::Simulator probe(probe_cfg, racetick::load_track_map(track_file("circuit")));
     PidPilotConfig pilot =
         PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
     pilot.hover_throttle = probe.hover_throttle();

@@ -32,7 +32,7 @@ sim::RaceResult fly(const std::string& track, std::uint64_t seed, const sim::Rac
   sc.seed = seed;
   sc.render_frames = true;
   sc.render.look = sim::Look::vq1;
-  sim::Simulator simulator(sc, sim::Track::load(track_file(track)));
+  sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
   PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
   pilot.hover_throttle = simulator.hover_throttle();
   sim::VisionRaceTick<PidPilot> tick(sim::race_tick_config_for(simulator, how.map_prior), ColorGateDetector(),

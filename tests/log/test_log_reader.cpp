@@ -66,7 +66,8 @@ TEST_CASE("a broken line in the middle is an error naming the line and the field
   const RunLog log = read_run(dir);
   REQUIRE(log.errors.size() == 2);
   CHECK(log.errors[0].line == 2);
-  CHECK(log.errors[0].message == "ticks.jsonl:2: field 'cmd.throttle': expected a number, got string");
+  CHECK(log.errors[0].message ==
+        "ticks.jsonl:2: field 'cmd.throttle': expected a number, got string \"full\"");
   CHECK(log.errors[1].message == "ticks.jsonl:3: not valid JSON");
   CHECK_FALSE(log.truncated_tail);
   CHECK(log.ticks.size() == 2);

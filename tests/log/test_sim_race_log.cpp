@@ -50,7 +50,7 @@ PidPilot pilot() {
 Flown fly_vision(const std::filesystem::path& dir, double seconds, bool frames) {
   sim::SimConfig sc;
   sc.seed = 3;
-  sim::Simulator simulator(sc, sim::Track::load(track_file));
+  sim::Simulator simulator(sc, racetick::load_track_map(track_file));
   const RaceTickConfig cfg = sim::race_tick_config_for(simulator);
   sim::VisionRaceTick<PidPilot, sim::SimRaceLogger> tick(
       cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), pilot(),
@@ -123,9 +123,9 @@ TEST_CASE("a simulated race logs one line per tick and every frame losslessly", 
   }
   CHECK(m["camera"]["width_px"].get<int>() == 640);
   CHECK(m["configuration"]["state"]["gate_count"].get<int>() ==
-        sim::Track::load(track_file).gate_count_total());
+        racetick::load_track_map(track_file).gate_count_total());
   CHECK(m["configuration"]["host"].get<std::string>() == "test");
-  CHECK(m["extra"]["track"]["gates"].size() == sim::Track::load(track_file).gates.size());
+  CHECK(m["extra"]["track"]["gates"].size() == racetick::load_track_map(track_file).gates.size());
 }
 
 TEST_CASE("a full-pipeline replay of a logged simulated race is exact and sees a changed frame",

@@ -95,21 +95,26 @@ TEST_CASE("validation names the field and what was expected") {
     mutate(j);
     return validate_tick_json(j);
   };
-  CHECK(broken([](nlohmann::json& j) { j.erase("cmd"); }) == "field 'cmd': missing");
+  CHECK(broken([](nlohmann::json& j) { j.erase("cmd"); }) == "field 'cmd': expected a value (missing key)");
   CHECK(broken([](nlohmann::json& j) { j["cmd"]["throttle"] = "high"; }) ==
-        "field 'cmd.throttle': expected a number, got string");
+        "field 'cmd.throttle': expected a number, got string \"high\"");
   CHECK(broken([](nlohmann::json& j) {
           j["detections"][0]["kp"] = {0.1, 0.2};
-        }) == "field 'detections[0].kp': expected [] or 8 numbers (TL TR BR BL, normalised)");
+        }) ==
+        "field 'detections[0].kp': expected [] or 8 numbers (TL TR BR BL, normalised), got an array of 2");
   CHECK(broken([](nlohmann::json& j) {
           j["telemetry"]["q"] = {1, 0, 0};
         }) == "field 'telemetry.q': expected an array of 4 numbers, got an array of 3");
   CHECK(broken([](nlohmann::json& j) { j["state"] = "CRUISE"; }) ==
-        "field 'state': expected one of IDLE SEEK APPROACH TRANSIT RECOVER DONE");
+        "field 'state': expected one of IDLE SEEK APPROACH TRANSIT RECOVER DONE, got string \"CRUISE\"");
   CHECK(broken([](nlohmann::json& j) { j["frame_id"] = 1.5; }) ==
-        "field 'frame_id': expected an integer, got number");
+        "field 'frame_id': expected an integer, got number 1.5");
   CHECK(broken([](nlohmann::json& j) { j["fused"]["valid"] = 1; }) ==
-        "field 'fused.valid': expected a boolean, got number");
+        "field 'fused.valid': expected a boolean, got number 1");
+  // An element's index is in the path; null stands for a non-finite number there.
+  CHECK(broken([](nlohmann::json& j) { j["telemetry"]["omega"][2] = "x"; }) ==
+        "field 'telemetry.omega[2]': expected a number or null, got string \"x\"");
+  CHECK(broken([](nlohmann::json& j) { j["telemetry"]["omega"][2] = nullptr; }).empty());
 }
 
 TEST_CASE("a host's extra JSON is merged - clashes and garbage are kept nested - not lost") {
@@ -133,5 +138,5 @@ TEST_CASE("dropout records round trip and validate") {
   CHECK(validate_dropout_json(j).empty());
   nlohmann::json bad = j;
   bad["dropout"]["count"] = 0;
-  CHECK(validate_dropout_json(bad) == "field 'dropout.count': expected a positive integer");
+  CHECK(validate_dropout_json(bad) == "field 'dropout.count': expected a positive integer, got number 0");
 }

@@ -74,7 +74,7 @@ inline std::vector<SimFrame> sim_frames(const sim::RenderOptions& options, int p
   std::vector<SimFrame> frames;
   std::uint64_t index = 0;
   for (const std::string& path : shipped_tracks()) {
-    const sim::Track track = sim::Track::load(path);
+    const sim::Track track = racetick::load_track_map(path);
     sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, seed);
     sim::Rng rng(sim::hash_words(seed, index, 0x70657263ull));
     for (int i = 0; i < per_track; ++i) {

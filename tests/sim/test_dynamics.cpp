@@ -111,7 +111,7 @@ TEST_CASE("motor lag is first order with the configured time constant") {
 TEST_CASE("hover at hover throttle holds altitude within 0.1 m over 5 s") {
   SimConfig cfg;
   cfg.render_frames = false;
-  Track t = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
+  Track t = racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
   Simulator sim(cfg, t);
   const double z0 = sim.state().p_world_ned_m.z();
   const Command hover{sim.hover_throttle(), 0.0, 0.0, 0.0, CommandMode::angle};
@@ -249,7 +249,7 @@ TEST_CASE("quad params load from the shipped JSON, then bad files name the file 
 TEST_CASE("IMU at rest reads -g specific force and the gyro bias, at its rate") {
   SimConfig cfg;
   cfg.render_frames = false;
-  Track t = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
+  Track t = racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
   Simulator sim(cfg, t);
   const Command hover{sim.hover_throttle(), 0.0, 0.0, 0.0, CommandMode::angle};
   Eigen::Vector3d acc = Eigen::Vector3d::Zero(), gyro = Eigen::Vector3d::Zero();

@@ -199,7 +199,7 @@ TEST_CASE("a camera inside the gate opening at many attitudes renders without ga
 }
 
 TEST_CASE("frames are bitwise deterministic for a seed and differ for another seed or frame") {
-  const Track t = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
+  const Track t = racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
   RenderOptions o;
   o.look = Look::vq2;
   o.exposure_jitter = 0.1;
@@ -223,7 +223,7 @@ TEST_CASE("frames are bitwise deterministic for a seed and differ for another se
 }
 
 TEST_CASE("vq2 distractors appear in the truth only as boxes, never as gates") {
-  const Track t = Track::load(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json");
+  const Track t = racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json");
   std::set<int> ids;
   for (const auto& g : t.gates) ids.insert(g.id);
   RenderOptions o = quiet(Look::vq2);

@@ -21,7 +21,7 @@ std::string write_file(const std::string& name, const std::string& text) {
 
 std::string load_error(const std::string& path) {
   try {
-    (void)Track::load(path);
+    (void)racetick::load_track_map(path);
   } catch (const std::runtime_error& e) {
     return e.what();
   }
@@ -36,7 +36,7 @@ double wrap(double a) {
 TEST_CASE("shipped tracks load with race-like spacing and heights") {
   for (const char* name : {"circuit", "height_turns", "split_s"}) {
     INFO(name);
-    const Track t = Track::load(track_path(name));
+    const Track t = racetick::load_track_map(track_path(name));
     CHECK(t.name == name);
     REQUIRE(t.gates.size() >= 5);
     CHECK(t.gate_count_total() == static_cast<int>(t.gates.size()) * t.laps);
@@ -60,7 +60,7 @@ TEST_CASE("shipped tracks are flyable: the next gate is within a short turn of t
   // (a turn of <= 55 deg brings it into the 90 deg camera), except for a deliberate split-S dive.
   int dives = 0;
   for (const char* name : {"circuit", "height_turns", "split_s"}) {
-    const Track t = Track::load(track_path(name));
+    const Track t = racetick::load_track_map(track_path(name));
     for (std::size_t i = 0; i < t.gates.size(); ++i) {
       INFO(name << " gate " << i);
       const auto& g = t.gates[i];
@@ -85,9 +85,10 @@ TEST_CASE("shipped tracks are flyable: the next gate is within a short turn of t
 }
 
 TEST_CASE("gate frame: z through the gate along the yaw, x right, y down") {
-  const Track t =
-      Track::from_json(nlohmann::json::parse(R"({"start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
-      "gates": [{"id": 7, "position_ned_m": [5, 1, -2], "yaw_deg": 90}]})"));
+  const Track t = racetick::track_map_from_json(
+      nlohmann::json::parse(R"({"start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
+      "gates": [{"id": 7, "position_ned_m": [5, 1, -2], "yaw_deg": 90}]})"),
+      "inline.json");
   const Eigen::Isometry3d T = t.T_world_gate(0);
   CHECK((T.linear().col(2) - Eigen::Vector3d(0, 1, 0)).norm() < 1e-12);   // through = east
   CHECK((T.linear().col(0) - Eigen::Vector3d(-1, 0, 0)).norm() < 1e-12);  // right of east-facing = south

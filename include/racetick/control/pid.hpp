@@ -26,6 +26,21 @@ struct PidGains {
   double max_dt_s = 0.1;
 };
 
+/// The field table (io/config_json.hpp): JSON key and valid range of each gain.
+template <class V>
+void fields(V& v, PidGains& g) {
+  v.field("kp", g.kp, 0.0, 100.0);
+  v.field("ki", g.ki, 0.0, 100.0);
+  v.field("kd", g.kd, 0.0, 100.0);
+  v.field("kff", g.kff, -100.0, 100.0);
+  v.field("d_cutoff_hz", g.d_cutoff_hz, 0.0, 1000.0);
+  v.field("i_limit", g.i_limit, 0.0, 10.0);
+  v.field("out_min", g.out_min, -10.0, 10.0);
+  v.field("out_max", g.out_max, -10.0, 10.0);
+  v.field("max_dt_s", g.max_dt_s, 1e-4, 10.0);
+  v.check(g.out_max >= g.out_min, "out_max", "a value >= out_min", g.out_max);
+}
+
 /// What the guards did, for the log and the tests.
 struct PidStats {
   std::uint64_t updates = 0;

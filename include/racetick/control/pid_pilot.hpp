@@ -13,9 +13,10 @@
 #include <string>
 
 #include "racetick/concepts/controller.hpp"
-#include "racetick/control/json_fields.hpp"
 #include "racetick/control/pid.hpp"
 #include "racetick/core/command.hpp"
+#include "racetick/io/config_json.hpp"
+#include "racetick/io/json_fields.hpp"
 
 namespace racetick {
 
@@ -82,154 +83,62 @@ struct PidPilotConfig {
   static PidPilotConfig from_json(const std::string& path) {
     return from_json(json_fields::load_file(path), path);
   }
-
   static PidPilotConfig from_json(const nlohmann::json& j, const std::string& file) {
-    namespace jf = json_fields;
     PidPilotConfig c;
-    jf::object(j, file, "");
-    jf::only_keys(j, file, "",
-                  {"format", "version", "description", "hover_throttle", "max_compensated_tilt_rad",
-                   "speed_schedule", "aim", "lateral", "vertical", "transit", "pid"});
-    if (j.contains("format") && jf::string(j["format"], file, "format") != "racetick.pid_pilot") {
-      jf::fail(file, "format", "\"racetick.pid_pilot\"", jf::describe(j["format"]));
-    }
-    if (j.contains("version") && jf::integer(j["version"], file, "version", 0, 1000) != 1) {
-      jf::fail(file, "version", "1", jf::describe(j["version"]));
-    }
-    jf::optional_number(j, file, "", "hover_throttle", c.hover_throttle, 0.05, 0.95);
-    jf::optional_number(j, file, "", "max_compensated_tilt_rad", c.max_compensated_tilt_rad, 0.0, 1.4);
-    if (j.contains("speed_schedule")) {
-      const auto& s = jf::object(j["speed_schedule"], file, "speed_schedule");
-      jf::only_keys(s, file, "speed_schedule",
-                    {"far_distance_m", "near_distance_m", "far_speed_mps", "near_speed_mps",
-                     "min_turn_speed_scale", "ff_pitch_per_mps"});
-      jf::optional_number(s, file, "speed_schedule", "far_distance_m", c.far_distance_m, 0.0, 1000.0);
-      jf::optional_number(s, file, "speed_schedule", "near_distance_m", c.near_distance_m, 0.0, 1000.0);
-      jf::optional_number(s, file, "speed_schedule", "far_speed_mps", c.far_speed_mps, 0.0, 100.0);
-      jf::optional_number(s, file, "speed_schedule", "near_speed_mps", c.near_speed_mps, 0.0, 100.0);
-      jf::optional_number(s, file, "speed_schedule", "min_turn_speed_scale", c.min_turn_speed_scale, 0.0,
-                          1.0);
-      jf::optional_number(s, file, "speed_schedule", "ff_pitch_per_mps", c.speed_ff_pitch_per_mps, 0.0, 1.0);
-      if (c.far_distance_m <= c.near_distance_m) {
-        jf::fail(file, "speed_schedule.far_distance_m", "a value > speed_schedule.near_distance_m",
-                 std::to_string(c.far_distance_m));
-      }
-    }
-    if (j.contains("aim")) {
-      const auto& a = jf::object(j["aim"], file, "aim");
-      jf::only_keys(a, file, "aim",
-                    {"lookahead_min_m", "lookahead_gain", "max_carrot_m", "low_offset_m", "low_fade_m"});
-      jf::optional_number(a, file, "aim", "low_offset_m", c.low_offset_m, 0.0, 0.7);
-      jf::optional_number(a, file, "aim", "low_fade_m", c.low_fade_m, 0.1, 100.0);
-      jf::optional_number(a, file, "aim", "lookahead_min_m", c.lookahead_min_m, 0.0, 100.0);
-      jf::optional_number(a, file, "aim", "lookahead_gain", c.lookahead_gain, 0.0, 1.0);
-      jf::optional_number(a, file, "aim", "max_carrot_m", c.max_carrot_m, 0.0, 100.0);
-    }
-    if (j.contains("lateral")) {
-      const auto& l = jf::object(j["lateral"], file, "lateral");
-      jf::only_keys(l, file, "lateral", {"velocity_gain", "max_velocity_mps"});
-      jf::optional_number(l, file, "lateral", "velocity_gain", c.lateral_velocity_gain, 0.0, 20.0);
-      jf::optional_number(l, file, "lateral", "max_velocity_mps", c.max_lateral_velocity_mps, 0.0, 50.0);
-    }
-    if (j.contains("vertical")) {
-      const auto& v = jf::object(j["vertical"], file, "vertical");
-      jf::only_keys(v, file, "vertical", {"position_gain", "max_climb_mps", "max_descent_mps"});
-      jf::optional_number(v, file, "vertical", "position_gain", c.vertical_position_gain, 0.0, 20.0);
-      jf::optional_number(v, file, "vertical", "max_climb_mps", c.max_climb_mps, 0.0, 30.0);
-      jf::optional_number(v, file, "vertical", "max_descent_mps", c.max_descent_mps, 0.0, 30.0);
-    }
-    if (j.contains("transit")) {
-      const auto& t = jf::object(j["transit"], file, "transit");
-      jf::only_keys(t, file, "transit", {"yaw_scale", "pitch_min", "pitch_max"});
-      jf::optional_number(t, file, "transit", "yaw_scale", c.transit_yaw_scale, 0.0, 1.0);
-      jf::optional_number(t, file, "transit", "pitch_min", c.transit_pitch_min, -1.0, 1.0);
-      jf::optional_number(t, file, "transit", "pitch_max", c.transit_pitch_max, -1.0, 1.0);
-      if (c.transit_pitch_max < c.transit_pitch_min) {
-        jf::fail(file, "transit.pitch_max", "a value >= transit.pitch_min",
-                 std::to_string(c.transit_pitch_max));
-      }
-    }
-    if (j.contains("pid")) {
-      const auto& p = jf::object(j["pid"], file, "pid");
-      jf::only_keys(p, file, "pid", {"speed", "yaw", "lateral", "vertical"});
-      read_gains(p, file, "speed", c.speed);
-      read_gains(p, file, "yaw", c.yaw);
-      read_gains(p, file, "lateral", c.lateral);
-      read_gains(p, file, "vertical", c.vertical);
-    }
+    config_from_json(j, file, "", c, /*strict=*/true);
     return c;
   }
-
   /// The config as JSON (the same layout from_json reads).
-  [[nodiscard]] nlohmann::json to_json() const {
-    auto gains = [](const PidGains& g) {
-      return nlohmann::json{{"kp", g.kp},
-                            {"ki", g.ki},
-                            {"kd", g.kd},
-                            {"kff", g.kff},
-                            {"d_cutoff_hz", g.d_cutoff_hz},
-                            {"i_limit", g.i_limit},
-                            {"out_min", g.out_min},
-                            {"out_max", g.out_max},
-                            {"max_dt_s", g.max_dt_s}};
-    };
-    return nlohmann::json{
-        {"format", "racetick.pid_pilot"},
-        {"version", 1},
-        {"hover_throttle", hover_throttle},
-        {"max_compensated_tilt_rad", max_compensated_tilt_rad},
-        {"speed_schedule",
-         {{"far_distance_m", far_distance_m},
-          {"near_distance_m", near_distance_m},
-          {"far_speed_mps", far_speed_mps},
-          {"near_speed_mps", near_speed_mps},
-          {"min_turn_speed_scale", min_turn_speed_scale},
-          {"ff_pitch_per_mps", speed_ff_pitch_per_mps}}},
-        {"aim",
-         {{"lookahead_min_m", lookahead_min_m},
-          {"lookahead_gain", lookahead_gain},
-          {"max_carrot_m", max_carrot_m},
-          {"low_offset_m", low_offset_m},
-          {"low_fade_m", low_fade_m}}},
-        {"lateral",
-         {{"velocity_gain", lateral_velocity_gain}, {"max_velocity_mps", max_lateral_velocity_mps}}},
-        {"vertical",
-         {{"position_gain", vertical_position_gain},
-          {"max_climb_mps", max_climb_mps},
-          {"max_descent_mps", max_descent_mps}}},
-        {"transit",
-         {{"yaw_scale", transit_yaw_scale},
-          {"pitch_min", transit_pitch_min},
-          {"pitch_max", transit_pitch_max}}},
-        {"pid",
-         {{"speed", gains(speed)},
-          {"yaw", gains(yaw)},
-          {"lateral", gains(lateral)},
-          {"vertical", gains(vertical)}}}};
-  }
-
- private:
-  static void read_gains(const nlohmann::json& parent, const std::string& file, const char* key,
-                         PidGains& g) {
-    namespace jf = json_fields;
-    if (!parent.contains(key)) return;
-    const std::string prefix = std::string("pid.") + key;
-    const auto& o = jf::object(parent[key], file, prefix);
-    jf::only_keys(o, file, prefix,
-                  {"kp", "ki", "kd", "kff", "d_cutoff_hz", "i_limit", "out_min", "out_max", "max_dt_s"});
-    jf::optional_number(o, file, prefix, "kp", g.kp, 0.0, 100.0);
-    jf::optional_number(o, file, prefix, "ki", g.ki, 0.0, 100.0);
-    jf::optional_number(o, file, prefix, "kd", g.kd, 0.0, 100.0);
-    jf::optional_number(o, file, prefix, "kff", g.kff, -100.0, 100.0);
-    jf::optional_number(o, file, prefix, "d_cutoff_hz", g.d_cutoff_hz, 0.0, 1000.0);
-    jf::optional_number(o, file, prefix, "i_limit", g.i_limit, 0.0, 10.0);
-    jf::optional_number(o, file, prefix, "out_min", g.out_min, -10.0, 10.0);
-    jf::optional_number(o, file, prefix, "out_max", g.out_max, -10.0, 10.0);
-    jf::optional_number(o, file, prefix, "max_dt_s", g.max_dt_s, 1e-4, 10.0);
-    if (g.out_max < g.out_min)
-      jf::fail(file, prefix + ".out_max", "a value >= out_min", std::to_string(g.out_max));
-  }
+  [[nodiscard]] nlohmann::json to_json() const { return config_to_json(*this); }
 };
+
+/// The field table (io/config_json.hpp): the file's layout (docs/racing.md) and valid ranges.
+template <class V>
+void fields(V& v, PidPilotConfig& c) {
+  v.format("racetick.pid_pilot", 1);
+  v.allow("description");
+  v.field("hover_throttle", c.hover_throttle, 0.05, 0.95);
+  v.field("max_compensated_tilt_rad", c.max_compensated_tilt_rad, 0.0, 1.4);
+  v.section("speed_schedule", [&] {
+    v.field("far_distance_m", c.far_distance_m, 0.0, 1000.0);
+    v.field("near_distance_m", c.near_distance_m, 0.0, 1000.0);
+    v.field("far_speed_mps", c.far_speed_mps, 0.0, 100.0);
+    v.field("near_speed_mps", c.near_speed_mps, 0.0, 100.0);
+    v.field("min_turn_speed_scale", c.min_turn_speed_scale, 0.0, 1.0);
+    v.field("ff_pitch_per_mps", c.speed_ff_pitch_per_mps, 0.0, 1.0);
+    v.check(c.far_distance_m > c.near_distance_m, "far_distance_m",
+            "a value > speed_schedule.near_distance_m", c.far_distance_m);
+  });
+  v.section("aim", [&] {
+    v.field("lookahead_min_m", c.lookahead_min_m, 0.0, 100.0);
+    v.field("lookahead_gain", c.lookahead_gain, 0.0, 1.0);
+    v.field("max_carrot_m", c.max_carrot_m, 0.0, 100.0);
+    v.field("low_offset_m", c.low_offset_m, 0.0, 0.7);
+    v.field("low_fade_m", c.low_fade_m, 0.1, 100.0);
+  });
+  v.section("lateral", [&] {
+    v.field("velocity_gain", c.lateral_velocity_gain, 0.0, 20.0);
+    v.field("max_velocity_mps", c.max_lateral_velocity_mps, 0.0, 50.0);
+  });
+  v.section("vertical", [&] {
+    v.field("position_gain", c.vertical_position_gain, 0.0, 20.0);
+    v.field("max_climb_mps", c.max_climb_mps, 0.0, 30.0);
+    v.field("max_descent_mps", c.max_descent_mps, 0.0, 30.0);
+  });
+  v.section("transit", [&] {
+    v.field("yaw_scale", c.transit_yaw_scale, 0.0, 1.0);
+    v.field("pitch_min", c.transit_pitch_min, -1.0, 1.0);
+    v.field("pitch_max", c.transit_pitch_max, -1.0, 1.0);
+    v.check(c.transit_pitch_max >= c.transit_pitch_min, "pitch_max", "a value >= transit.pitch_min",
+            c.transit_pitch_max);
+  });
+  v.section("pid", [&] {
+    v.group("speed", c.speed);
+    v.group("yaw", c.yaw);
+    v.group("lateral", c.lateral);
+    v.group("vertical", c.vertical);
+  });
+}
 
 /// What the pilot computed on its last tick (for logs, tuning and tests).
 struct PidPilotDebug {

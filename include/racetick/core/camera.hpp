@@ -28,6 +28,18 @@ struct CameraIntrinsics {
   }
 };
 
+/// The field table (io/config_json.hpp); meta.json's "camera" holds these beside Camera's own.
+template <class V>
+void fields(V& v, CameraIntrinsics& c) {
+  v.field("width_px", c.width_px);
+  v.field("height_px", c.height_px);
+  v.field("fx_px", c.fx_px);
+  v.field("fy_px", c.fy_px);
+  v.field("cx_px", c.cx_px);
+  v.field("cy_px", c.cy_px);
+  v.field("distortion", c.distortion);
+}
+
 /// Rotation taking camera-optical vectors into body FRD for a forward camera pitched up by
 /// `up_tilt_rad` (positive = looking above the nose). With zero tilt: cam z -> body x (forward),
 /// cam x -> body y (right), cam y -> body z (down).
@@ -80,5 +92,14 @@ struct Camera {
         .normalized();
   }
 };
+
+/// The field table (io/config_json.hpp) of meta.json's "camera": the intrinsics' keys, then the
+/// mount as a row-major 4x4 (p_body = T_body_cam * p_cam) and the frame rate.
+template <class V>
+void fields(V& v, Camera& c) {
+  fields(v, c.intrinsics);
+  v.field("rate_hz", c.rate_hz);
+  v.field("T_body_cam", c.T_body_cam);
+}
 
 }  // namespace racetick

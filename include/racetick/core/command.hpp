@@ -41,4 +41,21 @@ struct CommandLimits {
   double max_dt_s = 0.25;            ///< a longer gap (stall) is treated as this long
 };
 
+/// The field table (io/config_json.hpp): one line per member, its JSON key as in meta.json.
+template <class V>
+void fields(V& v, CommandLimits& c) {
+  v.field("max_tilt_rad", c.max_tilt_rad);
+  v.field("max_yaw_rate_radps", c.max_yaw_rate_radps);
+  v.field("max_roll_rate_radps", c.max_roll_rate_radps);
+  v.field("max_pitch_rate_radps", c.max_pitch_rate_radps);
+  v.field("max_body_yaw_rate_radps", c.max_body_yaw_rate_radps);
+  v.field("throttle_min", c.throttle_min);
+  v.field("throttle_max", c.throttle_max);
+  v.field("hover_throttle", c.hover_throttle);
+  v.field("throttle_slew_per_s", c.throttle_slew_per_s);
+  v.field("attitude_slew_per_s", c.attitude_slew_per_s);
+  v.field("nominal_dt_s", c.nominal_dt_s);
+  v.field("max_dt_s", c.max_dt_s);
+}
+
 }  // namespace racetick

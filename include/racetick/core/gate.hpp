@@ -33,6 +33,14 @@ struct GateModel {
   }
 };
 
+/// The field table (io/config_json.hpp): one line per member, its JSON key as in meta.json.
+template <class V>
+void fields(V& v, GateModel& g) {
+  v.field("inner_size_m", g.inner_size_m);
+  v.field("outer_size_m", g.outer_size_m);
+  v.field("depth_m", g.depth_m);
+}
+
 /// GATE_3D of the design: the default gate's inner corners, TL TR BR BL, metres.
 inline const std::array<Eigen::Vector3d, corner_count> GATE_3D = GateModel{}.inner_corners_gate();
 

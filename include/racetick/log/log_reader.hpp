@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "racetick/io/json_fields.hpp"
 #include "racetick/log/run_files.hpp"
 #include "racetick/log/tick_json.hpp"
 
@@ -126,26 +127,26 @@ inline RunLog read_run(const std::filesystem::path& run_dir, const ReadOptions& 
     throw std::runtime_error("racetick log: " + run_dir.string() + " is not a run directory");
   }
   {
-    std::ifstream meta(run_dir / meta_file_name);
-    if (!meta) {
+    namespace jf = json_fields;
+    const std::filesystem::path meta_path = run_dir / meta_file_name;
+    std::string why;
+    if (!std::filesystem::exists(meta_path)) {
       error(log, 0, std::string(meta_file_name) + ": missing");
+    } else if (std::optional<nlohmann::json> meta = jf::try_load_file(meta_path.string(), why);
+               !meta || !meta->is_object()) {
+      error(log, 0, std::string(meta_file_name) + ": not a JSON object");
     } else {
-      log.meta = nlohmann::json::parse(meta, nullptr, false);
-      if (log.meta.is_discarded() || !log.meta.is_object()) {
-        log.meta = nullptr;
-        error(log, 0, std::string(meta_file_name) + ": not a JSON object");
-      } else {
-        for (const char* k : {"library_version", "start_time_utc", "camera", "gate"}) {
-          if (!log.meta.contains(k))
-            error(log, 0, std::string(meta_file_name) + ": field '" + k + "': missing");
-        }
+      log.meta = std::move(*meta);
+      for (const char* k : {"library_version", "start_time_utc", "camera", "gate"}) {
+        std::string missing;
+        (void)jf::member(log.meta, jf::Source(meta_file_name, missing), "", k);
+        if (!missing.empty()) error(log, 0, missing);
       }
     }
-    std::ifstream summary(run_dir / summary_file_name);
-    if (summary) {
-      log.summary = nlohmann::json::parse(summary, nullptr, false);
-      if (log.summary.is_discarded()) log.summary = nullptr;
-    }
+    std::string ignored;
+    if (std::optional<nlohmann::json> summary =
+            jf::try_load_file((run_dir / summary_file_name).string(), ignored))
+      log.summary = std::move(*summary);
   }
 
   std::ifstream in(run_dir / ticks_file_name, std::ios::binary);

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "racetick/io/json_fields.hpp"
 #include "racetick/log/log_reader.hpp"
 #include "racetick/log/tick_json.hpp"
 #include "racetick/runtime/race_tick.hpp"
@@ -77,19 +78,21 @@ struct ReplayOptions {
 };
 
 /// IMU samples a host logged with a tick (optional extension "imu": [{t, omega, accel, q?}, ...]).
-inline std::vector<ImuSample> imu_from_json(const nlohmann::json& line) {
+/// Throws naming the field ("ticks.jsonl: field 'imu[2].omega': ...") when a sample is malformed.
+inline std::vector<ImuSample> imu_from_json(const nlohmann::json& line,
+                                            const json_fields::Source& src = ticks_file_name) {
+  namespace jf = json_fields;
   std::vector<ImuSample> out;
   if (!line.contains("imu") || !line["imu"].is_array()) return out;
-  for (const auto& s : line["imu"]) {
+  const auto& samples = line["imu"];
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const std::string f = jf::index("imu", i);
+    const auto& s = jf::object(samples[i], src, f);
     ImuSample m;
-    m.t_s = s.at("t").get<double>();
-    m.omega_frd_radps = log_json_detail::vec3_from(s.at("omega"));
-    m.accel_frd_mps2 = log_json_detail::vec3_from(s.at("accel"));
-    if (s.contains("q")) {
-      const auto& q = s["q"];
-      m.q_wb =
-          Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
-    }
+    m.t_s = jf::number(jf::member(s, src, f, "t"), src, f + ".t");
+    m.omega_frd_radps = jf::vec3(jf::member(s, src, f, "omega"), src, f + ".omega");
+    m.accel_frd_mps2 = jf::vec3(jf::member(s, src, f, "accel"), src, f + ".accel");
+    if (s.contains("q")) m.q_wb = jf::quaternion(s["q"], src, f + ".q");
     out.push_back(m);
   }
   return out;
@@ -102,8 +105,9 @@ ReplayResult replay(const RunLog& log, RaceTickT& tick, const ReplayOptions& opt
   result.tolerance = options.tolerance;
   int width = 640, height = 360;
   if (log.meta.is_object() && log.meta.contains("camera")) {
-    width = log.meta["camera"].value("width_px", 640);
-    height = log.meta["camera"].value("height_px", 360);
+    const CameraIntrinsics in = camera_from_json(log.meta["camera"]).intrinsics;
+    width = in.width_px;
+    height = in.height_px;
   }
   for (const TickLine& line : log.ticks) {
     if (options.max_ticks > 0 && result.lines.size() >= options.max_ticks) break;
@@ -158,83 +162,6 @@ ReplayResult replay(const std::filesystem::path& run_dir, RaceTickT& tick,
   const RunLog log = read_run(run_dir);
   if (!log.ok()) throw std::runtime_error("racetick replay: invalid log\n" + log.report());
   return replay(log, tick, options);
-}
-
-/// The race configuration recorded in meta.json ("configuration" as race_config_to_json wrote it);
-/// fields that are absent keep their defaults. Throws naming the field when one has the wrong type.
-inline RaceTickConfig race_config_from_meta(const nlohmann::json& meta) {
-  RaceTickConfig c;
-  if (meta.contains("camera")) c.camera = camera_from_json(meta["camera"]);
-  if (meta.contains("gate")) {
-    c.gate.inner_size_m = meta["gate"].value("inner_size_m", c.gate.inner_size_m);
-    c.gate.outer_size_m = meta["gate"].value("outer_size_m", c.gate.outer_size_m);
-    c.gate.depth_m = meta["gate"].value("depth_m", c.gate.depth_m);
-  }
-  if (!meta.contains("configuration") || !meta["configuration"].is_object()) return c;
-  const nlohmann::json& j = meta["configuration"];
-  try {
-    if (j.contains("state")) {
-      const auto& s = j["state"];
-      RaceStateConfig& o = c.state;
-      o.gate_count = s.value("gate_count", o.gate_count);
-      o.transit_distance_m = s.value("transit_distance_m", o.transit_distance_m);
-      o.closing_per_frame_m = s.value("closing_per_frame_m", o.closing_per_frame_m);
-      o.commit_frames = s.value("commit_frames", o.commit_frames);
-      o.pass_margin_m = s.value("pass_margin_m", o.pass_margin_m);
-      o.transit_timeout_frames = s.value("transit_timeout_frames", o.transit_timeout_frames);
-      o.seek_after_missed_frames = s.value("seek_after_missed_frames", o.seek_after_missed_frames);
-      o.reacquire_frames = s.value("reacquire_frames", o.reacquire_frames);
-      o.crash_accel_mps2 = s.value("crash_accel_mps2", o.crash_accel_mps2);
-      o.crash_tilt_rad = s.value("crash_tilt_rad", o.crash_tilt_rad);
-      o.min_altitude_m = s.value("min_altitude_m", o.min_altitude_m);
-      o.max_altitude_m = s.value("max_altitude_m", o.max_altitude_m);
-      o.airborne_altitude_m = s.value("airborne_altitude_m", o.airborne_altitude_m);
-      o.level_tilt_rad = s.value("level_tilt_rad", o.level_tilt_rad);
-      o.level_rate_radps = s.value("level_rate_radps", o.level_rate_radps);
-      o.recover_min_frames = s.value("recover_min_frames", o.recover_min_frames);
-    }
-    if (j.contains("behaviours")) {
-      const auto& b = j["behaviours"];
-      StateBehaviourConfig& o = c.behaviours;
-      o.hover_throttle = b.value("hover_throttle", o.hover_throttle);
-      o.seek_pitch = b.value("seek_pitch", o.seek_pitch);
-      o.seek_yaw = b.value("seek_yaw", o.seek_yaw);
-      o.done_descent_throttle_drop = b.value("done_descent_throttle_drop", o.done_descent_throttle_drop);
-      o.done_landed_altitude_m = b.value("done_landed_altitude_m", o.done_landed_altitude_m);
-      o.done_descent_max_s = b.value("done_descent_max_s", o.done_descent_max_s);
-      o.altitude_hold_gain = b.value("altitude_hold_gain", o.altitude_hold_gain);
-    }
-    if (j.contains("limits")) {
-      const auto& l = j["limits"];
-      CommandLimits& o = c.limits;
-      o.max_tilt_rad = l.value("max_tilt_rad", o.max_tilt_rad);
-      o.max_yaw_rate_radps = l.value("max_yaw_rate_radps", o.max_yaw_rate_radps);
-      o.max_roll_rate_radps = l.value("max_roll_rate_radps", o.max_roll_rate_radps);
-      o.max_pitch_rate_radps = l.value("max_pitch_rate_radps", o.max_pitch_rate_radps);
-      o.max_body_yaw_rate_radps = l.value("max_body_yaw_rate_radps", o.max_body_yaw_rate_radps);
-      o.throttle_min = l.value("throttle_min", o.throttle_min);
-      o.throttle_max = l.value("throttle_max", o.throttle_max);
-      o.hover_throttle = l.value("hover_throttle", o.hover_throttle);
-      o.throttle_slew_per_s = l.value("throttle_slew_per_s", o.throttle_slew_per_s);
-      o.attitude_slew_per_s = l.value("attitude_slew_per_s", o.attitude_slew_per_s);
-      o.nominal_dt_s = l.value("nominal_dt_s", o.nominal_dt_s);
-      o.max_dt_s = l.value("max_dt_s", o.max_dt_s);
-    }
-    if (j.contains("map_prior") && j["map_prior"].is_object()) {
-      const auto& m = j["map_prior"];
-      MapPriorConfig& o = c.map_prior;
-      o.position_sigma_m = m.value("position_sigma_m", o.position_sigma_m);
-      o.heading_sigma_rad = m.value("heading_sigma_rad", o.heading_sigma_rad);
-      o.seed_first_gate = m.value("seed_first_gate", o.seed_first_gate);
-    }
-    c.telemetry_velocity_sigma_mps = j.value("telemetry_velocity_sigma_mps", c.telemetry_velocity_sigma_mps);
-    if (j.contains("track_map")) {
-      c.track_map = TrackMap::from_json(j["track_map"], "meta.json configuration.track_map");
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(std::string("meta.json: field 'configuration': ") + e.what());
-  }
-  return c;
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -21,6 +21,8 @@
 
 #include "racetick/core/camera.hpp"
 #include "racetick/core/gate.hpp"
+#include "racetick/io/config_json.hpp"
+#include "racetick/io/json_fields.hpp"
 #include "racetick/log/detail/posix_files.hpp"
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/version.hpp"
@@ -158,126 +160,38 @@ struct RunMeta {
   nlohmann::json extra = nlohmann::json::object();          ///< any further host facts
 };
 
+/// meta.json's "camera" and "gate", through their field tables (core/camera.hpp, core/gate.hpp).
 inline nlohmann::json camera_to_json(const Camera& c) {
-  nlohmann::json j;
-  const auto& in = c.intrinsics;
-  j["width_px"] = in.width_px;
-  j["height_px"] = in.height_px;
-  j["fx_px"] = in.fx_px;
-  j["fy_px"] = in.fy_px;
-  j["cx_px"] = in.cx_px;
-  j["cy_px"] = in.cy_px;
-  j["distortion"] = in.distortion;
-  j["rate_hz"] = c.rate_hz;
-  nlohmann::json T = nlohmann::json::array();
-  const Eigen::Matrix4d M = c.T_body_cam.matrix();
-  for (int r = 0; r < 4; ++r) {
-    T.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
-  }
-  j["T_body_cam"] = T;  // row-major 4x4, p_body = T_body_cam * p_cam
-  return j;
+  return config_to_json(c);
 }
-
-/// Reads the camera back from meta.json (throws naming the field when it is malformed).
-inline Camera camera_from_json(const nlohmann::json& j, const std::string& file = "meta.json") {
+/// Reads the camera back from meta.json (throws naming the file and the field when it is malformed).
+inline Camera camera_from_json(const nlohmann::json& j, const json_fields::Source& src = meta_file_name,
+                               std::string prefix = "camera") {
   Camera c;
-  try {
-    auto& in = c.intrinsics;
-    in.width_px = j.at("width_px").get<int>();
-    in.height_px = j.at("height_px").get<int>();
-    in.fx_px = j.at("fx_px").get<double>();
-    in.fy_px = j.at("fy_px").get<double>();
-    in.cx_px = j.at("cx_px").get<double>();
-    in.cy_px = j.at("cy_px").get<double>();
-    if (j.contains("distortion")) in.distortion = j["distortion"].get<std::array<double, 5>>();
-    if (j.contains("rate_hz")) c.rate_hz = j["rate_hz"].get<double>();
-    if (j.contains("T_body_cam")) {
-      Eigen::Matrix4d M;
-      for (int r = 0; r < 4; ++r) {
-        for (int col = 0; col < 4; ++col)
-          M(r, col) =
-              j["T_body_cam"].at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(col)).get<double>();
-      }
-      c.T_body_cam.matrix() = M;
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(file +
-                             ": field 'camera': expected width_px, height_px, fx_px, fy_px, cx_px, cy_px "
-                             "numbers (and optional distortion[5], T_body_cam 4x4): " +
-                             e.what());
-  }
+  config_from_json(j, src, std::move(prefix), c, /*strict=*/false);
   return c;
 }
-
 inline nlohmann::json gate_to_json(const GateModel& g) {
-  return {{"inner_size_m", g.inner_size_m}, {"outer_size_m", g.outer_size_m}, {"depth_m", g.depth_m}};
+  return config_to_json(g);
 }
 
-/// The race configuration as meta.json records it.
-/// A TrackMap in the track-file schema (docs/simulator.md), so TrackMap::from_json reads it back.
-inline nlohmann::json track_map_to_json(const TrackMap& t) {
-  constexpr double deg = 180.0 / 3.14159265358979323846;
-  auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
-  nlohmann::json gates = nlohmann::json::array();
-  for (const TrackGate& g : t.gates) {
-    gates.push_back({{"id", g.id},
-                     {"position_ned_m", v3(g.p_world_ned_m)},
-                     {"yaw_deg", g.yaw_rad * deg},
-                     {"pitch_deg", g.pitch_rad * deg},
-                     {"roll_deg", g.roll_rad * deg}});
-  }
-  return {{"name", t.name},
-          {"laps", t.laps},
-          {"start", {{"position_ned_m", v3(t.start_p_world_ned_m)}, {"yaw_deg", t.start_yaw_rad * deg}}},
-          {"gates", gates}};
-}
-
+/// The race configuration as meta.json records it ("configuration"), through RaceTickConfig's
+/// field table (runtime/race_tick.hpp); race_config_from_meta reads it back.
 inline nlohmann::json race_config_to_json(const RaceTickConfig& c) {
-  nlohmann::json j;
-  const RaceStateConfig& s = c.state;
-  j["state"] = {{"gate_count", s.gate_count},
-                {"transit_distance_m", s.transit_distance_m},
-                {"closing_per_frame_m", s.closing_per_frame_m},
-                {"commit_frames", s.commit_frames},
-                {"pass_margin_m", s.pass_margin_m},
-                {"transit_timeout_frames", s.transit_timeout_frames},
-                {"seek_after_missed_frames", s.seek_after_missed_frames},
-                {"reacquire_frames", s.reacquire_frames},
-                {"crash_accel_mps2", s.crash_accel_mps2},
-                {"crash_tilt_rad", s.crash_tilt_rad},
-                {"min_altitude_m", s.min_altitude_m},
-                {"max_altitude_m", s.max_altitude_m},
-                {"airborne_altitude_m", s.airborne_altitude_m},
-                {"level_tilt_rad", s.level_tilt_rad},
-                {"level_rate_radps", s.level_rate_radps},
-                {"recover_min_frames", s.recover_min_frames}};
-  const StateBehaviourConfig& b = c.behaviours;
-  j["behaviours"] = {{"hover_throttle", b.hover_throttle},
-                     {"seek_pitch", b.seek_pitch},
-                     {"seek_yaw", b.seek_yaw},
-                     {"done_descent_throttle_drop", b.done_descent_throttle_drop},
-                     {"done_landed_altitude_m", b.done_landed_altitude_m},
-                     {"done_descent_max_s", b.done_descent_max_s},
-                     {"altitude_hold_gain", b.altitude_hold_gain}};
-  const CommandLimits& l = c.limits;
-  j["limits"] = {{"max_tilt_rad", l.max_tilt_rad},
-                 {"max_yaw_rate_radps", l.max_yaw_rate_radps},
-                 {"max_roll_rate_radps", l.max_roll_rate_radps},
-                 {"max_pitch_rate_radps", l.max_pitch_rate_radps},
-                 {"max_body_yaw_rate_radps", l.max_body_yaw_rate_radps},
-                 {"throttle_min", l.throttle_min},
-                 {"throttle_max", l.throttle_max},
-                 {"hover_throttle", l.hover_throttle},
-                 {"throttle_slew_per_s", l.throttle_slew_per_s},
-                 {"attitude_slew_per_s", l.attitude_slew_per_s},
-                 {"nominal_dt_s", l.nominal_dt_s},
-                 {"max_dt_s", l.max_dt_s}};
-  j["map_prior"] = {{"position_sigma_m", c.map_prior.position_sigma_m},
-                    {"heading_sigma_rad", c.map_prior.heading_sigma_rad},
-                    {"seed_first_gate", c.map_prior.seed_first_gate}};
-  j["telemetry_velocity_sigma_mps"] = c.telemetry_velocity_sigma_mps;
-  if (c.track_map) j["track_map"] = track_map_to_json(*c.track_map);
-  return j;
+  return config_to_json(c);
+}
+
+/// The race configuration recorded in meta.json: camera and gate from their sections, the rest
+/// from "configuration" (keys a host added there are skipped); absent fields keep their defaults.
+/// Throws naming the field when one has the wrong type.
+inline RaceTickConfig race_config_from_meta(const nlohmann::json& meta,
+                                            const json_fields::Source& src = meta_file_name) {
+  RaceTickConfig c;
+  if (meta.contains("camera")) c.camera = camera_from_json(meta["camera"], src);
+  if (meta.contains("gate")) config_from_json(meta["gate"], src, "gate", c.gate, /*strict=*/false);
+  if (meta.contains("configuration") && meta["configuration"].is_object())
+    config_from_json(meta["configuration"], src, "configuration", c, /*strict=*/false);
+  return c;
 }
 
 /// meta.json: camera, mount, gate model, configuration, library version, start time, logger settings.

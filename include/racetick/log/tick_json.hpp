@@ -15,9 +15,10 @@
 #include <string>
 #include <string_view>
 
+#include "racetick/core/race_state.hpp"
 #include "racetick/core/stage.hpp"
 #include "racetick/core/tick_record.hpp"
-#include "racetick/core/race_state.hpp"
+#include "racetick/io/json_fields.hpp"
 
 namespace racetick {
 
@@ -214,41 +215,23 @@ inline std::string dropout_to_line(const Dropout& d) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Validation. Returns an empty string when the line is valid, else "field 'a.b': expected ...".
+// Validation (json_fields' non-throwing flavour). Returns an empty string when the line is valid,
+// else the first problem: "field 'a.b[3]': expected ..., got ...".
 
 namespace log_json_detail {
 
-inline std::string type_name(const nlohmann::json& v) {
-  return v.type_name();
-}
+namespace jf = json_fields;
 
-inline std::string check_number(const nlohmann::json& v, const std::string& field, bool null_ok) {
-  if (v.is_number()) return {};
-  if (null_ok && v.is_null()) return {};
-  return "field '" + field + "': expected a number" + (null_ok ? " or null" : "") + ", got " + type_name(v);
+/// obj[key] when present; a missing key is recorded (and read as null).
+inline const nlohmann::json& required(const nlohmann::json& obj, const jf::Source& src,
+                                      std::string_view prefix, const char* key) {
+  return jf::member(obj, src, prefix, key);
 }
-inline std::string check_numbers(const nlohmann::json& v, const std::string& field, std::size_t n) {
-  if (!v.is_array() || v.size() != n) {
-    return "field '" + field + "': expected an array of " + std::to_string(n) + " numbers, got " +
-           (v.is_array() ? "an array of " + std::to_string(v.size()) : type_name(v));
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    std::string e = check_number(v[i], field + "[" + std::to_string(i) + "]", true);
-    if (!e.empty()) return e;
-  }
-  return {};
-}
-inline std::string require(const nlohmann::json& obj, const char* key, const std::string& prefix) {
-  if (!obj.contains(key)) return "field '" + prefix + key + "': missing";
-  return {};
-}
-inline std::string check_command(const nlohmann::json& c, const std::string& field) {
-  if (!c.is_object()) return "field '" + field + "': expected an object, got " + type_name(c);
-  for (const char* k : {"throttle", "roll", "pitch", "yaw"}) {
-    if (auto e = require(c, k, field + "."); !e.empty()) return e;
-    if (auto e = check_number(c[k], field + "." + k, false); !e.empty()) return e;
-  }
-  return {};
+inline void check_command(const nlohmann::json& c, const jf::Source& src, const std::string& field) {
+  jf::object(c, src, field);
+  if (!c.is_object()) return;
+  for (const char* k : {"throttle", "roll", "pitch", "yaw"})
+    (void)jf::number(required(c, src, field, k), src, jf::join(field, k));
 }
 
 }  // namespace log_json_detail
@@ -260,125 +243,125 @@ inline bool is_dropout_line(const nlohmann::json& j) {
 
 /// Validates a dropout record; empty string when valid.
 inline std::string validate_dropout_json(const nlohmann::json& j) {
-  using namespace log_json_detail;
-  const nlohmann::json& d = j["dropout"];
-  if (!d.is_object()) return "field 'dropout': expected an object, got " + type_name(d);
-  for (const char* k : {"what", "reason", "count", "seq", "frame_id"}) {
-    if (auto e = require(d, k, "dropout."); !e.empty()) return e;
-  }
-  if (!d["what"].is_string() || (d["what"] != "tick" && d["what"] != "frame")) {
-    return "field 'dropout.what': expected \"tick\" or \"frame\"";
-  }
-  if (!d["reason"].is_string())
-    return "field 'dropout.reason': expected a string, got " + type_name(d["reason"]);
-  if (!d["count"].is_number_unsigned() || d["count"].get<std::uint64_t>() == 0) {
-    return "field 'dropout.count': expected a positive integer";
-  }
+  namespace jf = json_fields;
+  std::string error;
+  const jf::Source src("", error);
+  const nlohmann::json& d = jf::object(j["dropout"], src, "dropout");
+  if (!src.ok()) return error;
+  for (const char* k : {"what", "reason", "count", "seq", "frame_id"}) (void)jf::member(d, src, "dropout", k);
+  if (!src.ok()) return error;
+  if (const std::string what = jf::string(d["what"], src, "dropout.what");
+      src.ok() && what != "tick" && what != "frame")
+    src.fail("dropout.what", "\"tick\" or \"frame\"", jf::describe(d["what"]));
+  (void)jf::string(d["reason"], src, "dropout.reason");
+  if (src.ok() && (!d["count"].is_number_unsigned() || d["count"].get<std::uint64_t>() == 0))
+    src.fail("dropout.count", "a positive integer", jf::describe(d["count"]));
   for (const char* k : {"seq", "frame_id"}) {
     const auto& a = d[k];
-    if (!a.is_array() || a.size() != 2 || !a[0].is_number_integer() || !a[1].is_number_integer()) {
-      return std::string("field 'dropout.") + k + "': expected [first, last] integers";
-    }
+    if (src.ok() &&
+        (!a.is_array() || a.size() != 2 || !a[0].is_number_integer() || !a[1].is_number_integer()))
+      src.fail(std::string("dropout.") + k, "[first, last] integers", jf::describe(a));
   }
-  return {};
+  return error;
 }
 
 /// Validates a tick line against the schema (docs/logging.md); empty string when valid.
 inline std::string validate_tick_json(const nlohmann::json& j) {
-  using namespace log_json_detail;
-  if (!j.is_object()) return "line: expected a JSON object, got " + type_name(j);
-  for (const char* k : {"t", "frame_id", "detections", "gate_cam_m", "telemetry", "cmd", "state"}) {
-    if (auto e = require(j, k, ""); !e.empty()) return e;
+  namespace jf = json_fields;
+  using log_json_detail::check_command;
+  using log_json_detail::required;
+  std::string error;
+  const jf::Source src("", error);
+  if (!j.is_object()) {
+    src.fail("<root>", "a JSON object", jf::describe(j));
+    return error;
   }
-  if (auto e = check_number(j["t"], "t", true); !e.empty()) return e;
-  if (!j["frame_id"].is_number_integer())
-    return "field 'frame_id': expected an integer, got " + type_name(j["frame_id"]);
-  const auto& dets = j["detections"];
-  if (!dets.is_array()) return "field 'detections': expected an array, got " + type_name(dets);
-  for (std::size_t i = 0; i < dets.size(); ++i) {
-    const std::string f = "detections[" + std::to_string(i) + "]";
-    const auto& d = dets[i];
-    if (!d.is_object()) return "field '" + f + "': expected an object, got " + type_name(d);
-    for (const char* k : {"bbox", "conf", "kp"}) {
-      if (auto e = require(d, k, f + "."); !e.empty()) return e;
-    }
-    if (auto e = check_numbers(d["bbox"], f + ".bbox", 4); !e.empty()) return e;
-    if (auto e = check_number(d["conf"], f + ".conf", true); !e.empty()) return e;
+  for (const char* k : {"t", "frame_id", "detections", "gate_cam_m", "telemetry", "cmd", "state"})
+    (void)required(j, src, "", k);
+  if (!src.ok()) return error;
+  (void)jf::number_or_null(j["t"], src, "t");
+  (void)jf::integer64(j["frame_id"], src, "frame_id");
+  const auto& dets = jf::array(j["detections"], src, "detections");
+  if (!src.ok()) return error;
+  for (std::size_t i = 0; i < dets.size() && src.ok(); ++i) {
+    const std::string f = jf::index("detections", i);
+    const auto& d = jf::object(dets[i], src, f);
+    if (!src.ok()) break;
+    for (const char* k : {"bbox", "conf", "kp"}) (void)required(d, src, f, k);
+    if (!src.ok()) break;
+    (void)jf::numbers_or_null<4>(d["bbox"], src, f + ".bbox");
+    (void)jf::number_or_null(d["conf"], src, f + ".conf");
     const auto& kp = d["kp"];
     if (!kp.is_array() || (kp.size() != 0 && kp.size() != 8)) {
-      return "field '" + f + ".kp': expected [] or 8 numbers (TL TR BR BL, normalised)";
+      src.fail(f + ".kp", "[] or 8 numbers (TL TR BR BL, normalised)", jf::describe(kp));
+    } else if (kp.size() == 8) {
+      (void)jf::numbers_or_null<8>(kp, src, f + ".kp");
     }
-    if (kp.size() == 8) {
-      if (auto e = check_numbers(kp, f + ".kp", 8); !e.empty()) return e;
-    }
   }
-  if (!j["gate_cam_m"].is_null()) {
-    if (auto e = check_numbers(j["gate_cam_m"], "gate_cam_m", 3); !e.empty()) return e + " or null";
-  }
-  const auto& tel = j["telemetry"];
-  if (!tel.is_object()) return "field 'telemetry': expected an object, got " + type_name(tel);
-  for (const char* k : {"q", "omega", "accel"}) {
-    if (auto e = require(tel, k, "telemetry."); !e.empty()) return e;
-  }
-  if (auto e = check_numbers(tel["q"], "telemetry.q", 4); !e.empty()) return e;
-  if (auto e = check_numbers(tel["omega"], "telemetry.omega", 3); !e.empty()) return e;
-  if (auto e = check_numbers(tel["accel"], "telemetry.accel", 3); !e.empty()) return e;
+  if (!src.ok()) return error;
+  if (!j["gate_cam_m"].is_null()) (void)jf::numbers_or_null<3>(j["gate_cam_m"], src, "gate_cam_m");
+  const auto& tel = jf::object(j["telemetry"], src, "telemetry");
+  if (!src.ok()) return error;
+  for (const char* k : {"q", "omega", "accel"}) (void)required(tel, src, "telemetry", k);
+  if (!src.ok()) return error;
+  (void)jf::numbers_or_null<4>(tel["q"], src, "telemetry.q");
+  (void)jf::numbers_or_null<3>(tel["omega"], src, "telemetry.omega");
+  (void)jf::numbers_or_null<3>(tel["accel"], src, "telemetry.accel");
   for (const char* k : {"p_ned", "v_ned"}) {
-    if (tel.contains(k)) {
-      if (auto e = check_numbers(tel[k], std::string("telemetry.") + k, 3); !e.empty()) return e;
-    }
+    if (tel.contains(k)) (void)jf::numbers_or_null<3>(tel[k], src, std::string("telemetry.") + k);
   }
-  if (auto e = check_command(j["cmd"], "cmd"); !e.empty()) return e;
-  if (!j["state"].is_string() || !race_state_from_string(j["state"].get<std::string>())) {
-    return "field 'state': expected one of IDLE SEEK APPROACH TRANSIT RECOVER DONE";
-  }
+  check_command(j["cmd"], src, "cmd");
+  if (src.ok() && (!j["state"].is_string() || !race_state_from_string(j["state"].get<std::string>())))
+    src.fail("state", "one of IDLE SEEK APPROACH TRANSIT RECOVER DONE", jf::describe(j["state"]));
   // Extensions: optional, but typed when present.
-  if (j.contains("seq") && !j["seq"].is_number_unsigned()) {
-    return "field 'seq': expected a non-negative integer, got " + type_name(j["seq"]);
-  }
-  if (j.contains("cmd_raw")) {
-    if (auto e = check_command(j["cmd_raw"], "cmd_raw"); !e.empty()) return e;
-  }
-  if (j.contains("latency_ms")) {
-    const auto& lat = j["latency_ms"];
-    if (!lat.is_object()) return "field 'latency_ms': expected an object, got " + type_name(lat);
-    for (auto it = lat.begin(); it != lat.end(); ++it) {
-      if (auto e = check_number(it.value(), "latency_ms." + it.key(), true); !e.empty()) return e;
+  if (j.contains("seq")) (void)jf::unsigned_integer(j["seq"], src, "seq");
+  if (j.contains("cmd_raw")) check_command(j["cmd_raw"], src, "cmd_raw");
+  if (j.contains("latency_ms") && src.ok()) {
+    const auto& lat = jf::object(j["latency_ms"], src, "latency_ms");
+    if (lat.is_object()) {
+      for (auto it = lat.begin(); it != lat.end(); ++it)
+        (void)jf::number_or_null(it.value(), src, "latency_ms." + it.key());
     }
   }
-  if (j.contains("fused")) {
-    const auto& f = j["fused"];
-    if (!f.is_object()) return "field 'fused': expected an object, got " + type_name(f);
-    if (auto e = require(f, "valid", "fused."); !e.empty()) return e;
-    if (!f["valid"].is_boolean())
-      return "field 'fused.valid': expected a boolean, got " + type_name(f["valid"]);
-    if (f.contains("p_body_m")) {
-      if (auto e = check_numbers(f["p_body_m"], "fused.p_body_m", 3); !e.empty()) return e;
+  if (j.contains("fused") && src.ok()) {
+    const auto& f = jf::object(j["fused"], src, "fused");
+    if (f.is_object()) {
+      (void)jf::boolean(required(f, src, "fused", "valid"), src, "fused.valid");
+      if (f.contains("p_body_m")) (void)jf::numbers_or_null<3>(f["p_body_m"], src, "fused.p_body_m");
     }
   }
-  if (j.contains("frame") && !j["frame"].is_null() && !j["frame"].is_string()) {
-    return "field 'frame': expected a relative path or null, got " + type_name(j["frame"]);
-  }
-  if (j.contains("frame") && j["frame"].is_null() && j.contains("frame_error") &&
-      !j["frame_error"].is_string()) {
-    return "field 'frame_error': expected a string, got " + type_name(j["frame_error"]);
-  }
-  if (j.contains("gates_passed") && !j["gates_passed"].is_number_integer()) {
-    return "field 'gates_passed': expected an integer, got " + type_name(j["gates_passed"]);
-  }
-  return {};
+  if (j.contains("frame") && !j["frame"].is_null() && !j["frame"].is_string())
+    src.fail("frame", "a relative path or null", jf::describe(j["frame"]));
+  if (j.contains("frame") && j["frame"].is_null() && j.contains("frame_error"))
+    (void)jf::string(j["frame_error"], src, "frame_error");
+  if (j.contains("gates_passed")) (void)jf::integer64(j["gates_passed"], src, "gates_passed");
+  return error;
 }
 
 // ---------------------------------------------------------------------------------------------
-// Parsing back (round trip, replay). Expects a line that validate_tick_json accepted.
+// Parsing back (round trip, replay). Expects a line that validate_tick_json accepted; a null (or,
+// in a line that was not validated, a mistyped) number reads as NaN.
 
 namespace log_json_detail {
 
+/// Reads what validate_tick_json checked; records nothing anyone reads (the line is valid).
+struct Lenient {
+  std::string ignored;
+  jf::Source src{"", ignored};
+};
 inline double num(const nlohmann::json& v) {
-  return v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN();
+  Lenient l;
+  return jf::number_or_null(v, l.src, "");
 }
 inline Eigen::Vector3d vec3_from(const nlohmann::json& a) {
-  return {num(a[0]), num(a[1]), num(a[2])};
+  Lenient l;
+  const auto v = jf::numbers_or_null<3>(a, l.src, "");
+  return {v[0], v[1], v[2]};
+}
+inline Eigen::Quaterniond quat_from(const nlohmann::json& a) {
+  Lenient l;
+  const auto v = jf::numbers_or_null<4>(a, l.src, "");
+  return {v[0], v[1], v[2], v[3]};
 }
 inline Command command_from(const nlohmann::json& c) {
   Command cmd;
@@ -397,8 +380,7 @@ inline Telemetry telemetry_from_json(const nlohmann::json& line) {
   const auto& tel = line.at("telemetry");
   Telemetry t;
   t.t_s = num(line.at("t"));
-  const auto& q = tel.at("q");
-  t.q_wb = Eigen::Quaterniond(num(q[0]), num(q[1]), num(q[2]), num(q[3]));
+  t.q_wb = quat_from(tel.at("q"));
   t.omega_frd_radps = vec3_from(tel.at("omega"));
   t.accel_frd_mps2 = vec3_from(tel.at("accel"));
   if (tel.contains("p_ned")) t.p_world_ned_m = vec3_from(tel["p_ned"]);
@@ -460,9 +442,7 @@ inline TickRecord tick_from_json(const nlohmann::json& j, int image_width_px = 6
   if (j.contains("pnp") && j["pnp"].is_object()) {
     GatePose p;
     p.p_cam_gate_m = vec3_from(j["pnp"].at("p_cam_m"));
-    const auto& q = j["pnp"].at("q_cam_gate");
-    p.R_cam_gate =
-        Eigen::Quaterniond(num(q[0]), num(q[1]), num(q[2]), num(q[3])).normalized().toRotationMatrix();
+    p.R_cam_gate = quat_from(j["pnp"].at("q_cam_gate")).normalized().toRotationMatrix();
     p.reprojection_error_px = num(j["pnp"].value("reproj_px", nlohmann::json(0.0)));
     p.t_s = rec.t_s;
     rec.pnp_pose = p;

@@ -58,6 +58,15 @@ struct MapPriorConfig {
   bool reseed_on_seek = true;
 };
 
+/// The field table (io/config_json.hpp): one line per member, its JSON key as in meta.json.
+template <class V>
+void fields(V& v, MapPriorConfig& c) {
+  v.field("position_sigma_m", c.position_sigma_m);
+  v.field("heading_sigma_rad", c.heading_sigma_rad);
+  v.field("seed_first_gate", c.seed_first_gate);
+  v.field("reseed_on_seek", c.reseed_on_seek);
+}
+
 struct RaceTickConfig {
   Camera camera = Camera::ai_grand_prix();
   GateModel gate;
@@ -71,6 +80,18 @@ struct RaceTickConfig {
   /// Noise of the telemetry velocity (when the host has one) fed to a VelocityAidedFuser; <= 0: unused.
   double telemetry_velocity_sigma_mps = 0.2;
 };
+
+/// The field table of meta.json's "configuration". camera and gate are not in it: meta.json records
+/// them in its own "camera" and "gate" (RunMeta), and race_config_from_meta reads them from there.
+template <class V>
+void fields(V& v, RaceTickConfig& c) {
+  v.group("state", c.state);
+  v.group("behaviours", c.behaviours);
+  v.group("limits", c.limits);
+  v.field("track_map", c.track_map);
+  v.group("map_prior", c.map_prior);
+  v.field("telemetry_velocity_sigma_mps", c.telemetry_velocity_sigma_mps);
+}
 
 /// One frame's input. The IMU samples are those taken after the previous frame, up to this one.
 struct TickInput {

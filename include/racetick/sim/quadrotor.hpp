@@ -8,13 +8,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <stdexcept>
 #include <string>
 
 #include "racetick/core/telemetry.hpp"
+#include "racetick/io/config_json.hpp"
+#include "racetick/io/json_fields.hpp"
 
 namespace racetick::sim {
 
@@ -77,75 +77,36 @@ struct QuadParams {
   /// Loads parameters from JSON (all fields optional, defaults above; unknown fields are rejected so a
   /// typo does not silently keep a default). Throws std::runtime_error naming file, field, expectation.
   static QuadParams from_json(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw std::runtime_error("quad params file '" + path + "': cannot open");
-    nlohmann::json j;
-    try {
-      in >> j;
-    } catch (const std::exception& e) {
-      throw std::runtime_error("quad params file '" + path + "': not valid JSON (" + e.what() + ")");
-    }
-    return from_json(j, path);
+    return from_json(json_fields::load_file(path), path);
   }
   static QuadParams from_json(const nlohmann::json& j, const std::string& source) {
-    auto fail = [&](const std::string& field, const std::string& expected) {
-      throw std::runtime_error("quad params file '" + source + "': field '" + field + "': expected " +
-                               expected);
-    };
-    if (!j.is_object()) fail("<root>", "a JSON object");
-    static const std::set<std::string> known{"description",
-                                             "mass_kg",
-                                             "inertia_diag_kgm2",
-                                             "arm_length_m",
-                                             "thrust_coefficient",
-                                             "torque_to_thrust_m",
-                                             "motor_omega_min_radps",
-                                             "motor_omega_max_radps",
-                                             "motor_time_constant_s",
-                                             "drag_linear",
-                                             "drag_cubic",
-                                             "collision_radius_m",
-                                             "max_substep_s"};
-    for (const auto& item : j.items()) {
-      if (!known.count(item.key())) fail(item.key(), "one of the known parameter names (unknown field)");
-    }
     QuadParams p;
-    auto num = [&](const char* key, double& out, double lo, double hi) {
-      if (!j.contains(key)) return;
-      const auto& v = j.at(key);
-      if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() < lo || v.get<double>() > hi)
-        fail(key, "a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-      out = v.get<double>();
-    };
-    auto vec = [&](const char* key, Eigen::Vector3d& out, double lo, double hi) {
-      if (!j.contains(key)) return;
-      const auto& v = j.at(key);
-      if (!v.is_array() || v.size() != 3) fail(key, "an array of 3 numbers");
-      for (std::size_t k = 0; k < 3; ++k) {
-        if (!v[k].is_number() || !std::isfinite(v[k].get<double>()) || v[k].get<double>() < lo ||
-            v[k].get<double>() > hi)
-          fail(key, "an array of 3 numbers in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-        out[static_cast<Eigen::Index>(k)] = v[k].get<double>();
-      }
-    };
-    num("mass_kg", p.mass_kg, 0.01, 100.0);
-    vec("inertia_diag_kgm2", p.inertia_diag_kgm2, 1e-6, 10.0);
-    num("arm_length_m", p.arm_length_m, 0.01, 2.0);
-    num("thrust_coefficient", p.thrust_coefficient, 1e-10, 1e-2);
-    num("torque_to_thrust_m", p.torque_to_thrust_m, 0.0, 0.5);
-    num("motor_omega_min_radps", p.motor_omega_min_radps, 0.0, 1e5);
-    num("motor_omega_max_radps", p.motor_omega_max_radps, 1.0, 1e5);
-    num("motor_time_constant_s", p.motor_time_constant_s, 1e-4, 1.0);
-    vec("drag_linear", p.drag_linear, 0.0, 100.0);
-    vec("drag_cubic", p.drag_cubic, 0.0, 100.0);
-    num("collision_radius_m", p.collision_radius_m, 0.01, 2.0);
-    num("max_substep_s", p.max_substep_s, 1e-5, 0.0025);
-    if (p.motor_omega_min_radps >= p.motor_omega_max_radps)
-      fail("motor_omega_min_radps", "a value below motor_omega_max_radps");
-    if (p.thrust_to_weight() <= 1.05) fail("thrust_coefficient", "a thrust-to-weight ratio above 1.05");
+    config_from_json(j, source, "", p, /*strict=*/true);
     return p;
   }
 };
+
+/// The field table (io/config_json.hpp): JSON key (data/quad/*.json) and valid range of each member.
+template <class V>
+void fields(V& v, QuadParams& p) {
+  v.allow("description");
+  v.field("mass_kg", p.mass_kg, 0.01, 100.0);
+  v.field("inertia_diag_kgm2", p.inertia_diag_kgm2, 1e-6, 10.0);
+  v.field("arm_length_m", p.arm_length_m, 0.01, 2.0);
+  v.field("thrust_coefficient", p.thrust_coefficient, 1e-10, 1e-2);
+  v.field("torque_to_thrust_m", p.torque_to_thrust_m, 0.0, 0.5);
+  v.field("motor_omega_min_radps", p.motor_omega_min_radps, 0.0, 1e5);
+  v.field("motor_omega_max_radps", p.motor_omega_max_radps, 1.0, 1e5);
+  v.field("motor_time_constant_s", p.motor_time_constant_s, 1e-4, 1.0);
+  v.field("drag_linear", p.drag_linear, 0.0, 100.0);
+  v.field("drag_cubic", p.drag_cubic, 0.0, 100.0);
+  v.field("collision_radius_m", p.collision_radius_m, 0.01, 2.0);
+  v.field("max_substep_s", p.max_substep_s, 1e-5, 0.0025);
+  v.check(p.motor_omega_min_radps < p.motor_omega_max_radps, "motor_omega_min_radps",
+          "a value below motor_omega_max_radps", p.motor_omega_min_radps);
+  v.check(p.thrust_to_weight() > 1.05, "thrust_coefficient", "a thrust-to-weight ratio above 1.05",
+          p.thrust_to_weight());
+}
 
 /// Full state of the vehicle.
 struct QuadState {

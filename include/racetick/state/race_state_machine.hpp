@@ -47,6 +47,27 @@ struct RaceStateConfig {
   int recover_min_frames = 6;  ///< level-off is held at least this long
 };
 
+/// The field table (io/config_json.hpp): one line per member, its JSON key as in meta.json.
+template <class V>
+void fields(V& v, RaceStateConfig& c) {
+  v.field("gate_count", c.gate_count);
+  v.field("transit_distance_m", c.transit_distance_m);
+  v.field("closing_per_frame_m", c.closing_per_frame_m);
+  v.field("commit_frames", c.commit_frames);
+  v.field("pass_margin_m", c.pass_margin_m);
+  v.field("transit_timeout_frames", c.transit_timeout_frames);
+  v.field("seek_after_missed_frames", c.seek_after_missed_frames);
+  v.field("reacquire_frames", c.reacquire_frames);
+  v.field("crash_accel_mps2", c.crash_accel_mps2);
+  v.field("crash_tilt_rad", c.crash_tilt_rad);
+  v.field("min_altitude_m", c.min_altitude_m);
+  v.field("max_altitude_m", c.max_altitude_m);
+  v.field("airborne_altitude_m", c.airborne_altitude_m);
+  v.field("level_tilt_rad", c.level_tilt_rad);
+  v.field("level_rate_radps", c.level_rate_radps);
+  v.field("recover_min_frames", c.recover_min_frames);
+}
+
 /// What the state machine sees each frame.
 struct StateInput {
   bool target_detected = false;          ///< perception found the target gate in this frame

@@ -23,6 +23,18 @@ struct StateBehaviourConfig {
   double altitude_hold_gain = 0.08;          ///< throttle per metre, where altitude is known
 };
 
+/// The field table (io/config_json.hpp): one line per member, its JSON key as in meta.json.
+template <class V>
+void fields(V& v, StateBehaviourConfig& c) {
+  v.field("hover_throttle", c.hover_throttle);
+  v.field("seek_pitch", c.seek_pitch);
+  v.field("seek_yaw", c.seek_yaw);
+  v.field("done_descent_throttle_drop", c.done_descent_throttle_drop);
+  v.field("done_landed_altitude_m", c.done_landed_altitude_m);
+  v.field("done_descent_max_s", c.done_descent_max_s);
+  v.field("altitude_hold_gain", c.altitude_hold_gain);
+}
+
 /// Stateless apart from the SEEK sweep direction and the DONE timer.
 class StateBehaviours {
  public:

@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "racetick/control/json_fields.hpp"
 #include "racetick/core/command.hpp"
+#include "racetick/io/json_fields.hpp"
 
 namespace racetick {
 
