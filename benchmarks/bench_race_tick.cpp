@@ -1,5 +1,5 @@
 // bench_race_tick: latency of every stage and of the whole RaceTick on racetick::sim frames, against
-// the seed's stage budgets (core/stage.hpp), with the vision race's pipeline (sim::VisionRaceTick:
+// the seed's stage budgets (core/stage.hpp), with the vision race's pipeline (harness::VisionRaceTick:
 // colour detector, corner model, square PnP, SAMD, IGPP, continuity selector, PID pilot).
 // Scenes: approaches to a gate at near (~3 m), mid (~8 m) and far (~20 m) range, vq1 and vq2 looks.
 // Then alternatives side by side in the same run, as ratios to a reference: PnP methods, detection
@@ -38,10 +38,11 @@
 
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
 #include "racetick/racetick.hpp"
 #include "racetick/runtime/budget_monitor.hpp"
 #include "racetick/runtime/budget_monitor_json.hpp"
-#include "racetick/sim/race_runner.hpp"
 #include "racetick/sim/renderer.hpp"
 #include "racetick/sim/simulator.hpp"
 #include "racetick/sim/track.hpp"
@@ -280,7 +281,7 @@ Scene make_scene(const std::string& range_name, double range_m, sim::Look look, 
   return s;
 }
 
-/// The frames of a race flown by the PID pilot on truth-fed perception (sim::TruthRaceTick: it
+/// The frames of a race flown by the PID pilot on truth-fed perception (harness::TruthRaceTick: it
 /// passes the gates), rendered in the given look: the views a race really produces (gates through
 /// gates, passes at arm's length, turns). The vision pipeline is then timed on them open loop.
 Scene race_scene(const std::string& track_name, sim::Look look, int n_frames, const PidPilotConfig& pilot) {
@@ -292,13 +293,13 @@ Scene race_scene(const std::string& track_name, sim::Look look, int n_frames, co
   const sim::Track track =
       racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + track_name + ".json");
   sim::Simulator simulator(sc, track);
-  sim::TruthSource truth{&simulator};
+  harness::TruthSource truth{&simulator};
   PidPilotConfig pc = pilot;
   pc.hover_throttle = simulator.hover_throttle();
-  sim::TruthRaceTick<PidPilot> tick(sim::race_tick_config_for(simulator), sim::TruthDetector(&truth),
-                                    sim::TruthKeypoints(&truth), SquarePnpSolver(), sim::TruthFuser(&truth),
-                                    PidPilot(pc));
-  sim::RaceRunOptions ro;
+  harness::TruthRaceTick<PidPilot> tick(harness::race_tick_config_for(simulator),
+                                        harness::TruthDetector(&truth), harness::TruthKeypoints(&truth),
+                                        SquarePnpSolver(), harness::TruthFuser(&truth), PidPilot(pc));
+  harness::RaceRunOptions ro;
   ro.max_time_s = (n_frames - 1) / sc.camera.rate_hz;
   double range_sum = 0.0;
   ro.on_tick = [&](const sim::SimStep& step, const TickRecord&) {
@@ -316,7 +317,7 @@ Scene race_scene(const std::string& track_name, sim::Look look, int n_frames, co
     s.target_gate_id.push_back(track.gates[next].id);
     range_sum += (track.gates[next].p_world_ned_m - step.state.p_world_ned_m).norm();
   };
-  sim::run_race(simulator, tick, ro);
+  harness::run_race(simulator, tick, ro);
   s.range_m = s.frames.empty() ? 0.0 : range_sum / static_cast<double>(s.frames.size());
   return s;
 }
@@ -379,8 +380,8 @@ struct Setup {
   MlpWeights policy_weights;
 };
 
-using PidTick = sim::VisionRaceTick<PidPilot>;
-using PolicyTick = sim::VisionRaceTick<PolicyController>;
+using PidTick = harness::VisionRaceTick<PidPilot>;
+using PolicyTick = harness::VisionRaceTick<PolicyController>;
 using NoSamdTick = RaceTick<ColorGateDetector, GateCornerModel, SquarePnpSolver, IgppFuser, PidPilot>;
 
 /// A variant: a name, the stage it changes, and how to run one scene on a fresh RaceTick of it.
@@ -690,7 +691,7 @@ int main(int argc, char** argv) {
     const sim::Track track = bench_track();
     const sim::Simulator simulator(sc, track);
     Setup su;
-    su.tick_config = sim::race_tick_config_for(simulator);
+    su.tick_config = harness::race_tick_config_for(simulator);
     // The race scenes come from a longer track: the state machine must not finish (DONE) early.
     su.tick_config.state.gate_count = 1000;
     su.pilot = PidPilotConfig::from_json(opt.pilot_path);

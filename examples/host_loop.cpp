@@ -1,5 +1,5 @@
 // host_loop: a complete host around racetick::AsyncRuntime, in real time, flying racetick::sim
-// through the vision race's pipeline (sim::VisionRaceTick: rendered frame -> colour detector ->
+// through the vision race's pipeline (harness::VisionRaceTick: rendered frame -> colour detector ->
 // corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot). Host threads as on a
 // real vehicle: a 500 Hz control loop (runtime.command_at(t), mapped to SET_ATTITUDE_TARGET fields
 // as a flight-stack link would send them), a 30 Hz camera + vehicle thread (sim::Simulator: flight
@@ -37,11 +37,11 @@
 
 #include "racetick/control/attitude_target.hpp"
 #include "racetick/control/pid_pilot.hpp"
+#include "racetick/harness/pipelines.hpp"
 #include "racetick/racetick.hpp"
 #include "racetick/runtime/async_runtime.hpp"
 #include "racetick/runtime/async_runtime_json.hpp"
 #include "racetick/runtime/budget_monitor_json.hpp"
-#include "racetick/sim/race_runner.hpp"
 #include "racetick/sim/simulator.hpp"
 #include "racetick/sim/track.hpp"
 
@@ -50,7 +50,7 @@ namespace {
 using namespace racetick;
 using Clock = std::chrono::steady_clock;
 
-using HostRaceTick = sim::VisionRaceTick<PidPilot>;
+using HostRaceTick = harness::VisionRaceTick<PidPilot>;
 
 struct Options {
   double seconds = 20.0;
@@ -139,7 +139,7 @@ int main(int argc, char** argv) {
     sc.seed = opt.seed;
     sc.render.look = opt.look;
     sim::Simulator simulator(sc, track);
-    const RaceTickConfig config = sim::race_tick_config_for(simulator);
+    const RaceTickConfig config = harness::race_tick_config_for(simulator);
     PidPilotConfig pilot_config =
         PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
     pilot_config.hover_throttle = simulator.hover_throttle();

@@ -2,7 +2,7 @@
 // keypoints -> square PnP -> SAMD -> IGPP -> state machine (RaceTick) -> PID pilot or policy ->
 // simulated flight controller — and prints gates, collisions, lap time and the per-stage latency
 // (p50/p99/max). The run log (ticks.jsonl + frames/*.png + meta.json, docs/logging.md) is written by
-// the AsyncLogger as RaceTick's Logger policy (sim::SimRaceLogger adds the simulator's ground truth);
+// the AsyncLogger as RaceTick's Logger policy (harness::SimRaceLogger adds the simulator's ground truth);
 // the logger's counters are printed at the end (exit 4 if anything was not written).
 // `--pipeline truth` swaps perception and fusion for ground truth (controller tuning). `--seeds N`
 // flies N seeds and prints the success rate and median lap time. `--replay RUN` re-runs the vision
@@ -33,10 +33,12 @@
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
 #include "racetick/geometry/square_pnp.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
+#include "racetick/harness/sim_race_logger.hpp"
 #include "racetick/log/replay.hpp"
 #include "racetick/runtime/budget_monitor_json.hpp"
-#include "racetick/sim/race_log.hpp"
-#include "racetick/sim/race_runner.hpp"
+#include "racetick/sim/point_mass_bound.hpp"
 #include "racetick/version.hpp"
 
 namespace fs = std::filesystem;
@@ -154,10 +156,10 @@ struct LogReport {
 };
 
 template <class Tick>
-sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, LogReport& report) {
+harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, LogReport& report) {
   constexpr bool logging =
-      std::is_same_v<std::remove_reference_t<decltype(tick.logger())>, sim::SimRaceLogger>;
-  sim::RaceRunOptions ro;
+      std::is_same_v<std::remove_reference_t<decltype(tick.logger())>, harness::SimRaceLogger>;
+  harness::RaceRunOptions ro;
   ro.max_time_s = o.max_time_s;
   ro.vq1_telemetry = (o.telemetry.empty() ? o.look : o.telemetry) == "vq1";
   std::ofstream trace;
@@ -184,7 +186,7 @@ sim::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, Log
             << r.corners.has_value() << "," << r.pnp_pose.has_value() << "\n";
     }
   };
-  sim::RaceResult res = sim::run_race(simulator, tick, ro);
+  harness::RaceResult res = harness::run_race(simulator, tick, ro);
   if constexpr (logging) {
     const auto t0 = std::chrono::steady_clock::now();
     tick.logger().logger().shutdown();  // drains every accepted line and frame, writes summary.json
@@ -220,42 +222,43 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
 }
 
 template <class Controller>
-sim::RaceResult run_one(const Options& o, const sim::Track& track, const std::string& track_file,
-                        std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
-                        const std::string& out_dir, LogReport& report) {
+harness::RaceResult run_one(const Options& o, const sim::Track& track, const std::string& track_file,
+                            std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
+                            const std::string& out_dir, LogReport& report) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
   sc.render_frames = o.pipeline == "vision" || (write_log && o.frames);
   sim::Simulator simulator(sc, track);
-  const RaceTickConfig cfg = sim::race_tick_config_for(simulator, o.map);
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator, o.map);
   auto logger = [&] {
     report.dir = fs::absolute(out_dir).string();
-    return sim::SimRaceLogger(
-        sim::sim_logger_config(
-            out_dir, sim::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover))),
+    return harness::SimRaceLogger(
+        harness::sim_logger_config(
+            out_dir, harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover))),
         &simulator, o.frames);
   };
   if (o.pipeline == "vision") {
     if (write_log) {
-      sim::VisionRaceTick<Controller, sim::SimRaceLogger> tick(
+      harness::VisionRaceTick<Controller, harness::SimRaceLogger> tick(
           cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), std::move(controller),
           SamdDepthRefiner(), logger());
       return fly(o, simulator, tick, report);
     }
-    sim::VisionRaceTick<Controller> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
-                                         IgppFuser(), std::move(controller), SamdDepthRefiner());
+    harness::VisionRaceTick<Controller> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
+                                             IgppFuser(), std::move(controller), SamdDepthRefiner());
     return fly(o, simulator, tick, report);
   }
-  sim::TruthSource truth{&simulator};
+  harness::TruthSource truth{&simulator};
   if (write_log) {
-    sim::TruthRaceTick<Controller, SquarePnpSolver, sim::SimRaceLogger> tick(
-        cfg, sim::TruthDetector(&truth), sim::TruthKeypoints(&truth), SquarePnpSolver(),
-        sim::TruthFuser(&truth), std::move(controller), NullDepthRefiner(), logger());
+    harness::TruthRaceTick<Controller, SquarePnpSolver, harness::SimRaceLogger> tick(
+        cfg, harness::TruthDetector(&truth), harness::TruthKeypoints(&truth), SquarePnpSolver(),
+        harness::TruthFuser(&truth), std::move(controller), NullDepthRefiner(), logger());
     return fly(o, simulator, tick, report);
   }
-  sim::TruthRaceTick<Controller> tick(cfg, sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
-                                      SquarePnpSolver(), sim::TruthFuser(&truth), std::move(controller));
+  harness::TruthRaceTick<Controller> tick(cfg, harness::TruthDetector(&truth),
+                                          harness::TruthKeypoints(&truth), SquarePnpSolver(),
+                                          harness::TruthFuser(&truth), std::move(controller));
   return fly(o, simulator, tick, report);
 }
 
@@ -317,9 +320,9 @@ int replay_run(const Options& o) {
   const RaceTickConfig cfg = race_config_from_meta(log.meta);
   const double hover = c.value("pilot_hover_throttle", sim::QuadParams{}.hover_throttle());
   auto run = [&](auto controller) {
-    sim::VisionRaceTick<decltype(controller)> tick(cfg, ColorGateDetector(), GateCornerModel(),
-                                                   SquarePnpSolver(), IgppFuser(), std::move(controller),
-                                                   SamdDepthRefiner());
+    harness::VisionRaceTick<decltype(controller)> tick(cfg, ColorGateDetector(), GateCornerModel(),
+                                                       SquarePnpSolver(), IgppFuser(), std::move(controller),
+                                                       SamdDepthRefiner());
     return replay(log, tick);
   };
   ReplayResult r;
@@ -349,7 +352,7 @@ int replay_run(const Options& o) {
   return r.identical() ? 0 : 3;
 }
 
-void print_result(const sim::RaceResult& r, std::uint64_t seed) {
+void print_result(const harness::RaceResult& r, std::uint64_t seed) {
   std::printf("seed %llu: gates %d/%d (state machine %d), collisions %d, ",
               static_cast<unsigned long long>(seed), r.gates_passed, r.gates_total, r.state_machine_passes,
               r.collisions);
@@ -361,13 +364,13 @@ void print_result(const sim::RaceResult& r, std::uint64_t seed) {
   std::printf(", %s\n", r.success ? "SUCCESS" : "FAIL");
 }
 
-void print_states(const sim::RaceResult& r) {
+void print_states(const harness::RaceResult& r) {
   std::printf("states:");
   for (RaceState s : r.state_sequence) std::printf(" %s", to_string(s));
   std::printf("\n");
 }
 
-void print_latency(const sim::RaceResult& r) {
+void print_latency(const harness::RaceResult& r) {
   std::printf("%-11s %8s %10s %10s %10s %10s\n", "stage", "samples", "p50 ms", "p99 ms", "max ms",
               "budget ms");
   for (std::size_t s = 0; s < stage_count; ++s) {
@@ -401,7 +404,7 @@ int main(int argc, char** argv) {
           o.out.empty() ? "runs/race_" + track.name + "_" + o.controller + "_s" + std::to_string(seed)
                         : o.out;
       if (write_log) clear_run_dir(out_dir);
-      sim::RaceResult r;
+      harness::RaceResult r;
       LogReport log_report;
       {
         // Hover throttle comes from the simulated vehicle, not from the config's default.

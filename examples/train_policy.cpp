@@ -23,7 +23,8 @@
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
 #include "racetick/geometry/square_pnp.hpp"
-#include "racetick/sim/race_runner.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
 
 using namespace racetick;
 
@@ -102,19 +103,19 @@ class DaggerController {
 };
 
 template <class Controller>
-sim::RaceResult fly(const std::string& track, std::uint64_t seed, Controller controller) {
+harness::RaceResult fly(const std::string& track, std::uint64_t seed, Controller controller) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = false;
   sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
-  sim::TruthSource truth{&simulator};
-  sim::TruthRaceTick<Controller, SquarePnpSolver> tick(
-      sim::race_tick_config_for(simulator), sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
-      SquarePnpSolver(), sim::TruthFuser(&truth), std::move(controller));
-  sim::RaceRunOptions ro;
+  harness::TruthSource truth{&simulator};
+  harness::TruthRaceTick<Controller, SquarePnpSolver> tick(
+      harness::race_tick_config_for(simulator), harness::TruthDetector(&truth),
+      harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth), std::move(controller));
+  harness::RaceRunOptions ro;
   ro.vq1_telemetry = false;  // VQ2: no position or velocity telemetry
   ro.max_time_s = 60.0;
-  return sim::run_race(simulator, tick, ro);
+  return harness::run_race(simulator, tick, ro);
 }
 
 /// 42 -> H -> H -> 4 MLP (tanh hidden, tanh-squashed output mapped to [low, high]), Adam, MSE.
@@ -312,7 +313,7 @@ int main(int argc, char** argv) {
       for (const std::string& track : k_tracks) {
         for (int s = 0; s < seeds; ++s) {
           const std::uint64_t race_seed = 1000 + static_cast<std::uint64_t>(it * 100 + s);
-          const sim::RaceResult r =
+          const harness::RaceResult r =
               fly(track, race_seed,
                   DaggerController(pilot, limits, attitude_p, pcfg, current ? &*current : nullptr, &data));
           ok += r.success ? 1 : 0;
@@ -334,8 +335,8 @@ int main(int argc, char** argv) {
       Eval pe, ex;
       for (int s = 0; s < eval_seeds; ++s) {
         const std::uint64_t es = 1 + static_cast<std::uint64_t>(s);
-        const sim::RaceResult rp = fly(track, es, PolicyController(MlpPolicy(*current), pcfg));
-        const sim::RaceResult rx = fly(track, es, PidPilot(pilot));
+        const harness::RaceResult rp = fly(track, es, PolicyController(MlpPolicy(*current), pcfg));
+        const harness::RaceResult rx = fly(track, es, PidPilot(pilot));
         ++pe.runs;
         ++ex.runs;
         if (rp.success) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # scripts/test.sh: installs what is missing, builds, and runs the whole ctest suite.
 #   RACETICK_SANITIZERS=0  skip the ASan+UBSan pass (default: run it after the main pass)
-#   RACETICK_TSAN=0        skip the ThreadSanitizer pass over the threaded (runtime, log) tests (default: run it)
+#   RACETICK_TSAN=0        skip the ThreadSanitizer pass over the threaded tests (runtime, log, the simulated race's
+#                          logger) (default: run it)
 # Exits non-zero on any failure.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
@@ -25,7 +26,7 @@ fi
 if [ "${RACETICK_TSAN:-1}" != "0" ]; then
   # Only the threaded areas run under TSan, so only their test executables are built.
   tsan_targets=()
-  for source in tests/runtime/test_*.cpp tests/log/test_*.cpp; do
+  for source in tests/runtime/test_*.cpp tests/log/test_*.cpp tests/harness/test_sim_race_logger.cpp; do
     [ -e "$source" ] || continue
     area=$(basename "$(dirname "$source")")
     thing=$(basename "$source" .cpp)
@@ -35,6 +36,6 @@ if [ "${RACETICK_TSAN:-1}" != "0" ]; then
   log "running the threaded tests under ThreadSanitizer"
   TSAN_OPTIONS=halt_on_error=1 \
     ctest --test-dir build/tsan --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-      --label-regex 'runtime|log'
+      --label-regex 'runtime|log|harness'
 fi
 log "all tests passed in $(( $(date +%s) - start )) s"

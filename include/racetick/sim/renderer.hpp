@@ -18,6 +18,7 @@
 #include "racetick/core/camera.hpp"
 #include "racetick/core/detection.hpp"
 #include "racetick/core/gate.hpp"
+#include "racetick/sim/gate_projection.hpp"
 #include "racetick/sim/random.hpp"
 #include "racetick/sim/track.hpp"
 
@@ -501,17 +502,12 @@ class Renderer {
     g.gate_id = track.gates[i].id;
     g.p_cam_gate_m = T_cam_gate.translation();
     g.R_cam_gate = T_cam_gate.linear();
-    const auto inner = gate_.inner_corners_gate();
-    std::array<Eigen::Vector3d, 4> c_cam;
-    g.in_front = true;
-    for (std::size_t k = 0; k < 4; ++k) {
-      c_cam[k] = T_cam_gate * inner[k];
-      g.inner_corners_px[k] = camera_.project(c_cam[k]);
-      const bool front = c_cam[k].z() > options_.near_plane_m;
-      g.in_front = g.in_front && front;
-      const auto& px = g.inner_corners_px[k];
-      g.corner_in_image[k] = front && px.x() >= 0.0 && px.y() >= 0.0 && px.x() < width_ && px.y() < height_;
-    }
+    // The renderer's visibility rule: a corner is in front when not clipped by the near plane.
+    const GateProjection p = project_gate(camera_, gate_, T_cam_gate, options_.near_plane_m);
+    const std::array<Eigen::Vector3d, corner_count>& c_cam = p.corners_cam_m;
+    g.inner_corners_px = p.corners_px;
+    g.corner_in_image = p.in_image;
+    g.in_front = p.all_in_front;
     // Is any of the frame in the image? Clip the outer square at the near plane and test its box.
     const auto outer = gate_.outer_corners_gate();
     std::array<Eigen::Vector3d, 4> o_cam;

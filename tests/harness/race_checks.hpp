@@ -1,4 +1,4 @@
-// Test support for closed-loop races (tests/control): a one-line description of a result, the clean
+// Test support for closed-loop races (tests/harness): a one-line description of a result, the clean
 // state sequence, and the disturbances the race tests provoke.
 #pragma once
 
@@ -6,7 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "racetick/sim/race_runner.hpp"
+#include "racetick/harness/race_loop.hpp"
+#include "racetick/sim/simulator.hpp"
 
 namespace racetick::test {
 
@@ -14,7 +15,7 @@ inline std::string track_file(const std::string& name) {
   return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
 }
 
-inline std::string describe(const sim::RaceResult& r) {
+inline std::string describe(const harness::RaceResult& r) {
   std::string s = "gates " + std::to_string(r.gates_passed) + "/" + std::to_string(r.gates_total) +
                   " (state machine " + std::to_string(r.state_machine_passes) + "), collisions " +
                   std::to_string(r.collisions) + ", race " + std::to_string(r.race_time_s) + " s, states:";
@@ -35,7 +36,7 @@ inline bool is_clean_sequence(const std::vector<RaceState>& seq, int gates) {
 
 /// 0.3 s after the second gate, throws the drone at the ground (8 m/s down): a real contact.
 /// `pushed` tells the test it happened.
-inline void crash_after_second_gate(sim::RaceRunOptions& opt, bool& pushed) {
+inline void crash_after_second_gate(harness::RaceRunOptions& opt, bool& pushed) {
   auto second_pass_t = std::make_shared<double>(-1.0);
   opt.before_step = [second_pass_t, &pushed](sim::Simulator& s, const sim::SimStep& step, const TickRecord&) {
     if (*second_pass_t < 0.0 && step.gates_passed >= 2) *second_pass_t = step.t_s;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstddef>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -21,12 +22,12 @@
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/sim/simulator.hpp"
 
-namespace racetick::sim {
+namespace racetick::harness {
 
 /// meta.json for a simulated race: camera, gate, the RaceTick configuration (so replays rebuild the
 /// same loop), and under "extra" the track (gates in world NED, for the plots) and the host's own
 /// facts (`host_facts`, e.g. controller, seed).
-inline RunMeta sim_run_meta(const Simulator& sim, const RaceTickConfig& config,
+inline RunMeta sim_run_meta(const sim::Simulator& sim, const RaceTickConfig& config,
                             const nlohmann::json& host_facts = nlohmann::json::object()) {
   RunMeta m;
   m.camera = sim.config().camera;
@@ -35,7 +36,7 @@ inline RunMeta sim_run_meta(const Simulator& sim, const RaceTickConfig& config,
   for (auto it = host_facts.begin(); it != host_facts.end(); ++it) m.configuration[it.key()] = it.value();
   m.host = "racetick::sim";
   nlohmann::json gates = nlohmann::json::array();
-  for (const GateSpec& g : sim.track().gates) {
+  for (const sim::GateSpec& g : sim.track().gates) {
     gates.push_back({{"id", g.id},
                      {"p_ned", {g.p_world_ned_m.x(), g.p_world_ned_m.y(), g.p_world_ned_m.z()}},
                      {"yaw_rad", g.yaw_rad},
@@ -53,6 +54,9 @@ inline RunMeta sim_run_meta(const Simulator& sim, const RaceTickConfig& config,
   return m;
 }
 
+/// Room for one tick's truth extra: truth (~0.8 KiB) + 4-8 IMU samples (~0.3 KiB each).
+inline constexpr std::size_t sim_truth_extra_bytes = 8192;
+
 /// The AsyncLogger settings a simulated race uses: the defaults, with room for the truth extra.
 inline AsyncLoggerConfig sim_logger_config(const std::filesystem::path& run_dir, RunMeta meta) {
   AsyncLoggerConfig c;
@@ -60,7 +64,7 @@ inline AsyncLoggerConfig sim_logger_config(const std::filesystem::path& run_dir,
   c.meta = std::move(meta);
   c.max_frame_width_px = std::max(c.max_frame_width_px, c.meta.camera.intrinsics.width_px);
   c.max_frame_height_px = std::max(c.max_frame_height_px, c.meta.camera.intrinsics.height_px);
-  c.extra_capacity_bytes = 8192;  // truth (~0.8 KiB) + 4-8 IMU samples (~0.3 KiB each)
+  c.extra_capacity_bytes = sim_truth_extra_bytes;
   return c;
 }
 
@@ -71,7 +75,7 @@ class SimRaceLogger {
  public:
   /// `log_frames` false: lines only (the frame is not handed over; lines say "frame": null,
   /// "frame_error": "no_frame").
-  SimRaceLogger(AsyncLoggerConfig config, const Simulator* sim, bool log_frames = true)
+  SimRaceLogger(AsyncLoggerConfig config, const sim::Simulator* sim, bool log_frames = true)
       : logger_(std::move(config)), sim_(sim), log_frames_(log_frames) {}
 
   bool submit(const TickRecord& record, const ImageView& frame) noexcept {
@@ -121,7 +125,7 @@ class SimRaceLogger {
     put("\"%s\":[%.17g,%.17g,%.17g,%.17g]", key, q.w(), q.x(), q.y(), q.z());
   }
 
-  std::string_view format_truth(const SimStep& s) noexcept {
+  std::string_view format_truth(const sim::SimStep& s) noexcept {
     len_ = 0;
     truncated_ = false;
     put("{\"truth\":{");
@@ -140,7 +144,7 @@ class SimRaceLogger {
     const auto& gates = sim_->track().gates;
     const int next_id =
         gates.empty() ? -1 : gates[static_cast<std::size_t>(s.next_gate_index) % gates.size()].id;
-    for (const GateTruth& g : s.truth.gates) {
+    for (const sim::GateTruth& g : s.truth.gates) {
       if (g.gate_id != next_id) continue;
       put(",\"gate\":{\"id\":%d,", g.gate_id);
       put_vec("p_cam_m", g.p_cam_gate_m);
@@ -168,9 +172,9 @@ class SimRaceLogger {
   }
 
   AsyncLogger logger_;
-  const Simulator* sim_;
+  const sim::Simulator* sim_;
   bool log_frames_;
-  std::array<char, 8192> buf_{};
+  std::array<char, sim_truth_extra_bytes> buf_{};
   std::size_t len_ = 0;
   bool truncated_ = false;
   std::uint64_t extras_truncated_ = 0;
@@ -178,4 +182,4 @@ class SimRaceLogger {
 
 static_assert(Logger<SimRaceLogger>);
 
-}  // namespace racetick::sim
+}  // namespace racetick::harness

@@ -1,4 +1,4 @@
-// The race log of a simulated race (sim::SimRaceLogger = AsyncLogger as RaceTick's Logger policy):
+// The race log of a simulated race (harness::SimRaceLogger = AsyncLogger as RaceTick's Logger policy):
 // a short race on the circuit through the whole vision pipeline, read back with the log reader. One
 // line per tick, every frame written losslessly, meta.json complete, truth extras exact, and a
 // full-pipeline replay on the logged frames reproduces every command (and notices a changed frame).
@@ -8,10 +8,11 @@
 
 #include "log/log_test_support.hpp"
 #include "racetick/control/pid_pilot.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
+#include "racetick/harness/sim_race_logger.hpp"
 #include "racetick/log/log_reader.hpp"
 #include "racetick/log/replay.hpp"
-#include "racetick/sim/race_log.hpp"
-#include "racetick/sim/race_runner.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick;
@@ -31,7 +32,7 @@ std::uint64_t fnv1a(const cv::Mat& img) {
 }
 
 struct Flown {
-  sim::RaceResult result;
+  harness::RaceResult result;
   LogCounters counters;
   std::uint64_t rejected = 0;
   std::vector<std::uint64_t> frame_hash;  // per tick, of the frame the tick saw
@@ -51,22 +52,22 @@ Flown fly_vision(const std::filesystem::path& dir, double seconds, bool frames) 
   sim::SimConfig sc;
   sc.seed = 3;
   sim::Simulator simulator(sc, racetick::load_track_map(track_file));
-  const RaceTickConfig cfg = sim::race_tick_config_for(simulator);
-  sim::VisionRaceTick<PidPilot, sim::SimRaceLogger> tick(
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
+  harness::VisionRaceTick<PidPilot, harness::SimRaceLogger> tick(
       cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), pilot(),
       SamdDepthRefiner(),
-      sim::SimRaceLogger(
-          sim::sim_logger_config(dir, sim::sim_run_meta(simulator, cfg, {{"host", "test"}, {"seed", 3}})),
-          &simulator, frames));
+      harness::SimRaceLogger(harness::sim_logger_config(
+                                 dir, harness::sim_run_meta(simulator, cfg, {{"host", "test"}, {"seed", 3}})),
+                             &simulator, frames));
   Flown f;
-  sim::RaceRunOptions ro;
+  harness::RaceRunOptions ro;
   ro.max_time_s = seconds;
   ro.on_tick = [&](const sim::SimStep& s, const TickRecord&) {
     f.frame_hash.push_back(fnv1a(s.frame_bgr));
     f.p_ned.push_back(s.state.p_world_ned_m);
     tick.logger().wait_for_backlog_below();
   };
-  f.result = sim::run_race(simulator, tick, ro);
+  f.result = harness::run_race(simulator, tick, ro);
   tick.logger().logger().shutdown();
   f.counters = tick.logger().logger().counters();
   f.rejected = tick.log_rejections();
@@ -136,8 +137,8 @@ TEST_CASE("a full-pipeline replay of a logged simulated race is exact and sees a
     const RunLog log = read_run(dir, ReadOptions{true, false});
     REQUIRE(log.ok());
     const RaceTickConfig cfg = race_config_from_meta(log.meta);
-    sim::VisionRaceTick<PidPilot> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
-                                       IgppFuser(), pilot(), SamdDepthRefiner());
+    harness::VisionRaceTick<PidPilot> tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
+                                           IgppFuser(), pilot(), SamdDepthRefiner());
     return replay(log, tick);
   };
   const ReplayResult same = replay_once();

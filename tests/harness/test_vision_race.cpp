@@ -9,10 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "harness/race_checks.hpp"
 #include "racetick/control/pid_pilot.hpp"
-#include "racetick/sim/race_runner.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
 #include "support/catch.hpp"
-#include "support/race_checks.hpp"
 
 using namespace racetick;
 using racetick::test::describe;
@@ -26,8 +27,8 @@ struct VisionRace {
   bool vq1_telemetry = true;
 };
 
-sim::RaceResult fly(const std::string& track, std::uint64_t seed, const sim::RaceRunOptions& base = {},
-                    VisionRace how = {}) {
+harness::RaceResult fly(const std::string& track, std::uint64_t seed,
+                        const harness::RaceRunOptions& base = {}, VisionRace how = {}) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = true;
@@ -35,18 +36,18 @@ sim::RaceResult fly(const std::string& track, std::uint64_t seed, const sim::Rac
   sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
   PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
   pilot.hover_throttle = simulator.hover_throttle();
-  sim::VisionRaceTick<PidPilot> tick(sim::race_tick_config_for(simulator, how.map_prior), ColorGateDetector(),
-                                     GateCornerModel(), SquarePnpSolver(), IgppFuser(), PidPilot(pilot),
-                                     SamdDepthRefiner());
-  sim::RaceRunOptions opt = base;
+  harness::VisionRaceTick<PidPilot> tick(harness::race_tick_config_for(simulator, how.map_prior),
+                                         ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
+                                         IgppFuser(), PidPilot(pilot), SamdDepthRefiner());
+  harness::RaceRunOptions opt = base;
   opt.vq1_telemetry = how.vq1_telemetry;
-  return sim::run_race(simulator, tick, opt);
+  return harness::run_race(simulator, tick, opt);
 }
 
 void check_track(const std::string& track) {
   int successes = 0;
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-    const sim::RaceResult r = fly(track, seed);
+    const harness::RaceResult r = fly(track, seed);
     INFO(track << " seed " << seed << ": " << describe(r));
     CHECK(r.finished);
     CHECK(r.gates_passed == r.gates_total);
@@ -73,7 +74,7 @@ TEST_CASE("vision_race: PID pilot flies split_s on rendered frames, every gate, 
 }
 
 TEST_CASE("vision_race: a clean vision race is IDLE, (APPROACH TRANSIT) per gate, DONE") {
-  const sim::RaceResult r = fly("height_turns", 3);
+  const harness::RaceResult r = fly("height_turns", 3);
   INFO(describe(r));
   REQUIRE(r.success);
   CHECK(is_clean_sequence(r.state_sequence, r.gates_total));
@@ -84,12 +85,12 @@ TEST_CASE(
   // 2.5 s without frames from 0.3 s after the first pass: longer than the map prior lives (IGPP
   // max_prior_prediction_s 4 s counts from the pass), so the state machine must SEEK.
   double first_pass_t = -1.0;
-  sim::RaceRunOptions opt;
+  harness::RaceRunOptions opt;
   opt.blind = [&](std::int64_t, const sim::SimStep& s) {
     if (first_pass_t < 0.0 && s.gates_passed >= 1) first_pass_t = s.t_s;
     return first_pass_t >= 0.0 && s.t_s > first_pass_t + 0.3 && s.t_s < first_pass_t + 4.8;
   };
-  const sim::RaceResult r = fly("circuit", 2, opt);
+  const harness::RaceResult r = fly("circuit", 2, opt);
   INFO(describe(r));
   CHECK(r.count(RaceState::seek) >= 1);
   const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::seek);
@@ -102,9 +103,9 @@ TEST_CASE(
 
 TEST_CASE("vision_race: a forced crash gives RECOVER and the race continues to the finish") {
   bool pushed = false;
-  sim::RaceRunOptions opt;
+  harness::RaceRunOptions opt;
   test::crash_after_second_gate(opt, pushed);
-  const sim::RaceResult r = fly("circuit", 5, opt);
+  const harness::RaceResult r = fly("circuit", 5, opt);
   INFO(describe(r));
   REQUIRE(pushed);
   CHECK(r.collisions >= 1);

@@ -1,16 +1,18 @@
 // Closed-loop races in the simulator: every shipped track flown by the PID pilot over 10 seeds,
 // the state sequence of a clean race, and SEEK / RECOVER only when provoked (hidden gate, forced
-// crash). Frames are not written; the heavy cases are labelled `slow` (tests/control/extra.cmake).
+// crash). Frames are not written (truth-fed pipeline, no rendering).
 #include <algorithm>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "harness/race_checks.hpp"
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/geometry/square_pnp.hpp"
-#include "racetick/sim/race_runner.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
+#include "racetick/sim/point_mass_bound.hpp"
 #include "support/catch.hpp"
-#include "support/race_checks.hpp"
 
 using namespace racetick;
 using racetick::test::describe;
@@ -26,21 +28,23 @@ PidPilotConfig pilot_config(const sim::Simulator& s) {
 }
 
 /// One race with the truth-fed pipeline (no rendering) and the shipped pilot config.
-sim::RaceResult fly(const std::string& track, std::uint64_t seed, const sim::RaceRunOptions& opt = {}) {
+harness::RaceResult fly(const std::string& track, std::uint64_t seed,
+                        const harness::RaceRunOptions& opt = {}) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = false;
   sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
-  sim::TruthSource truth{&simulator};
-  sim::TruthRaceTick<PidPilot, SquarePnpSolver> tick(
-      sim::race_tick_config_for(simulator), sim::TruthDetector(&truth), sim::TruthKeypoints(&truth),
-      SquarePnpSolver(), sim::TruthFuser(&truth), PidPilot(pilot_config(simulator)));
-  return sim::run_race(simulator, tick, opt);
+  harness::TruthSource truth{&simulator};
+  harness::TruthRaceTick<PidPilot, SquarePnpSolver> tick(
+      harness::race_tick_config_for(simulator), harness::TruthDetector(&truth),
+      harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth),
+      PidPilot(pilot_config(simulator)));
+  return harness::run_race(simulator, tick, opt);
 }
 
 void check_track(const std::string& track) {
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-    const sim::RaceResult r = fly(track, seed);
+    const harness::RaceResult r = fly(track, seed);
     INFO(track << " seed " << seed << ": " << describe(r));
     CHECK(r.finished);
     CHECK(r.gates_passed == r.gates_total);
@@ -64,7 +68,7 @@ TEST_CASE("closed_loop: PID pilot flies split_s, every gate in order, no collisi
 }
 
 TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE") {
-  const sim::RaceResult r = fly("circuit", 3);
+  const harness::RaceResult r = fly("circuit", 3);
   INFO(describe(r));
   REQUIRE(r.success);
   CHECK(is_clean_sequence(r.state_sequence, r.gates_total));
@@ -82,12 +86,12 @@ TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE"
 TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, and the race goes on") {
   // Blind the camera for 1 s, starting 0.5 s after the first gate is passed.
   double first_pass_t = -1.0;
-  sim::RaceRunOptions opt;
+  harness::RaceRunOptions opt;
   opt.blind = [&](std::int64_t, const sim::SimStep& s) {
     if (first_pass_t < 0.0 && s.gates_passed >= 1) first_pass_t = s.t_s;
     return first_pass_t >= 0.0 && s.t_s > first_pass_t + 0.5 && s.t_s < first_pass_t + 1.5;
   };
-  const sim::RaceResult r = fly("circuit", 4, opt);
+  const harness::RaceResult r = fly("circuit", 4, opt);
   INFO(describe(r));
   CHECK(r.count(RaceState::seek) >= 1);
   // SEEK is left for APPROACH (reacquisition), and the race still finishes.
@@ -102,9 +106,9 @@ TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, 
 
 TEST_CASE("closed_loop: a forced crash gives RECOVER and the race continues to the finish") {
   bool pushed = false;
-  sim::RaceRunOptions opt;
+  harness::RaceRunOptions opt;
   test::crash_after_second_gate(opt, pushed);
-  const sim::RaceResult r = fly("circuit", 5, opt);
+  const harness::RaceResult r = fly("circuit", 5, opt);
   INFO(describe(r));
   REQUIRE(pushed);
   CHECK(r.collisions >= 1);

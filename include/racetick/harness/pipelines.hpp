@@ -1,0 +1,48 @@
+// The RaceTick pipelines a simulated race flies, and the RaceTick configuration that matches a
+// simulator. VisionRaceTick is the whole vision loop on rendered frames; TruthRaceTick replaces
+// perception and fusion by the truth-fed stages (harness/truth_stages.hpp).
+#pragma once
+
+#include "racetick/core/stage.hpp"
+#include "racetick/estimation/igpp.hpp"
+#include "racetick/estimation/samd.hpp"
+#include "racetick/geometry/square_pnp.hpp"
+#include "racetick/harness/truth_stages.hpp"
+#include "racetick/perception/color_gate_detector.hpp"
+#include "racetick/perception/gate_corner_model.hpp"
+#include "racetick/runtime/race_tick.hpp"
+#include "racetick/sim/simulator.hpp"
+
+namespace racetick::harness {
+
+/// The RaceTick configuration matching a simulator: camera, gate, limits, hover throttle, gate count,
+/// and (with_map) the track as the map prior of each next gate.
+inline RaceTickConfig race_tick_config_for(const sim::Simulator& sim, bool with_map = true) {
+  RaceTickConfig c;
+  c.camera = sim.config().camera;
+  c.gate = sim.config().gate;
+  c.limits = sim.config().limits;
+  c.behaviours.hover_throttle = sim.hover_throttle();
+  // SEEK: the next gate is often behind after a pass (split-S): brake level and turn briskly rather
+  // than drift forward away from it (the behaviour's defaults are for a gate lost ahead).
+  c.behaviours.seek_pitch = 0.0;
+  c.behaviours.seek_yaw = 0.4;
+  c.state.gate_count = sim.track().gate_count_total();
+  if (with_map) c.track_map = sim.track();
+  return c;
+}
+
+/// The whole race loop on rendered frames: colour detector -> corner model -> square PnP -> SAMD ->
+/// IGPP -> state machine -> the given controller (-> the simulator's flight controller).
+template <class ControllerT, class LoggerT = NullLogger>
+using VisionRaceTick = RaceTick<ColorGateDetector, GateCornerModel, SquarePnpSolver, IgppFuser, ControllerT,
+                                SamdDepthRefiner, LoggerT>;
+
+/// Truth-fed RaceTick: perfect detections and corners and a fuser that reads the simulator's state
+/// (the PnP still runs on the exact corners), with the given controller. For tuning and tests of
+/// the controllers and the state machine without perception. LoggerT: see harness/sim_race_logger.hpp.
+template <class ControllerT, class PoseSolverT = SquarePnpSolver, class LoggerT = NullLogger>
+using TruthRaceTick =
+    RaceTick<TruthDetector, TruthKeypoints, PoseSolverT, TruthFuser, ControllerT, NullDepthRefiner, LoggerT>;
+
+}  // namespace racetick::harness

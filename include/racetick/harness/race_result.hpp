@@ -1,0 +1,62 @@
+// The result of one simulated race: gates passed (by the simulator and by RaceTick's state
+// machine), collisions, race and lap times, the state sequence, and p50 / p99 / max latency per stage.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "racetick/core/race_state.hpp"
+#include "racetick/core/stage.hpp"
+
+namespace racetick::harness {
+
+/// p50 / p99 / max of one stage over a race, seconds.
+struct LatencySummary {
+  std::size_t samples = 0;
+  double p50_s = 0.0;
+  double p99_s = 0.0;
+  double max_s = 0.0;
+};
+
+struct RaceResult {
+  int gates_total = 0;           ///< gates x laps
+  int gates_passed = 0;          ///< by the simulator's geometric pass test (in race order)
+  int state_machine_passes = 0;  ///< as counted by RaceTick's state machine
+  int collisions = 0;
+  double race_time_s = -1.0;              ///< time of the last pass (-1: not finished)
+  std::vector<double> lap_times_s;        ///< per completed lap
+  double lap_time_s = -1.0;               ///< race_time_s / laps when finished (-1 otherwise)
+  std::vector<RaceState> state_sequence;  ///< states in order of entry, consecutive repeats removed
+  bool finished = false;                  ///< all gates of all laps passed
+  bool success = false;                   ///< finished, no collision, state machine agrees, reached DONE
+  bool timed_out = false;
+  std::int64_t frames = 0;
+  std::uint64_t guard_non_finite = 0;
+  std::array<LatencySummary, stage_count> latency{};
+
+  [[nodiscard]] int count(RaceState s) const {
+    return static_cast<int>(std::count(state_sequence.begin(), state_sequence.end(), s));
+  }
+};
+
+/// Exact nearest-rank percentiles (the ceil(p n)-th smallest sample) of one stage's latencies; sorts v.
+inline LatencySummary summarise(std::vector<double>& v) {
+  LatencySummary s;
+  s.samples = v.size();
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto pct = [&](double p) {
+    const auto i = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size()))) - 1;
+    return v[std::min(v.size() - 1, i)];
+  };
+  s.p50_s = pct(0.50);
+  s.p99_s = pct(0.99);
+  s.max_s = v.back();
+  return s;
+}
+
+}  // namespace racetick::harness
