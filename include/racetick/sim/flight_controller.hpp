@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 
 #include "racetick/core/command.hpp"
 #include "racetick/sim/quadrotor.hpp"
@@ -84,7 +85,7 @@ class FlightController {
     if (!(dt > 0.0) || !std::isfinite(dt)) dt = 1e-3;
     if (have_prev_) {
       const Eigen::Vector3d raw = (omega_frd_radps - prev_omega_) / dt;
-      const double a = 1.0 - std::exp(-2.0 * 3.141592653589793 * params_.d_filter_hz * dt);
+      const double a = 1.0 - std::exp(-2.0 * std::numbers::pi * params_.d_filter_hz * dt);
       omega_dot_f_ += a * (raw - omega_dot_f_);
     }
     prev_omega_ = omega_frd_radps;
