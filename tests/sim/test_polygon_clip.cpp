@@ -6,17 +6,15 @@
 #include <vector>
 
 #include "racetick/sim/detail/polygon_clip.hpp"
+#include "sim/polygon_checks.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick::sim::detail;
+using racetick::test::Poly;
+using racetick::test::pt;
+using racetick::test::require_vertices;
 
 namespace {
-using Poly = std::vector<Eigen::Vector2d>;
-
-Eigen::Vector2d pt(double x, double y) {
-  return {x, y};
-}
-
 // Shoelace area (positive for counter-clockwise vertices in x-right, y-up axes).
 double area(const Poly& p) {
   double a2 = 0.0;
@@ -25,14 +23,6 @@ double area(const Poly& p) {
   return 0.5 * a2;
 }
 
-void require_vertices(const Poly& got, const Poly& want) {
-  REQUIRE(got.size() == want.size());
-  for (std::size_t k = 0; k < want.size(); ++k) {
-    INFO("vertex " << k);
-    CHECK(got[k].x() == Approx(want[k].x()).margin(1e-12));
-    CHECK(got[k].y() == Approx(want[k].y()).margin(1e-12));
-  }
-}
 }  // namespace
 
 TEST_CASE("clip_near: a quad crossing the near plane keeps its front part, new vertices on the plane") {

@@ -5,26 +5,13 @@
 #include <vector>
 
 #include "racetick/sim/detail/polygon_inset.hpp"
+#include "sim/polygon_checks.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick::sim::detail;
-
-namespace {
-using Poly = std::vector<Eigen::Vector2d>;
-
-Eigen::Vector2d pt(double x, double y) {
-  return {x, y};
-}
-
-void require_vertices(const Poly& got, const Poly& want) {
-  REQUIRE(got.size() == want.size());
-  for (std::size_t k = 0; k < want.size(); ++k) {
-    INFO("vertex " << k);
-    CHECK(got[k].x() == Approx(want[k].x()).margin(1e-12));
-    CHECK(got[k].y() == Approx(want[k].y()).margin(1e-12));
-  }
-}
-}  // namespace
+using racetick::test::Poly;
+using racetick::test::pt;
+using racetick::test::require_vertices;
 
 TEST_CASE("twice_signed_area: positive counter-clockwise (x right, y up), negative clockwise") {
   CHECK(twice_signed_area({pt(0, 0), pt(4, 0), pt(4, 3)}) == Approx(12.0));
