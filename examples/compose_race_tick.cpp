@@ -2,7 +2,7 @@
 // The "host" here is a kinematic toy world (no rendering, no dynamics): its detector and corner
 // model are oracles that project the true gates through the camera, its pose solver returns the
 // true pose, its fuser passes vision through, its controller steers at the gate. The point is the
-// composition and the state sequence, not the flying; examples/race_sim flies a real simulated race.
+// composition and the state sequence, not the flying; tools/race_sim flies a real simulated race.
 #include <cmath>
 #include <cstdio>
 #include <string>

@@ -14,7 +14,7 @@ pictures="$run_dir/pictures"
 log "flying data/tracks/circuit.json in the simulator with the whole race loop (renderer -> colour detector ->"
 log "corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot -> simulated flight controller);"
 log "the run log (ticks.jsonl + one PNG per frame, ~300 KB each) is written by the AsyncLogger"
-build/demo/examples/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 90 --out "$run_dir"
+build/demo/tools/race_sim --track circuit --controller pid --look vq1 --seed 1 --max-time 90 --out "$run_dir"
 
 log "validating the log (schema, seq gaps, dropouts; every frame decoded)"
 build/demo/tools/racetick_log validate "$run_dir" --decode
@@ -30,11 +30,11 @@ fi
 
 log "replays of the log: the full vision pipeline on the logged frames (race_sim --replay), then the"
 log "decision layer alone (racetick_log replay); both diff the commands against the log"
-build/demo/examples/race_sim --replay "$run_dir" || log "warning: the full-pipeline replay differs from the log"
+build/demo/tools/race_sim --replay "$run_dir" || log "warning: the full-pipeline replay differs from the log"
 build/demo/tools/racetick_log replay "$run_dir" || log "warning: the decision replay differs from the log"
 
 log "the same race with truth-fed perception and fusion (the controller's reference, no log written)"
-build/demo/examples/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log
+build/demo/tools/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log
 
 log "run log:  $run_dir (ticks.jsonl, frames/NNNNNN.png, meta.json, summary.json)"
 log "overlay:  $pictures/overlay/overlay.avi and $pictures/overlay/overlay_NNNNNN.png"

@@ -1,0 +1,70 @@
+// race_sim: flies a track in racetick::sim with the whole race loop — renderer -> detector ->
+// keypoints -> square PnP -> SAMD -> IGPP -> state machine (RaceTick) -> PID pilot or policy ->
+// simulated flight controller — and prints gates, collisions, lap time and the per-stage latency
+// (p50/p99/max). The run log (ticks.jsonl + frames/*.png + meta.json, docs/logging.md) is written by
+// the AsyncLogger as RaceTick's Logger policy (harness::SimRaceLogger adds the simulator's ground truth);
+// the logger's counters are printed at the end (exit 4 if anything was not written).
+// `--pipeline truth` swaps perception and fusion for ground truth (controller tuning). `--seeds N`
+// flies N seeds and prints the success rate and median lap time. `--replay RUN` re-runs the vision
+// pipeline on a logged run's frames, telemetry and IMU samples and diffs the commands.
+//
+//   race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S] [--seeds N]
+//            [--out DIR] [--weights PATH] [--pilot-config PATH] [--pipeline vision|truth]
+//            [--no-frames] [--no-log] [--max-time S] [--trace CSV] [--quiet] [--no-map]
+//            [--telemetry vq1|vq2]   (default: as --look; vq2 strips position and velocity)
+//   race_sim --replay RUN [--csv FILE]
+// By default the track is also the race loop's map prior (RaceTickConfig::track_map): each next
+// gate starts from the map; `--no-map` flies on vision alone.
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "options.hpp"
+#include "race.hpp"
+#include "replay.hpp"
+#include "report.hpp"
+
+using namespace racetick;
+using namespace racetick::race_sim;
+
+int main(int argc, char** argv) {
+  try {
+    const Options o = parse_options(argc, argv);
+    const std::string track_file = track_path(o.track);
+    const sim::Track track = racetick::load_track_map(track_file);
+    Controllers controllers{PidPilotConfig::from_json(o.pilot_config), std::nullopt};
+    if (o.controller == "ppo") controllers.policy.emplace(MlpPolicy::from_json(o.weights));
+
+    if (!o.replay.empty()) return replay_run(o);
+
+    std::vector<double> lap_times;
+    int successes = 0;
+    bool log_incomplete = false;
+    for (int k = 0; k < o.seeds; ++k) {
+      const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(k);
+      const bool write_log = o.log && k == 0;
+      const std::string out_dir =
+          o.out.empty() ? "runs/race_" + track.name + "_" + o.controller + "_s" + std::to_string(seed)
+                        : o.out;
+      LogReport log_report;
+      const harness::RaceResult r =
+          fly_race(o, track, track_file, seed, controllers, write_log, out_dir, log_report);
+      print_result(r, seed);
+      if (k == 0 && !o.quiet) {
+        print_states(r);
+        print_latency(r);
+      }
+      if (log_report.written && !print_log_report(log_report)) log_incomplete = true;
+      if (r.success) {
+        ++successes;
+        lap_times.push_back(r.lap_time_s);
+      }
+    }
+    if (o.seeds > 1) print_seeds_summary(o, track, successes, lap_times);
+    return log_incomplete ? 4 : 0;
+  } catch (const std::exception& e) {
+    std::cerr << "race_sim: " << e.what() << "\n";
+    return 1;
+  }
+}

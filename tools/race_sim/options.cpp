@@ -1,0 +1,90 @@
+#include "options.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <stdexcept>
+
+namespace racetick::race_sim {
+
+namespace {
+
+[[noreturn]] void usage(const std::string& why) {
+  std::cerr
+      << "race_sim: " << why << "\n"
+      << "usage: race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S]\n"
+      << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
+      << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
+      << "                [--quiet] [--no-map] [--telemetry vq1|vq2]\n"
+      << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
+  std::exit(2);
+}
+
+}  // namespace
+
+Options parse_options(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) usage(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--track") {
+      o.track = value();
+    } else if (a == "--controller") {
+      o.controller = value();
+      if (o.controller != "pid" && o.controller != "ppo") usage("--controller must be pid or ppo");
+    } else if (a == "--look") {
+      o.look = value();
+    } else if (a == "--telemetry") {
+      o.telemetry = value();
+      if (o.telemetry != "vq1" && o.telemetry != "vq2") usage("--telemetry must be vq1 or vq2");
+      if (o.look != "vq1" && o.look != "vq2") usage("--look must be vq1 or vq2");
+    } else if (a == "--pipeline") {
+      o.pipeline = value();
+      if (o.pipeline != "vision" && o.pipeline != "truth") usage("--pipeline must be vision or truth");
+    } else if (a == "--seed") {
+      o.seed = std::stoull(value());
+    } else if (a == "--seeds") {
+      o.seeds = std::max(1, std::stoi(value()));
+    } else if (a == "--out") {
+      o.out = value();
+    } else if (a == "--weights") {
+      o.weights = value();
+    } else if (a == "--pilot-config") {
+      o.pilot_config = value();
+    } else if (a == "--no-map") {
+      o.map = false;
+    } else if (a == "--no-frames") {
+      o.frames = false;
+    } else if (a == "--no-log") {
+      o.log = false;
+    } else if (a == "--trace") {
+      o.trace = value();
+    } else if (a == "--replay") {
+      o.replay = value();
+    } else if (a == "--csv") {
+      o.csv = value();
+    } else if (a == "--quiet") {
+      o.quiet = true;
+    } else if (a == "--max-time") {
+      o.max_time_s = std::stod(value());
+    } else if (a == "-h" || a == "--help") {
+      usage("help");
+    } else {
+      usage("unknown option " + a);
+    }
+  }
+  return o;
+}
+
+std::string track_path(const std::string& t) {
+  if (std::filesystem::exists(t)) return t;
+  const std::string p = std::string(RACETICK_DATA_DIR) + "/tracks/" + t + ".json";
+  if (std::filesystem::exists(p)) return p;
+  throw std::runtime_error("race_sim: no track '" + t + "' (neither a file nor data/tracks/" + t + ".json)");
+}
+
+}  // namespace racetick::race_sim

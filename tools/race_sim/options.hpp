@@ -1,0 +1,40 @@
+// race_sim's command line: what to fly (track, controller, look, pipeline, seeds), what to write
+// (run log, trace CSV) or which logged run to replay. parse_options exits with the usage text (status 2)
+// on a bad option.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace racetick::race_sim {
+
+struct Options {
+  std::string track = "circuit";
+  std::string controller = "pid";
+  std::string look = "vq1";
+  std::string telemetry;  ///< vq1 (position + velocity) or vq2 (IMU only); empty: as the look
+  std::string pipeline = "vision";
+  bool map = true;
+  std::uint64_t seed = 1;
+  int seeds = 1;
+  std::string out;
+  std::string weights = std::string(RACETICK_DATA_DIR) + "/weights/vq2_policy.json";
+  std::string pilot_config = std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json";
+  bool frames = true;
+  bool log = true;
+  bool quiet = false;
+  double max_time_s = 120.0;
+  std::string trace;   ///< CSV of the flight (one row per tick), for tuning
+  std::string replay;  ///< a run directory to replay instead of flying
+  std::string csv;     ///< --replay: per-tick diffs
+
+  /// The telemetry the race loop gets: --telemetry, or as the look.
+  [[nodiscard]] const std::string& telemetry_or_look() const { return telemetry.empty() ? look : telemetry; }
+};
+
+Options parse_options(int argc, char** argv);
+
+/// A track name (data/tracks/NAME.json) or a file; throws when it is neither.
+std::string track_path(const std::string& track);
+
+}  // namespace racetick::race_sim

@@ -1,0 +1,115 @@
+#include "race.hpp"
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <type_traits>
+
+#include "options.hpp"
+#include "race_tick.hpp"
+#include "racetick/control/policy/policy_controller.hpp"
+#include "racetick/log/run_files.hpp"
+#include "racetick/runtime/budget_monitor_json.hpp"
+#include "racetick/harness/sim_race_logger.hpp"
+#include "report.hpp"
+#include "trace_csv.hpp"
+
+namespace racetick::race_sim {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+/// Facts meta.json records about this race, so that `race_sim --replay` rebuilds the same loop.
+json host_facts(const Options& o, const std::string& track_file, std::uint64_t seed, double pilot_hover) {
+  return json{{"host", "race_sim"},
+              {"track", track_file},
+              {"controller", o.controller},
+              {"look", o.look},
+              {"telemetry", o.telemetry_or_look()},
+              {"pipeline", o.pipeline},
+              {"use_track_map", o.map},
+              {"seed", seed},
+              {"pilot_config", o.pilot_config},
+              {"weights", o.weights},
+              {"pilot_hover_throttle", pilot_hover},
+              {"max_time_s", o.max_time_s},
+              {"frames", o.frames}};
+}
+
+template <class Tick>
+harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, LogReport& report) {
+  constexpr bool logging =
+      std::is_same_v<std::remove_reference_t<decltype(tick.logger())>, harness::SimRaceLogger>;
+  harness::RaceRunOptions ro;
+  ro.max_time_s = o.max_time_s;
+  ro.vq1_telemetry = o.telemetry_or_look() == "vq1";
+  TraceCsv trace(o.trace);
+  ro.on_tick = [&](const sim::SimStep& s, const TickRecord& r) {
+    // Between ticks: the simulator owns time, so it lets the logger's encoders catch up rather than
+    // spool or drop frames (a race simulated ~30x faster than real time would otherwise outrun them).
+    if constexpr (logging) report.waited_s += tick.logger().wait_for_backlog_below();
+    trace.write(s, r);
+  };
+  harness::RaceResult res = harness::run_race(simulator, tick, ro);
+  if constexpr (logging) {
+    const auto t0 = std::chrono::steady_clock::now();
+    tick.logger().logger().shutdown();  // drains every accepted line and frame, writes summary.json
+    report.shutdown_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    report.written = true;
+    report.ticks = res.frames;
+    report.ticks_rejected = tick.log_rejections();
+    report.extras_truncated = tick.logger().extras_truncated();
+    report.counters = tick.logger().logger().counters();
+    // The budget monitor's per-stage histograms and overrun counters, beside the per-tick latency
+    // of ticks.jsonl (docs/logging.md).
+    std::ofstream(fs::path(report.dir) / "budget.json")
+        << budget_monitor_json(tick.budget_monitor(), true).dump(2) << "\n";
+  }
+  return res;
+}
+
+template <class Controller>
+harness::RaceResult fly_with(const Options& o, const sim::Track& track, const std::string& track_file,
+                         std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
+                         const std::string& out_dir, LogReport& report) {
+  sim::SimConfig sc;
+  sc.seed = seed;
+  sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
+  sc.render_frames = o.pipeline == "vision" || (write_log && o.frames);
+  sim::Simulator simulator(sc, track);
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator, o.map);
+  const harness::TruthSource truth{&simulator};
+  auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
+  if (!write_log)
+    return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), fly_tick);
+  report.dir = fs::absolute(out_dir).string();
+  AsyncLoggerConfig log_config = harness::sim_logger_config(
+      out_dir, harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover)));
+  // A re-used run directory must not keep a previous run's lines or frames (ticks.jsonl is appended to).
+  log_config.existing_run = ExistingRun::overwrite;
+  return with_race_tick(o.pipeline, cfg, &truth, std::move(controller),
+                        harness::SimRaceLogger(std::move(log_config), &simulator, o.frames), fly_tick);
+}
+
+}  // namespace
+
+harness::RaceResult fly_race(const Options& o, const sim::Track& track, const std::string& track_file,
+                         std::uint64_t seed, const Controllers& controllers, bool write_log,
+                         const std::string& out_dir, LogReport& report) {
+  // Hover throttle comes from the simulated vehicle, not from the config's default.
+  const double hover = sim::QuadParams{}.hover_throttle();
+  if (o.controller == "pid") {
+    PidPilotConfig c = controllers.pilot;
+    c.hover_throttle = hover;
+    return fly_with(o, track, track_file, seed, PidPilot(c), hover, write_log, out_dir, report);
+  }
+  PolicyControllerConfig pc;
+  pc.hover_throttle = hover;
+  return fly_with(o, track, track_file, seed, PolicyController(*controllers.policy, pc), hover, write_log,
+                  out_dir, report);
+}
+
+}  // namespace racetick::race_sim

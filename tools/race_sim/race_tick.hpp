@@ -1,0 +1,34 @@
+// The race loop race_sim flies, built in one place for every case: the vision pipeline (colour
+// detector, corner model, square PnP, SAMD, IGPP) or the truth-fed one (the simulator's truth for
+// perception and fusion, PnP on the exact corners), with any controller and logger. The RaceTick
+// lives on the stack for the call of `fly(tick)`, whose result is returned.
+#pragma once
+
+#include <string>
+#include <utility>
+
+#include "racetick/concepts/logger.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
+#include "racetick/sim/point_mass_bound.hpp"
+
+namespace racetick::race_sim {
+
+/// `pipeline` is "vision" or "truth"; `truth` is read only by the truth-fed stages.
+template <class Controller, class Logger, class Fly>
+decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig& config,
+                              const harness::TruthSource* truth, Controller controller, Logger logger,
+                              Fly&& fly) {
+  if (pipeline == "vision") {
+    harness::VisionRaceTick<Controller, Logger> tick(config, ColorGateDetector(), GateCornerModel(),
+                                                 SquarePnpSolver(), IgppFuser(), std::move(controller),
+                                                 SamdDepthRefiner(), std::move(logger));
+    return fly(tick);
+  }
+  harness::TruthRaceTick<Controller, SquarePnpSolver, Logger> tick(
+      config, harness::TruthDetector(truth), harness::TruthKeypoints(truth), SquarePnpSolver(),
+      harness::TruthFuser(truth), std::move(controller), NullDepthRefiner(), std::move(logger));
+  return fly(tick);
+}
+
+}  // namespace racetick::race_sim

@@ -1,0 +1,67 @@
+#include "replay.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+
+#include "options.hpp"
+#include "race_tick.hpp"
+#include "racetick/control/pid_pilot.hpp"
+#include "racetick/control/policy/policy_controller.hpp"
+#include "racetick/log/replay.hpp"
+
+namespace racetick::race_sim {
+
+int replay_run(const Options& o) {
+  const RunLog log = read_run(o.replay, ReadOptions{true, false});
+  if (!log.ok()) {
+    std::cerr << log.report();
+    return 1;
+  }
+  const std::string meta_file = o.replay + "/meta.json";
+  if (!log.meta.contains("configuration") || log.meta["configuration"].value("host", "") != "race_sim")
+    throw std::runtime_error(meta_file + ": field 'configuration.host': expected \"race_sim\"");
+  const nlohmann::json& c = log.meta["configuration"];
+  if (c.value("pipeline", "") != "vision" || !c.value("frames", false)) {
+    throw std::runtime_error(meta_file +
+                             ": field 'configuration.pipeline'/'frames': expected a vision run with frames "
+                             "(a truth-fed run needs the simulator; `racetick_log replay` replays its "
+                             "decisions)");
+  }
+  const RaceTickConfig cfg = race_config_from_meta(log.meta);
+  const double hover = c.value("pilot_hover_throttle", sim::QuadParams{}.hover_throttle());
+  auto run = [&](auto controller) {
+    return with_race_tick("vision", cfg, nullptr, std::move(controller), NullLogger(),
+                          [&](auto& tick) { return replay(log, tick); });
+  };
+  ReplayResult r;
+  if (c.value("controller", "") == "pid") {
+    PidPilotConfig pc = PidPilotConfig::from_json(c.at("pilot_config").get<std::string>());
+    pc.hover_throttle = hover;
+    r = run(PidPilot(pc));
+  } else {
+    PolicyControllerConfig pc;
+    pc.hover_throttle = hover;
+    const MlpPolicy policy = MlpPolicy::from_json(c.at("weights").get<std::string>());
+    r = run(PolicyController(policy, pc));
+  }
+  std::printf(
+      "pipeline: full (colour detector, corner model, square PnP, SAMD, IGPP, state machine, %s) on "
+      "the logged frames, telemetry and IMU samples\n%s\n",
+      c.value("controller", "?").c_str(), r.summary().c_str());
+  if (!o.csv.empty()) {
+    std::ofstream csv(o.csv);
+    csv.precision(17);
+    csv << "line,seq,frame_id,logged_state,replayed_state,max_abs_diff\n";
+    for (const auto& l : r.lines) {
+      csv << l.line << ',' << l.seq << ',' << l.frame_id << ',' << to_string(l.logged_state) << ','
+          << to_string(l.replayed_state) << ',' << l.max_abs_diff() << '\n';
+    }
+  }
+  return r.identical() ? 0 : 3;
+}
+
+}  // namespace racetick::race_sim

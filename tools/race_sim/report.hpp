@@ -1,0 +1,41 @@
+// What race_sim prints: one line per race, the state sequence and per-stage latency of the first,
+// the run log's counters (with a loud warning for anything not written) and, over several seeds,
+// the success rate and median lap time against the point-mass bound.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "racetick/log/async_logger.hpp"
+#include "racetick/harness/pipelines.hpp"
+#include "racetick/harness/race_loop.hpp"
+#include "racetick/sim/point_mass_bound.hpp"
+#include "racetick/sim/track.hpp"
+
+namespace racetick::race_sim {
+
+struct Options;
+
+/// What the run log of the first race did (printed after the race).
+struct LogReport {
+  bool written = false;
+  std::string dir;
+  std::int64_t ticks = 0;              ///< ticks the race ran
+  std::uint64_t ticks_rejected = 0;    ///< RaceTick::log_rejections (submit returned false)
+  std::uint64_t extras_truncated = 0;  ///< ticks whose truth did not fit (never expected)
+  double waited_s = 0.0;               ///< simulated time paused for the logger to catch up
+  double shutdown_s = 0.0;
+  LogCounters counters;
+};
+
+void print_result(const harness::RaceResult& r, std::uint64_t seed);
+void print_states(const harness::RaceResult& r);
+void print_latency(const harness::RaceResult& r);
+/// Returns whether the log is complete (every tick a line, every frame written).
+bool print_log_report(const LogReport& r);
+/// `lap_times_s`: of the successful races.
+void print_seeds_summary(const Options& o, const sim::Track& track, int successes,
+                         std::vector<double> lap_times_s);
+
+}  // namespace racetick::race_sim
