@@ -1,9 +1,10 @@
 // Flies each shipped track in the simulator with a ground-truth follower (no perception): a smooth
 // reference path through the gate centres, tracked with a position/velocity loop that outputs angle-mode
-// commands. Writes frames as PNG so a person can look, and prints the gates passed.
+// commands: how a host drives racetick::sim::Simulator with its own controller (reset, then step with
+// a command per camera period). Writes frames as PNG so a person can look, and prints the gates passed.
+// (examples/sim_looks renders single frames with the Renderer alone.)
 //
 //   sim_scripted_flight [--out DIR] [--track NAME_OR_PATH] [--look vq1|vq2] [--every N] [--speed M_PER_S]
-//   sim_scripted_flight --docs DIR   (writes DIR/sim_vq1.png and DIR/sim_vq2.png: one frame of each look)
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -13,7 +14,6 @@
 #include <filesystem>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -131,7 +131,6 @@ int main(int argc, char** argv) {
   Look look = Look::vq1;
   int every = 3;
   double speed = 4.0;
-  std::string docs_dir;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -149,46 +148,14 @@ int main(int argc, char** argv) {
       look = next() == "vq2" ? Look::vq2 : Look::vq1;
     } else if (a == "--every") {
       every = std::max(1, std::atoi(next().c_str()));
-    } else if (a == "--docs") {
-      docs_dir = next();
     } else if (a == "--speed") {
       speed = std::atof(next().c_str());
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--out DIR] [--track NAME_OR_PATH] [--look vq1|vq2] [--every N] [--speed V] "
-                   "[--docs DIR]\n",
+                   "usage: %s [--out DIR] [--track NAME_OR_PATH] [--look vq1|vq2] [--every N] [--speed V]\n",
                    argv[0]);
       return 2;
     }
-  }
-  if (!docs_dir.empty()) {
-    // The documentation frames: height_turns, just after gate 0, banking towards gate 1 (gates 1-3 in view).
-    const Track track =
-        racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json");
-    const Eigen::Vector3d p(11.5, 0.6, -2.4);
-    const Eigen::Vector3d to = track.gates[1].p_world_ned_m - p;
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = (Eigen::AngleAxisd(std::atan2(to.y(), to.x()) + 0.12, Eigen::Vector3d::UnitZ()) *
-                  Eigen::AngleAxisd(-0.15, Eigen::Vector3d::UnitY()) *
-                  Eigen::AngleAxisd(0.18, Eigen::Vector3d::UnitX()))
-                     .toRotationMatrix();
-    T.translation() = p;
-    std::filesystem::create_directories(docs_dir);
-    for (Look l : {Look::vq1, Look::vq2}) {
-      RenderOptions o;
-      o.look = l;
-      Renderer r(racetick::Camera::ai_grand_prix(), racetick::GateModel{}, o, 7);
-      cv::Mat img;
-      const FrameTruth truth = r.render(track, T, 42, img);
-      const std::string file = docs_dir + (l == Look::vq1 ? "/sim_vq1.png" : "/sim_vq2.png");
-      cv::imwrite(file, img);
-      std::printf("%s: %zu gates in truth (%zu fully visible), %zu distractors\n", file.c_str(),
-                  truth.gates.size(),
-                  static_cast<std::size_t>(std::count_if(truth.gates.begin(), truth.gates.end(),
-                                                         [](const GateTruth& g) { return g.fully_visible; })),
-                  truth.distractors.size());
-    }
-    return 0;
   }
   int failures = 0;
   for (const std::string& name : tracks) {
