@@ -23,6 +23,7 @@
 #include "racetick/estimation/igpp.hpp"
 #include "racetick/estimation/samd.hpp"
 #include "racetick/geometry/square_pnp.hpp"
+#include "support/percentiles.hpp"
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -50,11 +51,9 @@ struct Stats {
 };
 
 Stats summarise(std::vector<double>& us, long allocs) {
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) {
-    return us[static_cast<std::size_t>(q * static_cast<double>(us.size() - 1))];
-  };
-  return {at(0.5), at(0.99), us.back(), static_cast<double>(allocs) / static_cast<double>(us.size())};
+  const std::size_t n = us.size();
+  const bench::Percentiles p = bench::percentiles(std::move(us));
+  return {p.p50, p.p99, p.max, static_cast<double>(allocs) / static_cast<double>(n)};
 }
 
 void row(const std::string& name, const Stats& s, double budget_us, const std::string& note = "") {

@@ -7,8 +7,6 @@
 // frames lost, tick-side hand-over time (p50/p99/max of submit(), plus lease_frame() with --lease), the
 // spool/drop counters and the memory high-water mark. The PNG study prints encode time and size per
 // compression level and strategy. Both go into docs/logging.md. It ends with what an idle logger costs.
-#include <pthread.h>
-#include <sched.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -28,9 +26,14 @@
 #include <vector>
 
 #include "racetick/log/async_logger.hpp"
+#include "support/machine.hpp"
+#include "support/percentiles.hpp"
+#include "support/realtime.hpp"
 
 namespace {
 
+using racetick::bench::load_average;
+using racetick::bench::percentile;
 using clock_type = std::chrono::steady_clock;
 
 // A camera-like 640x360 frame: sky/ground gradient, a gate-coloured square, sensor noise sigma ~6.
@@ -59,26 +62,12 @@ cv::Mat noisy_frame(int w, int h, std::uint32_t seed) {
   return img;
 }
 
-double pct(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1));
-  return v[i];
-}
-
 // CPU time of the calling thread, ms: the PNG study reports it next to wall time because the
 // machine is shared (under load, wall time measures the neighbours as much as the encoder).
 double thread_cpu_ms() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
-
-std::string load_average() {
-  std::ifstream in("/proc/loadavg");
-  std::string a, b, c;
-  in >> a >> b >> c;
-  return a + " " + b + " " + c;
 }
 
 long vm_hwm_kib() {
@@ -137,8 +126,9 @@ int png_study(int n_frames) {
       bytes += buf.size();
     }
     const double kib = static_cast<double>(bytes) / static_cast<double>(frames.size()) / 1024.0;
-    std::printf("| %s | %.2f | %.2f | %.2f | %.2f | %.0f | %.2f |\n", st.name.c_str(), pct(cpu, 0.5),
-                pct(cpu, 0.99), pct(wall, 0.5), pct(wall, 0.99), kib, 640.0 * 360 * 3 / 1024.0 / kib);
+    std::printf("| %s | %.2f | %.2f | %.2f | %.2f | %.0f | %.2f |\n", st.name.c_str(), percentile(cpu, 0.5),
+                percentile(cpu, 0.99), percentile(wall, 0.5), percentile(wall, 0.99), kib,
+                640.0 * 360 * 3 / 1024.0 / kib);
   }
   return 0;
 }
@@ -179,10 +169,10 @@ int run_rate(double rate_hz, const RunArgs& a) {
     racetick::AsyncLogger logger(cfg);
     if (a.rt) {
       // After the logger's threads exist: they set their own (background) policy anyway.
-      sched_param sp{};
-      sp.sched_priority = 10;
-      if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
-        std::fprintf(stderr, "bench_log: --rt needs root or CAP_SYS_NICE\n");
+      try {
+        racetick::bench::use_sched_fifo("bench_log", false);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "%s\n", e.what());
         return 3;
       }
     }
@@ -235,7 +225,8 @@ int run_rate(double rate_hz, const RunArgs& a) {
       "%.2f |\n",
       rate_hz, n, static_cast<unsigned long long>(lost), static_cast<unsigned long long>(c.frames_png),
       static_cast<unsigned long long>(c.frames_spooled), static_cast<unsigned long long>(c.frames_converted),
-      pct(submit_us, 0.5), pct(submit_us, 0.99), pct(submit_us, 1.0), pct(copy_us, 0.5), pct(copy_us, 0.99),
+      percentile(submit_us, 0.5), percentile(submit_us, 0.99), percentile(submit_us, 1.0),
+      percentile(copy_us, 0.5), percentile(copy_us, 0.99),
       static_cast<unsigned long long>(c.frame_buffers_high_water),
       static_cast<unsigned long long>(c.frame_buffers), static_cast<double>(vm_hwm_kib()) / 1024.0,
       shutdown_s);

@@ -16,20 +16,15 @@
 #include "racetick/perception/gate_corner_model.hpp"
 #include "racetick/sim/renderer.hpp"
 #include "racetick/sim/track.hpp"
+#include "support/percentiles.hpp"
 
 using namespace racetick;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-struct Stats {
-  double p50, p99, max;
-};
+using Stats = bench::Percentiles;
 Stats stats(std::vector<double> us) {
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) {
-    return us[static_cast<std::size_t>(q * static_cast<double>(us.size() - 1))];
-  };
-  return {at(0.5), at(0.99), us.back()};
+  return bench::percentiles(std::move(us));
 }
 void row(const char* name, const Stats& wall, const Stats& cpu, double budget_us) {
   std::printf("%-28s %8.1f %8.1f %8.1f   %8.1f %8.1f %8.1f %8.0f\n", name, wall.p50, wall.p99, wall.max,

@@ -11,21 +11,14 @@
 #include <vector>
 
 #include "racetick/sim/simulator.hpp"
+#include "support/percentiles.hpp"
 
 using namespace racetick::sim;
 
 namespace {
-struct Stats {
-  double p50, p99, max, mean;
-};
+using Stats = racetick::bench::Percentiles;
 Stats stats(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  double sum = 0.0;
-  for (double x : v) sum += x;
-  auto q = [&](double f) {
-    return v[std::min(v.size() - 1, static_cast<std::size_t>(f * static_cast<double>(v.size())))];
-  };
-  return {q(0.5), q(0.99), v.back(), sum / static_cast<double>(v.size())};
+  return racetick::bench::percentiles(std::move(v));
 }
 }  // namespace
 

@@ -1,5 +1,5 @@
-// host_loop: a complete host around racetick::AsyncRuntime, in real time, flying racetick::sim
-// through the vision race's pipeline (harness::VisionRaceTick: rendered frame -> colour detector ->
+// host_loop: end to end in real time: a complete host around racetick::AsyncRuntime, flying
+// racetick::sim through the vision race's pipeline (harness::VisionRaceTick: rendered frame -> colour detector ->
 // corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot). Host threads as on a
 // real vehicle: a 500 Hz control loop (runtime.command_at(t), mapped to SET_ATTITUDE_TARGET fields
 // as a flight-stack link would send them), a 30 Hz camera + vehicle thread (sim::Simulator: flight
@@ -31,10 +31,6 @@
 #include <string>
 #include <thread>
 
-#ifdef __linux__
-#include <sched.h>
-#endif
-
 #include "racetick/control/attitude_target.hpp"
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/harness/pipelines.hpp"
@@ -44,6 +40,8 @@
 #include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/sim/simulator.hpp"
 #include "racetick/sim/track.hpp"
+#include "support/options.hpp"
+#include "support/realtime.hpp"
 
 namespace {
 
@@ -63,43 +61,30 @@ struct Options {
   bool realtime = false;
 };
 
-double parse_double(const std::string& option, const std::string& value) {
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(value, &used);
-    if (used == value.size() && std::isfinite(v)) return v;
-  } catch (const std::exception&) {
-  }
-  throw std::runtime_error("host_loop: " + option + " expects a number, got '" + value + "'");
-}
-
 Options parse(int argc, char** argv) {
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::runtime_error("host_loop: " + a + " needs a value");
-      return argv[++i];
-    };
+  bench::Args args("host_loop", argc, argv);
+  while (args.advance()) {
+    const std::string a = args.option();
     if (a == "--seconds") {
-      o.seconds = parse_double(a, next());
+      o.seconds = args.next_double();
     } else if (a == "--track") {
-      o.track = next();
+      o.track = args.next();
     } else if (a == "--look") {
-      const std::string l = next();
+      const std::string l = args.next();
       if (l != "vq1" && l != "vq2")
         throw std::runtime_error("host_loop: --look expects vq1 or vq2, got " + l);
       o.look = l == "vq1" ? sim::Look::vq1 : sim::Look::vq2;
     } else if (a == "--seed") {
-      o.seed = static_cast<std::uint64_t>(std::max(0.0, parse_double(a, next())));
+      o.seed = static_cast<std::uint64_t>(std::max(0.0, args.next_double()));
     } else if (a == "--stall-at") {
-      o.stall_at_s = parse_double(a, next());
+      o.stall_at_s = args.next_double();
     } else if (a == "--stall-for") {
-      o.stall_for_s = parse_double(a, next());
+      o.stall_for_s = args.next_double();
     } else if (a == "--rt") {
       o.realtime = true;
     } else if (a == "--json") {
-      o.json_path = next();
+      o.json_path = args.next();
     } else {
       throw std::runtime_error(
           "host_loop: unknown option " + a +
@@ -168,18 +153,8 @@ int main(int argc, char** argv) {
     std::uint64_t control_cycles = 0;
     float last_thrust = 0.0F;
 
-    if (opt.realtime) {
-#ifdef __linux__
-      // Threads created from here on (the runtime's worker, the control loop, the vehicle) inherit it.
-      sched_param sp{};
-      sp.sched_priority = 10;
-      if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-        throw std::runtime_error("host_loop: --rt: cannot switch to SCHED_FIFO (needs root or CAP_SYS_NICE)");
-      }
-#else
-      throw std::runtime_error("host_loop: --rt is only available on Linux");
-#endif
-    }
+    // Threads created from here on (the runtime's worker, the control loop, the vehicle) inherit it.
+    if (opt.realtime) bench::use_sched_fifo("host_loop");
     runtime.start();
 
     // 500 Hz host control loop: command_at(t) -> the fields of SET_ATTITUDE_TARGET (what a real host
