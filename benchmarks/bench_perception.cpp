@@ -51,7 +51,7 @@ auto timed(std::vector<double>& wall, std::vector<double>& cpu, F&& f) {
 
 int main(int argc, char** argv) {
   const int per_track = argc > 1 ? std::atoi(argv[1]) : 100;
-  sim::RenderOptions options;
+  sim::RenderConfig options;
   const std::vector<test::SimFrame> frames = test::sim_frames(options, per_track, 3);
   ColorGateDetector half;
   ColorGateDetectorConfig full_cfg;

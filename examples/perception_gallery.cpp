@@ -14,7 +14,7 @@ using namespace racetick;
 
 int main(int argc, char** argv) {
   const std::string out = argc > 1 ? argv[1] : ".";
-  sim::RenderOptions options;
+  sim::RenderConfig options;
   const bool vq2 = argc > 2 && std::string(argv[2]) == "vq2";
   if (vq2) options.look = sim::Look::vq2;
   const auto frames = test::sim_frames(options, 4, 21);

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   T_world_body.translation() = p;
   std::filesystem::create_directories(out_dir);
   for (Look look : {Look::vq1, Look::vq2}) {
-    RenderOptions options;
+    RenderConfig options;
     options.look = look;
     Renderer renderer(racetick::Camera::ai_grand_prix(), racetick::GateModel{}, options, 7);
     cv::Mat img;

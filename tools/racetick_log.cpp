@@ -369,7 +369,7 @@ int cmd_convert(const Args& a) {
   const fs::path frames = fs::path(a.positional.at(0)) / racetick::frames_dir_name;
   if (!fs::is_directory(frames)) return fail(frames.string() + " is not a directory");
   std::size_t converted = 0, failed = 0;
-  const racetick::PngSettings png;
+  const racetick::PngConfig png;
   for (const auto& e : fs::directory_iterator(frames)) {
     if (e.path().extension() != ".ppm") continue;
     const cv::Mat img = cv::imread(e.path().string(), cv::IMREAD_UNCHANGED);

@@ -35,7 +35,7 @@ Scene make_scene(const std::string& range_name, double range_m, sim::Look look, 
   s.name = range_name + "/" + (look == sim::Look::vq1 ? "vq1" : "vq2");
   s.look = look;
   s.range_m = range_m;
-  sim::RenderOptions ro = sc.render;
+  sim::RenderConfig ro = sc.render;
   ro.look = look;
   sim::Renderer renderer(sc.camera, sc.gate, ro, 11);
   const double dt = 1.0 / sc.camera.rate_hz;
@@ -101,9 +101,9 @@ Scene race_scene(const std::string& track_name, sim::Look look, int n_frames, co
   harness::TruthSource truth{&simulator};
   PidPilotConfig pc = pilot;
   pc.hover_throttle = simulator.hover_throttle();
-  harness::TruthRaceTick<PidPilot> tick(harness::race_tick_config_for(simulator), harness::TruthDetector(&truth),
-                                    harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth),
-                                    PidPilot(pc));
+  harness::TruthRaceTick<PidPilot> tick(harness::race_tick_config_for(simulator),
+                                        harness::TruthDetector(&truth), harness::TruthKeypoints(&truth),
+                                        SquarePnpSolver(), harness::TruthFuser(&truth), PidPilot(pc));
   harness::RaceRunOptions ro;
   ro.max_time_s = (n_frames - 1) / sc.camera.rate_hz;
   double range_sum = 0.0;

@@ -76,7 +76,7 @@ TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE"
   CHECK(r.count(RaceState::recover) == 0);
   // The point-mass bound is a lower bound, and not a trivial one (circuit: 211.5 m over 2 laps).
   const sim::PointMassBound b =
-      sim::point_mass_bound(racetick::load_track_map(track_file("circuit")), sim::QuadParams{});
+      sim::point_mass_bound(racetick::load_track_map(track_file("circuit")), sim::QuadConfig{});
   CHECK(b.path_length_m == Approx(211.5).margin(0.1));
   CHECK(b.v_max_mps == Approx(27.18).margin(0.05));
   CHECK(b.t_min_s > 5.0);

@@ -43,7 +43,7 @@ const std::string track_file = std::string(RACETICK_DATA_DIR) + "/tracks/circuit
 
 PidPilot pilot() {
   PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  c.hover_throttle = sim::QuadParams{}.hover_throttle();
+  c.hover_throttle = sim::QuadConfig{}.hover_throttle();
   return PidPilot(c);
 }
 

@@ -119,7 +119,7 @@ TEST_CASE("config tables name every member of their struct") {
   CHECK(table_count<RaceTickConfig>() == member_count<RaceTickConfig>() - 2);
   CHECK(table_count<PidGains>() == member_count<PidGains>());
   CHECK(table_count<PidPilotConfig>() == member_count<PidPilotConfig>());
-  CHECK(table_count<sim::QuadParams>() == member_count<sim::QuadParams>());
+  CHECK(table_count<sim::QuadConfig>() == member_count<sim::QuadConfig>());
   CHECK(member_count<MapPriorConfig>() == 4);  // the counter itself counts
 }
 
@@ -213,8 +213,8 @@ TEST_CASE("PidPilotConfig round-trips every field through its file layout") {
   CHECK(back.vertical.max_dt_s == c.vertical.max_dt_s);
 }
 
-TEST_CASE("QuadParams round-trips every field; a rule between fields names the field") {
-  sim::QuadParams p;
+TEST_CASE("QuadConfig round-trips every field; a rule between fields names the field") {
+  sim::QuadConfig p;
   p.mass_kg = 0.8;
   p.inertia_diag_kgm2 = {2.6e-3, 2.2e-3, 4.4e-3};
   p.arm_length_m = 0.12;
@@ -228,8 +228,8 @@ TEST_CASE("QuadParams round-trips every field; a rule between fields names the f
   p.collision_radius_m = 0.13;
   p.max_substep_s = 0.002;
   const json j = config_to_json(p);
-  check_all_changed(j, config_to_json(sim::QuadParams{}));
-  const sim::QuadParams back = sim::QuadParams::from_json(json::parse(j.dump()), "quad.json");
+  check_all_changed(j, config_to_json(sim::QuadConfig{}));
+  const sim::QuadConfig back = sim::QuadConfig::from_json(json::parse(j.dump()), "quad.json");
   CHECK(config_to_json(back) == j);
   CHECK(back.drag_cubic == p.drag_cubic);
 
@@ -237,7 +237,7 @@ TEST_CASE("QuadParams round-trips every field; a rule between fields names the f
   slow["motor_omega_min_radps"] = 5000.0;
   slow["motor_omega_max_radps"] = 4000.0;
   try {
-    (void)sim::QuadParams::from_json(slow, "quad.json");
+    (void)sim::QuadConfig::from_json(slow, "quad.json");
     FAIL("expected a throw");
   } catch (const std::runtime_error& e) {
     CHECK(
@@ -247,7 +247,7 @@ TEST_CASE("QuadParams round-trips every field; a rule between fields names the f
   json bad = j;
   bad["drag_linear"][2] = -1.0;
   try {
-    (void)sim::QuadParams::from_json(bad, "quad.json");
+    (void)sim::QuadConfig::from_json(bad, "quad.json");
     FAIL("expected a throw");
   } catch (const std::runtime_error& e) {
     CHECK(std::string(e.what()) ==

@@ -239,7 +239,7 @@ TEST_CASE("a run directory that holds a previous run's log is refused - naming t
     INFO(m3);
     CHECK(m3.find("racetick SyncLogWriter") != std::string::npos);
     CHECK(m3.find((dir / ticks_file_name).string()) != std::string::npos);
-    SyncLogWriter w(dir, RunMeta{}, PngSettings{}, ExistingRun::overwrite);
+    SyncLogWriter w(dir, RunMeta{}, PngConfig{}, ExistingRun::overwrite);
     CHECK(w.write(sample_record(0, 7), ImageView{}));
     w.sync();
     log = read_run(dir);

@@ -69,8 +69,7 @@ struct SimFrame {
 };
 
 /// `per_track` frames on each shipped track, rendered with `options` (noise on by default), seeded.
-inline std::vector<SimFrame> sim_frames(const sim::RenderOptions& options, int per_track,
-                                        std::uint64_t seed) {
+inline std::vector<SimFrame> sim_frames(const sim::RenderConfig& options, int per_track, std::uint64_t seed) {
   std::vector<SimFrame> frames;
   std::uint64_t index = 0;
   for (const std::string& path : shipped_tracks()) {

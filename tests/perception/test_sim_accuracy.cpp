@@ -25,7 +25,7 @@ struct Scores {
   std::vector<double> pnp_rel_err;  // |p - p_true| / range of found eligible gates within 15 m
 };
 
-void evaluate(const sim::RenderOptions& options, int per_track, std::uint64_t seed, Scores& s) {
+void evaluate(const sim::RenderConfig& options, int per_track, std::uint64_t seed, Scores& s) {
   ColorGateDetector detector;
   GateCornerModel corners;
   SquarePnpSolver pnp;
@@ -75,7 +75,7 @@ test::SimFrame render_one_gate(const Eigen::Isometry3d& T_wb, std::uint64_t seed
   sim::Track track;
   track.name = "one";
   track.gates.push_back(sim::GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
-  sim::RenderOptions options;
+  sim::RenderConfig options;
   options.noise_sigma = 2.0;
   sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, options, seed);
   test::SimFrame f;
@@ -86,7 +86,7 @@ test::SimFrame render_one_gate(const Eigen::Isometry3d& T_wb, std::uint64_t seed
 }  // namespace
 
 TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, precision and corner error") {
-  sim::RenderOptions options;  // vq1, sensor noise sigma 2, plus the vq2 look's 12 distractors per track
+  sim::RenderConfig options;  // vq1, sensor noise sigma 2, plus the vq2 look's 12 distractors per track
   options.noise_sigma = 2.0;
   options.distractors = 12;
   Scores s;
@@ -118,7 +118,7 @@ TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, preci
 }
 
 TEST_CASE("vq2 frames: gate-coloured distractor boxes and poles are not taken for gates") {
-  sim::RenderOptions options;
+  sim::RenderConfig options;
   options.look = sim::Look::vq2;  // 12 distractors, 70 % gate-orange; the gates themselves are grey
   Scores s;
   evaluate(options, 60, 11, s);
@@ -131,7 +131,7 @@ TEST_CASE("vq2 frames: gate-coloured distractor boxes and poles are not taken fo
 TEST_CASE("corner model on close, off-axis gates: the depth-parallax model puts the corners on GATE_3D") {
   // Within 6 m, the frame's 0.26 m depth shifts the edge the image shows by several pixels from the
   // mid-plane where GATE_3D's corners are. With the 3D model the error stays sub-pixel.
-  sim::RenderOptions options;
+  sim::RenderConfig options;
   options.noise_sigma = 2.0;
   ColorGateDetector detector;
   GateCornerModelConfig flat;

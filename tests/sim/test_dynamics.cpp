@@ -27,7 +27,7 @@ double pitch_of(const Eigen::Quaterniond& q) {
 
 // Flight controller + rigid body at 1 kHz, hovering at the start.
 struct Loop {
-  QuadParams params;
+  QuadConfig params;
   CommandLimits limits;
   Quadrotor quad{params};
   FlightController fc{params, limits};
@@ -53,7 +53,7 @@ std::string write_file(const std::string& name, const std::string& text) {
 }  // namespace
 
 TEST_CASE("default parameters are a 5-inch racer: TWR about 4.5, hover throttle = 1 / TWR") {
-  const QuadParams p;
+  const QuadConfig p;
   CHECK(p.thrust_to_weight() == Approx(4.5).margin(0.1));
   CHECK(p.hover_throttle() == Approx(1.0 / p.thrust_to_weight()));
   const Eigen::Matrix4d A = p.allocation();
@@ -69,7 +69,7 @@ TEST_CASE("default parameters are a 5-inch racer: TWR about 4.5, hover throttle 
 }
 
 TEST_CASE("free fall matches g") {
-  QuadParams p;
+  QuadConfig p;
   p.motor_omega_min_radps = 0.0;
   p.drag_linear.setZero();
   p.drag_cubic.setZero();
@@ -85,7 +85,7 @@ TEST_CASE("free fall matches g") {
 }
 
 TEST_CASE("drag limits the speed of a falling quad") {
-  QuadParams p;
+  QuadConfig p;
   p.motor_omega_min_radps = 0.0;
   Quadrotor q(p);
   for (int k = 0; k < 2000; ++k) q.step(0.01, {0, 0, 0, 0});
@@ -96,7 +96,7 @@ TEST_CASE("drag limits the speed of a falling quad") {
 }
 
 TEST_CASE("motor lag is first order with the configured time constant") {
-  QuadParams p;
+  QuadConfig p;
   Quadrotor q(p);
   QuadState s;
   s.motor_omega_radps = {1000, 1000, 1000, 1000};
@@ -205,7 +205,7 @@ TEST_CASE("rate mode: full stick saturates at the max rate, no NaN, thrust kept"
 }
 
 TEST_CASE("mixer: zero-throttle airmode keeps torque, by raising the collective") {
-  const QuadParams p;
+  const QuadConfig p;
   FlightController fc(p, CommandLimits{});
   std::array<double, 4> w{};
   const Eigen::Vector3d tau(0.05, 0.0, 0.0);
@@ -217,8 +217,8 @@ TEST_CASE("mixer: zero-throttle airmode keeps torque, by raising the collective"
 }
 
 TEST_CASE("quad params load from the shipped JSON, then bad files name the file and the field") {
-  const QuadParams p = QuadParams::from_json(std::string(RACETICK_DATA_DIR) + "/quad/racer_5inch.json");
-  const QuadParams d;
+  const QuadConfig p = QuadConfig::from_json(std::string(RACETICK_DATA_DIR) + "/quad/racer_5inch.json");
+  const QuadConfig d;
   CHECK(p.mass_kg == d.mass_kg);
   CHECK(p.inertia_diag_kgm2 == d.inertia_diag_kgm2);
   CHECK(p.motor_time_constant_s == d.motor_time_constant_s);
@@ -226,7 +226,7 @@ TEST_CASE("quad params load from the shipped JSON, then bad files name the file 
 
   auto error_of = [](const std::string& path) -> std::string {
     try {
-      (void)QuadParams::from_json(path);
+      (void)QuadConfig::from_json(path);
     } catch (const std::runtime_error& e) {
       return e.what();
     }

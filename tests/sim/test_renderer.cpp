@@ -43,8 +43,8 @@ double orange_fraction(const cv::Mat& img, const cv::Rect& roi) {
   return static_cast<double>(n) / roi.area();
 }
 
-RenderOptions quiet(Look look = Look::vq1) {
-  RenderOptions o;
+RenderConfig quiet(Look look = Look::vq1) {
+  RenderConfig o;
   o.look = look;
   o.noise_sigma = 0.0;
   return o;
@@ -200,7 +200,7 @@ TEST_CASE("a camera inside the gate opening at many attitudes renders without ga
 
 TEST_CASE("frames are bitwise deterministic for a seed and differ for another seed or frame") {
   const Track t = racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
-  RenderOptions o;
+  RenderConfig o;
   o.look = Look::vq2;
   o.exposure_jitter = 0.1;
   o.motion_blur = true;
@@ -226,7 +226,7 @@ TEST_CASE("vq2 distractors appear in the truth only as boxes, never as gates") {
   const Track t = racetick::load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json");
   std::set<int> ids;
   for (const auto& g : t.gates) ids.insert(g.id);
-  RenderOptions o = quiet(Look::vq2);
+  RenderConfig o = quiet(Look::vq2);
   Renderer r(Camera::ai_grand_prix(), GateModel{}, o, 11);
   cv::Mat img;
   std::size_t distractor_boxes = 0;

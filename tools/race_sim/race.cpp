@@ -9,9 +9,9 @@
 #include "options.hpp"
 #include "race_tick.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
+#include "racetick/harness/sim_race_logger.hpp"
 #include "racetick/log/run_files.hpp"
 #include "racetick/runtime/budget_monitor_json.hpp"
-#include "racetick/harness/sim_race_logger.hpp"
 #include "report.hpp"
 #include "trace_csv.hpp"
 
@@ -73,8 +73,8 @@ harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick,
 
 template <class Controller>
 harness::RaceResult fly_with(const Options& o, const sim::Track& track, const std::string& track_file,
-                         std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
-                         const std::string& out_dir, LogReport& report) {
+                             std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
+                             const std::string& out_dir, LogReport& report) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
@@ -97,10 +97,10 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const st
 }  // namespace
 
 harness::RaceResult fly_race(const Options& o, const sim::Track& track, const std::string& track_file,
-                         std::uint64_t seed, const Controllers& controllers, bool write_log,
-                         const std::string& out_dir, LogReport& report) {
+                             std::uint64_t seed, const Controllers& controllers, bool write_log,
+                             const std::string& out_dir, LogReport& report) {
   // Hover throttle comes from the simulated vehicle, not from the config's default.
-  const double hover = sim::QuadParams{}.hover_throttle();
+  const double hover = sim::QuadConfig{}.hover_throttle();
   if (o.controller == "pid") {
     PidPilotConfig c = controllers.pilot;
     c.hover_throttle = hover;

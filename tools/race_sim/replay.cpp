@@ -32,7 +32,7 @@ int replay_run(const Options& o) {
                              "decisions)");
   }
   const RaceTickConfig cfg = race_config_from_meta(log.meta);
-  const double hover = c.value("pilot_hover_throttle", sim::QuadParams{}.hover_throttle());
+  const double hover = c.value("pilot_hover_throttle", sim::QuadConfig{}.hover_throttle());
   auto run = [&](auto controller) {
     return with_race_tick("vision", cfg, nullptr, std::move(controller), NullLogger(),
                           [&](auto& tick) { return replay(log, tick); });

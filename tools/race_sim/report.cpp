@@ -70,7 +70,7 @@ void print_seeds_summary(const Options& o, const sim::Track& track, int successe
                          std::vector<double> lap_times_s) {
   std::sort(lap_times_s.begin(), lap_times_s.end());
   const double median = lap_times_s.empty() ? -1.0 : lap_times_s[lap_times_s.size() / 2];
-  const sim::PointMassBound b = sim::point_mass_bound(track, sim::QuadParams{});
+  const sim::PointMassBound b = sim::point_mass_bound(track, sim::QuadConfig{});
   const double bound_lap = b.t_min_s / std::max(1, track.laps);
   std::printf(
       "track %s, controller %s, look %s, telemetry %s, pipeline %s%s: success %d/%d, median lap %.2f s, "

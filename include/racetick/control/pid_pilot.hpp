@@ -24,7 +24,7 @@ namespace racetick {
 /// (data/config/pid_pilot.json carries the same numbers); docs/racing.md explains each.
 struct PidPilotConfig {
   /// Collective that holds altitude when level (vehicle specific; the race runner takes the
-  /// simulator's QuadParams::hover_throttle()).
+  /// simulator's QuadConfig::hover_throttle()).
   double hover_throttle = 0.45;
   /// Tilt compensation hover / cos(tilt) uses at most this tilt (rad), so it stays bounded.
   double max_compensated_tilt_rad = 1.0;

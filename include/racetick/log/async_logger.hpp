@@ -43,7 +43,7 @@ struct AsyncLoggerConfig {
   /// exhausted, a tick is accepted without its frame ("frame_error": "frame_pool_full").
   std::size_t frame_memory_bytes = std::size_t{128} << 20;
   int encoder_threads = 2;
-  PngSettings png;
+  PngConfig png;
   FrameOverflow frame_overflow = FrameOverflow::spool_raw;
   double spool_above = 0.25;      ///< fraction of frame buffers in use above which frames are spooled raw
   bool convert_spool = true;      ///< convert spooled PPM to PNG when idle and at shutdown

@@ -37,7 +37,7 @@ inline constexpr const char* frames_dir_name = "frames";
 /// PNG settings. The default leaves the compression level out, which keeps OpenCV's speed path (zlib
 /// level 1, the SUB row filter; any level switches libpng to adaptive row filtering), with the
 /// Huffman-only strategy: on noisy camera frames LZ77 matching finds little (docs/logging.md).
-struct PngSettings {
+struct PngConfig {
   int compression = -1;  ///< cv::IMWRITE_PNG_COMPRESSION 0..9; < 0: not passed (OpenCV's speed path)
   int strategy = cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY;  ///< cv::IMWRITE_PNG_STRATEGY_*
 

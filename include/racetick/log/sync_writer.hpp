@@ -23,7 +23,7 @@ class SyncLogWriter {
  public:
   /// Creates the run directory and writes meta.json (throws naming the path on failure). A directory
   /// that already holds a log is refused (throws naming the file) unless `existing` says overwrite.
-  explicit SyncLogWriter(const std::filesystem::path& run_dir, const RunMeta& meta = {}, PngSettings png = {},
+  explicit SyncLogWriter(const std::filesystem::path& run_dir, const RunMeta& meta = {}, PngConfig png = {},
                          ExistingRun existing = ExistingRun::refuse)
       : run_dir_(run_dir), png_(png) {
     prepare_run_dir(run_dir_, existing, "racetick SyncLogWriter");
@@ -101,7 +101,7 @@ class SyncLogWriter {
 
  private:
   std::filesystem::path run_dir_;
-  PngSettings png_;
+  PngConfig png_;
   LineFile lines_;
   std::vector<uchar> bytes_;
   int default_width_px_ = 640;

@@ -15,7 +15,7 @@
 
 namespace racetick::sim {
 
-struct FlightControllerParams {
+struct FlightControllerConfig {
   double attitude_p = 9.0;  ///< roll/pitch: rate setpoint (rad/s) per rad of attitude error
   /// Rate PID, in angular acceleration per unit error: tau = J (P e + I int e - D d(omega)/dt).
   Eigen::Vector3d rate_p{45.0, 45.0, 20.0};  ///< 1/s
@@ -36,7 +36,7 @@ struct FlightControllerDebug {
 
 class FlightController {
  public:
-  FlightController(QuadParams quad, CommandLimits limits, FlightControllerParams params = {})
+  FlightController(QuadConfig quad, CommandLimits limits, FlightControllerConfig params = {})
       : quad_(std::move(quad)), limits_(limits), params_(params) {
     const Eigen::Matrix4d A = quad_.allocation();
     A_inv_ = A.inverse();
@@ -50,7 +50,7 @@ class FlightController {
   }
 
   [[nodiscard]] const FlightControllerDebug& debug() const noexcept { return debug_; }
-  [[nodiscard]] const FlightControllerParams& params() const noexcept { return params_; }
+  [[nodiscard]] const FlightControllerConfig& params() const noexcept { return params_; }
 
   /// One controller update: measured attitude and rates in, motor speed commands (rad/s) out.
   std::array<double, 4> update(const Command& cmd_in, const Eigen::Quaterniond& q_wb,
@@ -170,9 +170,9 @@ class FlightController {
     return c;
   }
 
-  QuadParams quad_;
+  QuadConfig quad_;
   CommandLimits limits_;
-  FlightControllerParams params_;
+  FlightControllerConfig params_;
   Eigen::Matrix4d A_inv_;
   Eigen::Vector3d integrator_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d prev_omega_ = Eigen::Vector3d::Zero();

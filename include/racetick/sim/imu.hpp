@@ -14,7 +14,7 @@
 
 namespace racetick::sim {
 
-struct ImuParams {
+struct ImuConfig {
   double rate_hz = 120.0;
   double gyro_noise_std_radps = 0.01;         ///< white noise per sample
   double accel_noise_std_mps2 = 0.08;         ///< white noise per sample
@@ -28,7 +28,7 @@ struct ImuParams {
 
 class Imu {
  public:
-  Imu(ImuParams params, std::uint64_t seed)
+  Imu(ImuConfig params, std::uint64_t seed)
       : params_(params), seed_(seed), rng_(hash_words(seed, 0x696d75ull)) {
     reset();
   }
@@ -42,7 +42,7 @@ class Imu {
     last_t_s_ = -1.0;
   }
 
-  [[nodiscard]] const ImuParams& params() const noexcept { return params_; }
+  [[nodiscard]] const ImuConfig& params() const noexcept { return params_; }
   [[nodiscard]] double period_s() const noexcept { return 1.0 / params_.rate_hz; }
   [[nodiscard]] const Eigen::Vector3d& gyro_bias() const noexcept { return gyro_bias_; }
   [[nodiscard]] const Eigen::Vector3d& accel_bias() const noexcept { return accel_bias_; }
@@ -70,7 +70,7 @@ class Imu {
  private:
   Eigen::Vector3d normal3() noexcept { return {rng_.normal(), rng_.normal(), rng_.normal()}; }
 
-  ImuParams params_;
+  ImuConfig params_;
   std::uint64_t seed_;
   Rng rng_;
   Eigen::Vector3d gyro_bias_ = Eigen::Vector3d::Zero();

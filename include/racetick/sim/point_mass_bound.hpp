@@ -25,7 +25,7 @@ struct PointMassBound {
   double t_min_s = 0.0;
 };
 
-inline PointMassBound point_mass_bound(const Track& track, const QuadParams& quad) {
+inline PointMassBound point_mass_bound(const Track& track, const QuadConfig& quad) {
   PointMassBound b;
   Eigen::Vector3d p = track.start_p_world_ned_m;
   for (int lap = 0; lap < track.laps; ++lap) {

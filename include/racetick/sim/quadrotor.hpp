@@ -1,6 +1,6 @@
 // Rigid-body quadrotor model: 6-DoF dynamics in world NED / body FRD, four motors with first-order lag
 // (exactly discretised), thrust k_f * Omega^2 with limits, X-frame allocation, linear + cubic body drag,
-// integrated with RK4 in sub-steps of at most QuadParams::max_substep_s. Default: a 5-inch racer.
+// integrated with RK4 in sub-steps of at most QuadConfig::max_substep_s. Default: a 5-inch racer.
 #pragma once
 
 #include <Eigen/Core>
@@ -21,7 +21,7 @@ namespace racetick::sim {
 /// Physical parameters. Defaults: a 5-inch racing quad (0.75 kg, thrust-to-weight ~4.5).
 /// Motor layout (X frame, FRD, seen from above): 0 front-right, 1 rear-left (both spin counter-clockwise
 /// seen from above, yaw torque +z = nose right), 2 front-left, 3 rear-right (clockwise, yaw torque -z).
-struct QuadParams {
+struct QuadConfig {
   double mass_kg = 0.75;
   Eigen::Vector3d inertia_diag_kgm2{2.5e-3, 2.1e-3, 4.3e-3};  ///< J = diag(Jxx, Jyy, Jzz), body FRD
   double arm_length_m = 0.11;                                 ///< centre to motor (220 mm diagonal)
@@ -76,11 +76,11 @@ struct QuadParams {
 
   /// Loads parameters from JSON (all fields optional, defaults above; unknown fields are rejected so a
   /// typo does not silently keep a default). Throws std::runtime_error naming file, field, expectation.
-  static QuadParams from_json(const std::string& path) {
+  static QuadConfig from_json(const std::string& path) {
     return from_json(json_fields::load_file(path), path);
   }
-  static QuadParams from_json(const nlohmann::json& j, const std::string& source) {
-    QuadParams p;
+  static QuadConfig from_json(const nlohmann::json& j, const std::string& source) {
+    QuadConfig p;
     config_from_json(j, source, "", p, /*strict=*/true);
     return p;
   }
@@ -88,7 +88,7 @@ struct QuadParams {
 
 /// The field table (io/config_json.hpp): JSON key (data/quad/*.json) and valid range of each member.
 template <class V>
-void fields(V& v, QuadParams& p) {
+void fields(V& v, QuadConfig& p) {
   v.allow("description");
   v.field("mass_kg", p.mass_kg, 0.01, 100.0);
   v.field("inertia_diag_kgm2", p.inertia_diag_kgm2, 1e-6, 10.0);
@@ -128,9 +128,9 @@ struct QuadState {
 
 class Quadrotor {
  public:
-  explicit Quadrotor(QuadParams params = {}) : params_(std::move(params)) {}
+  explicit Quadrotor(QuadConfig params = {}) : params_(std::move(params)) {}
 
-  [[nodiscard]] const QuadParams& params() const noexcept { return params_; }
+  [[nodiscard]] const QuadConfig& params() const noexcept { return params_; }
   [[nodiscard]] const QuadState& state() const noexcept { return state_; }
   QuadState& mutable_state() noexcept { return state_; }
   void set_state(const QuadState& s) noexcept { state_ = s; }
@@ -218,7 +218,7 @@ class Quadrotor {
     state_.q_wb = Eigen::Quaterniond(q1[0], q1[1], q1[2], q1[3]).normalized();
   }
 
-  QuadParams params_;
+  QuadConfig params_;
   QuadState state_;
 };
 

@@ -32,7 +32,7 @@ namespace racetick::sim {
 /// lighting changes, distractor objects of gate-like colour, no visual aids.
 enum class Look { vq1, vq2 };
 
-struct RenderOptions {
+struct RenderConfig {
   Look look = Look::vq1;
   double noise_sigma = 2.0;        ///< sensor noise, grey levels (std dev, per channel)
   bool motion_blur = false;        ///< blur along the image motion caused by the body rates
@@ -55,7 +55,7 @@ class Renderer {
   /// Faces reserved up front (gates x bars x visible faces + glow + distractors of a large track).
   static constexpr std::size_t face_reserve = 256;
 
-  Renderer(Camera camera, GateModel gate, RenderOptions options, std::uint64_t seed)
+  Renderer(Camera camera, GateModel gate, RenderConfig options, std::uint64_t seed)
       : camera_(std::move(camera)),
         gate_(gate),
         options_(with_look_defaults(options)),
@@ -70,7 +70,7 @@ class Renderer {
 
   [[nodiscard]] const Camera& camera() const noexcept { return camera_; }
   [[nodiscard]] const GateModel& gate_model() const noexcept { return gate_; }
-  [[nodiscard]] const RenderOptions& options() const noexcept { return options_; }
+  [[nodiscard]] const RenderConfig& options() const noexcept { return options_; }
   /// Distractors of the last rendered track (placed from the seed, away from the flight path).
   [[nodiscard]] const std::vector<Distractor>& distractors() const noexcept { return distractors_; }
 
@@ -123,7 +123,7 @@ class Renderer {
   }
 
  private:
-  static RenderOptions with_look_defaults(RenderOptions o) {
+  static RenderConfig with_look_defaults(RenderConfig o) {
     if (o.distractors < 0) o.distractors = o.look == Look::vq2 ? vq2_distractors : 0;
     if (o.lighting_variation < 0) o.lighting_variation = o.look == Look::vq2 ? vq2_lighting_variation : 0.0;
     return o;
@@ -140,7 +140,7 @@ class Renderer {
 
   Camera camera_;
   GateModel gate_;
-  RenderOptions options_;
+  RenderConfig options_;
   std::uint64_t seed_;
   int width_ = 0, height_ = 0;
   detail::PolygonPainter painter_;  ///< holds its own per-frame scratch

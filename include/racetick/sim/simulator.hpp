@@ -31,11 +31,11 @@ namespace racetick::sim {
 struct SimConfig {
   Camera camera = Camera::ai_grand_prix();
   GateModel gate{};
-  QuadParams quad{};
+  QuadConfig quad{};
   CommandLimits limits{};
-  FlightControllerParams fc{};
-  RenderOptions render{};
-  ImuParams imu{};  ///< noise model; its rate is imu_rate_hz below
+  FlightControllerConfig fc{};
+  RenderConfig render{};
+  ImuConfig imu{};  ///< noise model; its rate is imu_rate_hz below
   double imu_rate_hz = 120.0;
   double fc_rate_hz = 1000.0;      ///< inner loop; the camera period is split into whole FC ticks
   double command_latency_s = 0.0;  ///< a command acts this long after step() receives it
@@ -232,7 +232,7 @@ class Simulator {
   }
 
  private:
-  static ImuParams with_rate(ImuParams p, double rate) {
+  static ImuConfig with_rate(ImuConfig p, double rate) {
     p.rate_hz = rate;
     return p;
   }

@@ -27,7 +27,7 @@ struct EncodedFrame {
 /// Encodes a packed BGR frame and writes it as frames_dir/<stem>.png (raw: <stem>.ppm). Never throws.
 inline EncodedFrame write_frame_file(const std::filesystem::path& frames_dir, const std::string& stem,
                                      const std::uint8_t* bgr, int width_px, int height_px, bool raw,
-                                     const PngSettings& png) noexcept {
+                                     const PngConfig& png) noexcept {
   EncodedFrame out;
   try {
     const cv::Mat img =
@@ -50,7 +50,7 @@ inline EncodedFrame write_frame_file(const std::filesystem::path& frames_dir, co
 /// One PNG and one PPM encode of a tiny image on the calling thread: OpenCV's codec registry (and
 /// the GDAL plugin it initialises) is set up lazily by the first imencode; doing it before any
 /// worker exists keeps that one-time work (and its locks) out of the encoder threads.
-inline void warm_up_codecs(const PngSettings& png) {
+inline void warm_up_codecs(const PngConfig& png) {
   constexpr int probe_px = 8;
   const cv::Mat probe(probe_px, probe_px, CV_8UC3, cv::Scalar(1, 2, 3));
   std::vector<uchar> bytes;

@@ -32,7 +32,7 @@ class FrameSpool {
   }
 
   /// Converts the oldest waiting frame (tmp + rename, then the PPM goes).
-  Step convert_one(const std::filesystem::path& frames_dir, const PngSettings& png) {
+  Step convert_one(const std::filesystem::path& frames_dir, const PngConfig& png) {
     std::string stem;
     {
       std::lock_guard<std::mutex> lock(mutex_);

@@ -37,7 +37,7 @@ inline void draw_background(cv::Mat& img, PolygonPainter& painter, const Eigen::
   }
 }
 
-/// Where and how the ground tiles are drawn (RenderOptions' ground fields).
+/// Where and how the ground tiles are drawn (RenderConfig' ground fields).
 struct GroundTiles {
   double tile_m = 4.0;
   double range_m = 70.0;  ///< tiles drawn up to this horizontal distance from the camera

@@ -13,7 +13,7 @@
 
 namespace racetick::sim::detail {
 
-/// What the frame gain depends on (RenderOptions' lighting fields and the camera rate).
+/// What the frame gain depends on (RenderConfig' lighting fields and the camera rate).
 struct LightingParams {
   double variation = 0.0;        ///< amplitude of the slow brightness changes
   double period_s = 6.0;         ///< their period
