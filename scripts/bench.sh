@@ -5,7 +5,7 @@
 # alternatives as ratios. Progress on stderr, tables on stdout, JSON in build/bench/bench/.
 #   scripts/bench.sh                  # table + build/bench/bench/bench_race_tick.json
 #   scripts/bench.sh --check          # exit 1 if a stage's p99 exceeds its seed budget
-#   scripts/bench.sh --check-targets  # exit 1 if the targets are missed (total p99 <= 1 ms,
+#   scripts/bench.sh --check-targets  # exit 1 if the latency targets (docs/benchmarks.md) are missed (total p99 <= 1 ms,
 #                                     # every stage p99 <= budget/10)
 #   scripts/bench.sh --all            # also the other benchmarks (bench_estimation, bench_perception,
 #                                     # bench_sim, bench_log): their output in build/bench/bench/*.txt

@@ -10,7 +10,7 @@
 //                   [--cpu N] [--rt] [--cv-threads 1] [--policy weights.json] [--pilot pid_pilot.json]
 //                   [--race-frames 300] [--race-track circuit]
 // --check: exit 1 if a stage's p99 (reference pipeline, all scenes) exceeds its seed budget.
-// --check-targets: exit 1 if the targets are missed (total p99 <= 1 ms, every stage p99 <=
+// --check-targets: exit 1 if the latency targets (docs/benchmarks.md) are missed (total p99 <= 1 ms, every stage p99 <=
 // a tenth of its budget). --cpu N pins the process to CPU N (sched_setaffinity); --rt runs it at
 // SCHED_FIFO priority 10 so the other processes of a shared machine do not preempt the ticks (the
 // way a flight computer runs its race loop); without it a loaded machine's p99 is the scheduler's.

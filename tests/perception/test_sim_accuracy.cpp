@@ -1,6 +1,6 @@
 // Accuracy of the colour detector and the corner model on frames rendered by racetick::sim (noise on),
 // poses sampled along the three shipped tracks (seeded). Corners are compared in the image's label
-// convention (a gate seen from its back is mirrored). Figures and the gap to issue 4's targets:
+// convention (a gate seen from its back is mirrored). Figures and the perception targets:
 // docs/perception.md.
 #include <algorithm>
 #include <numbers>
@@ -99,13 +99,13 @@ TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, preci
                         << s.false_dets << " of " << s.detections << ") corner median " << median
                         << " px p95 " << p95 << " px, corners missing " << s.corners_missing);
   REQUIRE(s.eligible > 600);
-  // Issue 4's targets, asserted: recall >= 0.98, precision >= 0.99, corner median <= 0.5 px, p95
+  // The perception targets (docs/perception.md), asserted: recall >= 0.98, precision >= 0.99, corner median <= 0.5 px, p95
   // <= 1.5 px (measured 0.983, 0.993, 0.20 px, 0.83 px; docs/perception.md).
   CHECK(recall >= 0.98);
   CHECK(precision >= 0.99);
   CHECK(median <= 0.5);
   CHECK(p95 <= 1.5);
-  // Square PnP on those corners (issue 4: position error <= 3 % of range up to 15 m): p95 over the
+  // Square PnP on those corners (target: position error <= 3 % of range up to 15 m): p95 over the
   // gates within 15 m (a failed solve counts as 100 %).
   const double pnp_p50 = quantile(s.pnp_rel_err, 0.5), pnp_p95 = quantile(s.pnp_rel_err, 0.95);
   WARN("PnP on these corners, " << s.pnp_rel_err.size()

@@ -23,7 +23,7 @@ inline constexpr std::size_t stage_count = 9;
 inline constexpr std::array<const char*, stage_count> stage_names{
     "detector", "keypoints", "pnp", "samd", "igpp", "state", "controller", "log", "total"};
 
-/// Seed budgets (DESIGN.md), seconds.
+/// The seed design's per-stage budgets (docs/architecture.md), seconds.
 inline constexpr std::array<double, stage_count> stage_budgets_s{5e-3,   3e-3,   0.5e-3, 0.6e-3, 0.1e-3,
                                                                  0.1e-3, 0.5e-3, 0.2e-3, 10e-3};
 
