@@ -3,12 +3,7 @@
 //   void vision_update(const VisionMeasurement&) noexcept;     // once per frame with a pose
 //   FusedGate estimate(double t_s) const noexcept;             // prediction at time t
 //   void reset() noexcept;                                     // new target (gate passed)
-// MapSeededFuser, optional: a Fuser that also takes a map prior for a new target,
-//   void seed_target(p_world_gate_rel_m, P_world_m2, n_world, t_s) noexcept;
-//   bool prior_only() const noexcept;   // the target is the map's alone, not yet seen
-// RaceTick uses it when the host gives a TrackMap (RaceTickConfig::track_map).
-// VelocityAidedFuser, optional: takes the host's velocity (VQ1 telemetry) every tick,
-//   void velocity_update_world(v_world_ned_mps, sigma_mps) noexcept;
+// Optional refinements: MapSeededFuser and VelocityAidedFuser (below).
 #pragma once
 
 #include <Eigen/Core>
@@ -42,6 +37,9 @@ concept Fuser = requires(T& fuser, const T& const_fuser, const ImuSample& imu,
   noexcept;
 };
 
+/// A Fuser that also takes a map prior for a new target; RaceTick uses it when the host gives a
+/// TrackMap (RaceTickConfig::track_map). seed_target(p_world_gate_rel_m, P_world_m2, n_world, t_s);
+/// prior_only(): the target is the map's alone, not yet seen.
 template <class T>
 concept MapSeededFuser = Fuser<T> &&
     requires(T& fuser, const T& const_fuser, const Eigen::Vector3d& p, const Eigen::Matrix3d& P, double t_s) {
@@ -51,6 +49,8 @@ concept MapSeededFuser = Fuser<T> &&
   noexcept->std::same_as<bool>;
 };
 
+/// A Fuser that takes the host's velocity (VQ1 telemetry) every tick:
+/// velocity_update_world(v_world_ned_mps, sigma_mps).
 template <class T>
 concept VelocityAidedFuser = Fuser<T> && requires(T& fuser, const Eigen::Vector3d& v, double sigma_mps) {
   { fuser.velocity_update_world(v, sigma_mps) }

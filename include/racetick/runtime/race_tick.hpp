@@ -1,18 +1,8 @@
-// RaceTick: one camera frame + telemetry in, one guarded command out, in the seed's order:
-//   1. perception: detect -> select target -> corners -> square PnP -> SAMD (if it has an
-//      estimate, it replaces the PnP position) -> IGPP vision update (IGPP has already been
-//      propagated with the IMU samples since the previous frame);
-//   2. state transition (logic only);
-//   3. command: the Controller in APPROACH/TRANSIT, fixed behaviours elsewhere; then the guard;
-//   4. log hand-off (never blocks).
-// Every stage is timed with a steady clock; the times come back in the TickRecord and feed the
-// BudgetMonitor (per-stage histograms and overrun counters, budget_monitor()).
-// tick() is noexcept and does not allocate: stages that fail return nothing and the loop degrades.
-// With a TrackMap (RaceTickConfig::track_map) and a MapSeededFuser, each new target starts from the
-// map: after a pass the next gate is seeded at (next - passed) gate offset from where the passed gate
-// was (or from the telemetry position when the host has one), so the selector knows where to look
-// and the pilot turns towards a gate that is not in view yet; on entering SEEK with a position, the
-// gate still to fly is seeded again (MapPriorConfig::reseed_on_seek).
+// RaceTick: one camera frame + telemetry in, one guarded command out, in the seed design's order
+// (docs/architecture.md, "One tick"): perception (detect, select, corners, square PnP, SAMD, IGPP),
+// state transition, command (Controller or fixed behaviour, then the guard), log hand-off. Every stage
+// is timed into the TickRecord and the BudgetMonitor; tick() is noexcept and does not allocate.
+// With a TrackMap and a MapSeededFuser each new target starts from the map (RaceTickConfig::track_map).
 #pragma once
 
 #include <chrono>
@@ -44,7 +34,10 @@
 
 namespace racetick {
 
-/// How RaceTick uses a track map prior.
+/// How RaceTick uses a track map prior (with a MapSeededFuser): gate 0 is seeded from the start
+/// pose; after a pass the next gate is seeded at the map's (next - passed) offset from where the
+/// passed gate was, or from the telemetry position when the host has one, so the selector knows
+/// where to look and the pilot turns towards a gate that is not in view yet.
 struct MapPriorConfig {
   /// Position error of a seeded gate: map survey error plus where in the opening the drone passed.
   double position_sigma_m = 0.5;
