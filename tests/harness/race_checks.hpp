@@ -2,12 +2,14 @@
 // state sequence, and the disturbances the race tests provoke.
 #pragma once
 
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "racetick/harness/race_loop.hpp"
 #include "racetick/sim/simulator.hpp"
+#include "support/catch.hpp"
 
 namespace racetick::test {
 
@@ -47,6 +49,20 @@ inline void crash_after_second_gate(harness::RaceRunOptions& opt, bool& pushed) 
       pushed = true;
     }
   };
+}
+
+/// What crash_after_second_gate must lead to: a collision, RECOVER, then more gates (TRANSIT after the
+/// first RECOVER) to the finish, every gate counted by the state machine, DONE at the end.
+inline void check_recovered_to_finish(const harness::RaceResult& r, bool pushed) {
+  INFO(describe(r));
+  REQUIRE(pushed);
+  CHECK(r.collisions >= 1);
+  CHECK(r.count(RaceState::recover) >= 1);
+  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::recover);
+  CHECK(std::find(it, r.state_sequence.end(), RaceState::transit) != r.state_sequence.end());
+  CHECK(r.finished);
+  CHECK(r.state_machine_passes == r.gates_total);
+  CHECK(r.state_sequence.back() == RaceState::done);
 }
 
 }  // namespace racetick::test

@@ -109,14 +109,5 @@ TEST_CASE("closed_loop: a forced crash gives RECOVER and the race continues to t
   harness::RaceRunOptions opt;
   test::crash_after_second_gate(opt, pushed);
   const harness::RaceResult r = fly("circuit", 5, opt);
-  INFO(describe(r));
-  REQUIRE(pushed);
-  CHECK(r.collisions >= 1);
-  CHECK(r.count(RaceState::recover) >= 1);
-  // After RECOVER the race goes on: more gates are flown (TRANSIT after the first RECOVER) to the end.
-  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::recover);
-  CHECK(std::find(it, r.state_sequence.end(), RaceState::transit) != r.state_sequence.end());
-  CHECK(r.finished);
-  CHECK(r.state_machine_passes == r.gates_total);
-  CHECK(r.state_sequence.back() == RaceState::done);
+  test::check_recovered_to_finish(r, pushed);
 }
