@@ -30,9 +30,10 @@ void print_latency(const harness::RaceResult& r) {
               "budget ms");
   for (std::size_t s = 0; s < stage_count; ++s) {
     const auto& l = r.latency[s];
-    if (l.samples == 0) continue;
-    std::printf("%-11s %8zu %10.3f %10.3f %10.3f %10.3f\n", stage_names[s], l.samples, l.p50_s * 1e3,
-                l.p99_s * 1e3, l.max_s * 1e3, stage_budgets_s[s] * 1e3);
+    if (l.count == 0) continue;
+    std::printf("%-11s %8llu %10.3f %10.3f %10.3f %10.3f\n", stage_names[s],
+                static_cast<unsigned long long>(l.count), l.p50_s * 1e3, l.p99_s * 1e3, l.max_s * 1e3,
+                l.budget_s * 1e3);
   }
 }
 

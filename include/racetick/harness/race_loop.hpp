@@ -43,7 +43,7 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
   const sim::Track& track = sim.track();
   res.gates_total = track.gate_count_total();
   const auto n_gates = static_cast<int>(track.gates.size());
-  std::array<std::vector<double>, stage_count> times;
+  tick.budget_monitor().reset();  // the race's latency figures are this race's ticks alone
   // A 1x1 stand-in frame when the simulator does not render: detectors that read the simulator's
   // state (truth stages) still run; image detectors find nothing in it.
   static const std::array<std::uint8_t, 3> dummy_pixel{0, 0, 0};
@@ -76,9 +76,6 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
     ++res.frames;
     if (res.state_sequence.empty()) res.state_sequence.push_back(rec.transition.from);
     if (res.state_sequence.back() != rec.state) res.state_sequence.push_back(rec.state);
-    for (std::size_t s = 0; s < stage_count; ++s) {
-      if (rec.times.ran[s]) times[s].push_back(rec.times.seconds[s]);
-    }
     if (opt.on_tick) opt.on_tick(*step, rec);
 
     if (step->finished && finish_t < 0.0) finish_t = step->t_s;
@@ -109,7 +106,8 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
   res.guard_non_finite = tick.guard().stats().non_finite;
   res.success = res.finished && res.collisions == 0 && res.state_machine_passes == res.gates_total &&
                 !res.state_sequence.empty() && res.state_sequence.back() == RaceState::done;
-  for (std::size_t s = 0; s < stage_count; ++s) res.latency[s] = summarise(times[s]);
+  for (std::size_t s = 0; s < stage_count; ++s)
+    res.latency[s] = tick.budget_monitor().stats(static_cast<Stage>(s));
   return res;
 }
 

@@ -4,23 +4,15 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
 #include "racetick/core/race_state.hpp"
 #include "racetick/core/stage.hpp"
+#include "racetick/runtime/budget_monitor.hpp"
 
 namespace racetick::harness {
-
-/// p50 / p99 / max of one stage over a race, seconds.
-struct LatencySummary {
-  std::size_t samples = 0;
-  double p50_s = 0.0;
-  double p99_s = 0.0;
-  double max_s = 0.0;
-};
 
 struct RaceResult {
   int gates_total = 0;           ///< gates x laps
@@ -36,27 +28,13 @@ struct RaceResult {
   bool timed_out = false;
   std::int64_t frames = 0;
   std::uint64_t guard_non_finite = 0;
-  std::array<LatencySummary, stage_count> latency{};
+  /// Per stage over the race: the tick's BudgetMonitor at the end (histogram quantiles, bins 12 %
+  /// wide; count 0 for a stage that never ran).
+  std::array<StageStats, stage_count> latency{};
 
   [[nodiscard]] int count(RaceState s) const {
     return static_cast<int>(std::count(state_sequence.begin(), state_sequence.end(), s));
   }
 };
-
-/// Exact nearest-rank percentiles (the ceil(p n)-th smallest sample) of one stage's latencies; sorts v.
-inline LatencySummary summarise(std::vector<double>& v) {
-  LatencySummary s;
-  s.samples = v.size();
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  auto pct = [&](double p) {
-    const auto i = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size()))) - 1;
-    return v[std::min(v.size() - 1, i)];
-  };
-  s.p50_s = pct(0.50);
-  s.p99_s = pct(0.99);
-  s.max_s = v.back();
-  return s;
-}
 
 }  // namespace racetick::harness
