@@ -53,8 +53,8 @@ class FlightController {
   [[nodiscard]] const FlightControllerConfig& params() const noexcept { return params_; }
 
   /// One controller update: measured attitude and rates in, motor speed commands (rad/s) out.
-  std::array<double, 4> update(const Command& cmd_in, const Eigen::Quaterniond& q_wb,
-                               const Eigen::Vector3d& omega_frd_radps, double dt) noexcept {
+  MotorValues update(const Command& cmd_in, const Eigen::Quaterniond& q_wb,
+                     const Eigen::Vector3d& omega_frd_radps, double dt) noexcept {
     const Command cmd = sanitise(cmd_in);
     Eigen::Vector3d rate_sp;
     if (cmd.mode == CommandMode::angle) {
@@ -116,7 +116,7 @@ class FlightController {
   /// Mixer: per-motor thrusts for the wrench, within [T_min, T_max]. Roll/pitch torque first, then yaw,
   /// then collective (airmode-like: full torque authority even at zero or full throttle). Returns
   /// whether anything had to give.
-  bool mix(double thrust_n, const Eigen::Vector3d& torque_nm, std::array<double, 4>& omega_out) noexcept {
+  bool mix(double thrust_n, const Eigen::Vector3d& torque_nm, MotorValues& omega_out) noexcept {
     const double t_min = quad_.motor_thrust_min_n(), t_max = quad_.motor_thrust_max_n();
     const double span = t_max - t_min;
     // Motor thrust contributions of each axis (columns of A^-1).
@@ -178,7 +178,7 @@ class FlightController {
   Eigen::Vector3d prev_omega_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d omega_dot_f_ = Eigen::Vector3d::Zero();
   bool have_prev_ = false;
-  std::array<double, 4> motor_cmd_{0.0, 0.0, 0.0, 0.0};
+  MotorValues motor_cmd_{0.0, 0.0, 0.0, 0.0};
   FlightControllerDebug debug_;
 };
 

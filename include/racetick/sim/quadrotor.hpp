@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -17,6 +18,10 @@
 #include "racetick/io/json_fields.hpp"
 
 namespace racetick::sim {
+
+/// Rotors of the quadrotor, and one value per rotor (speeds in rad/s, commands, spin directions).
+inline constexpr std::size_t motor_count = 4;
+using MotorValues = std::array<double, motor_count>;
 
 /// Physical parameters. Defaults: a 5-inch racing quad (0.75 kg, thrust-to-weight ~4.5).
 /// Motor layout (X frame, FRD, seen from above): 0 front-right, 1 rear-left (both spin counter-clockwise
@@ -58,7 +63,7 @@ struct QuadConfig {
             Eigen::Vector3d(-a, a, 0)};
   }
   /// Yaw torque sign of each motor (+1: counter-clockwise seen from above).
-  static constexpr std::array<double, 4> motor_spin{1.0, 1.0, -1.0, -1.0};
+  static constexpr MotorValues motor_spin{1.0, 1.0, -1.0, -1.0};
 
   /// Allocation: [T, tau_x, tau_y, tau_z] = A * [T_0 .. T_3] (thrust along -z body at each motor).
   [[nodiscard]] Eigen::Matrix4d allocation() const {
@@ -114,7 +119,7 @@ struct QuadState {
   Eigen::Vector3d v_world_ned_mps = Eigen::Vector3d::Zero();
   Eigen::Quaterniond q_wb = Eigen::Quaterniond::Identity();
   Eigen::Vector3d omega_frd_radps = Eigen::Vector3d::Zero();
-  std::array<double, 4> motor_omega_radps{0.0, 0.0, 0.0, 0.0};
+  MotorValues motor_omega_radps{0.0, 0.0, 0.0, 0.0};
   /// Specific force (what an accelerometer reads), body FRD, over the last step; includes contact.
   Eigen::Vector3d specific_force_frd_mps2{0.0, 0.0, -gravity_mps2};
 
@@ -137,12 +142,12 @@ class Quadrotor {
 
   /// Advances by dt with the motor speed commands held (zero-order hold), in RK4 sub-steps of at most
   /// max_substep_s. Commands are clamped to [omega_min, omega_max].
-  void step(double dt, const std::array<double, 4>& motor_cmd_radps) noexcept {
+  void step(double dt, const MotorValues& motor_cmd_radps) noexcept {
     if (!(dt > 0.0)) return;
     const int n = std::max(1, static_cast<int>(std::ceil(dt / params_.max_substep_s - 1e-9)));
     const double h = dt / n;
-    std::array<double, 4> cmd{};
-    for (std::size_t i = 0; i < 4; ++i) {
+    MotorValues cmd{};
+    for (std::size_t i = 0; i < motor_count; ++i) {
       const double c = std::isfinite(motor_cmd_radps[i]) ? motor_cmd_radps[i] : params_.motor_omega_min_radps;
       cmd[i] = std::clamp(c, params_.motor_omega_min_radps, params_.motor_omega_max_radps);
     }
@@ -154,7 +159,7 @@ class Quadrotor {
   }
 
   /// Body wrench [T (N, along -z body), tau (N m)] for the given motor speeds.
-  [[nodiscard]] Eigen::Vector4d wrench(const std::array<double, 4>& omega) const noexcept {
+  [[nodiscard]] Eigen::Vector4d wrench(const MotorValues& omega) const noexcept {
     Eigen::Vector4d thrusts;
     for (int i = 0; i < 4; ++i) {
       const double w = omega[static_cast<std::size_t>(i)];
@@ -195,11 +200,11 @@ class Quadrotor {
     return d;
   }
 
-  void substep(double h, const std::array<double, 4>& cmd) noexcept {
+  void substep(double h, const MotorValues& cmd) noexcept {
     // Motors: exact solution of the first-order lag over the step; forces use the mid-step speed.
     const double a_half = std::exp(-0.5 * h / params_.motor_time_constant_s);
-    std::array<double, 4> mid{};
-    for (std::size_t i = 0; i < 4; ++i) {
+    MotorValues mid{};
+    for (std::size_t i = 0; i < motor_count; ++i) {
       mid[i] = cmd[i] + (state_.motor_omega_radps[i] - cmd[i]) * a_half;
       state_.motor_omega_radps[i] = cmd[i] + (mid[i] - cmd[i]) * a_half;
     }
