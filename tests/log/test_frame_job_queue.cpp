@@ -44,7 +44,7 @@ TEST_CASE("frame job queue: four consumers claim every job exactly once", "[log]
       std::uint64_t job = 0;
       while (!done.load(std::memory_order_acquire) || !q.all_claimed()) {
         if (q.try_claim(job) == FrameJobQueue::Claim::won) {
-          claims[job].fetch_add(1, std::memory_order_relaxed);
+          claims[job].fetch_add(1, std::memory_order_release);
           claimed.fetch_add(1, std::memory_order_release);
         } else {
           std::this_thread::yield();
@@ -53,8 +53,11 @@ TEST_CASE("frame job queue: four consumers claim every job exactly once", "[log]
     });
   }
   for (std::uint64_t i = 0; i < count; ++i) {
-    // The caller's bound: never more than `capacity` jobs published and not yet handled.
-    while (i - claimed.load(std::memory_order_acquire) >= capacity) std::this_thread::yield();
+    // The caller's contract: job i reuses the slot of job i - capacity, which must have been read.
+    // (Counting handled jobs is not enough: one consumer can still be reading an older slot.)
+    if (i >= capacity) {
+      while (claims[i - capacity].load(std::memory_order_acquire) == 0) std::this_thread::yield();
+    }
     q.push(i);
   }
   done.store(true, std::memory_order_release);

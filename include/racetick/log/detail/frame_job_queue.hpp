@@ -9,8 +9,10 @@
 
 namespace racetick::detail {
 
-/// The caller keeps the unclaimed jobs within the capacity: the logger pushes at most one job per
-/// record in flight, and a job is claimed before its record is freed.
+/// The caller's contract: job n + capacity is pushed only after job n has been claimed and read
+/// (its slot is reused). A count of handled jobs is not enough: consumers finish out of order. The
+/// logger keeps it because its record ring frees records in order, and a record with a frame is
+/// freed only after the encoder that claimed its job has handled it.
 class FrameJobQueue {
  public:
   explicit FrameJobQueue(std::size_t capacity)
