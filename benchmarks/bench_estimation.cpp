@@ -230,6 +230,8 @@ int main(int argc, char** argv) {
     row("IGPP vision_update", summarise(upd_us, upd_alloc), 20.0);
     row("IGPP estimate", summarise(est_us, 0), 20.0);
   }
-  std::printf("\nbudget = the estimation target (a tenth of the seed design's stage budget or better; docs/estimation.md).\n");
+  std::printf(
+      "\nbudget = the estimation target (a tenth of the seed design's stage budget or better; "
+      "docs/estimation.md).\n");
   return 0;
 }

@@ -1,6 +1,6 @@
 // host_loop: end to end in real time: a complete host around racetick::AsyncRuntime, flying
-// racetick::sim through the vision race's pipeline (harness::VisionRaceTick: rendered frame -> colour detector ->
-// corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot). Host threads as on a
+// racetick::sim through the vision race's pipeline (harness::VisionRaceTick: rendered frame -> colour
+// detector -> corner model -> square PnP -> SAMD -> IGPP -> state machine -> PID pilot). Host threads as on a
 // real vehicle: a 500 Hz control loop (runtime.command_at(t), mapped to SET_ATTITUDE_TARGET fields
 // as a flight-stack link would send them), a 30 Hz camera + vehicle thread (sim::Simulator: flight
 // controller, dynamics, IMU, renderer; it pushes the IMU samples and the frame), and the main thread

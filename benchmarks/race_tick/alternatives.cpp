@@ -9,9 +9,9 @@
 #include <numbers>
 #include <optional>
 
-#include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
+#include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/sim/point_mass_bound.hpp"
 
 namespace racetick::bench {

@@ -4,9 +4,9 @@
 #include <cstdio>
 #include <memory>
 
-#include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
+#include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/sim/point_mass_bound.hpp"
 
 namespace racetick::bench {

@@ -10,8 +10,8 @@
 //                   [--cpu N] [--rt] [--cv-threads 1] [--policy weights.json] [--pilot pid_pilot.json]
 //                   [--race-frames 300] [--race-track circuit]
 // --check: exit 1 if a stage's p99 (reference pipeline, all scenes) exceeds its seed budget.
-// --check-targets: exit 1 if the latency targets (docs/benchmarks.md) are missed (total p99 <= 1 ms, every stage p99 <=
-// a tenth of its budget). --cpu N pins the process to CPU N (sched_setaffinity); --rt runs it at
+// --check-targets: exit 1 if the latency targets (docs/benchmarks.md) are missed (total p99 <= 1 ms, every
+// stage p99 <= a tenth of its budget). --cpu N pins the process to CPU N (sched_setaffinity); --rt runs it at
 // SCHED_FIFO priority 10 so the other processes of a shared machine do not preempt the ticks (the
 // way a flight computer runs its race loop); without it a loaded machine's p99 is the scheduler's.
 #include <algorithm>
@@ -29,9 +29,9 @@
 
 #include "alternatives.hpp"
 #include "budget_suite.hpp"
-#include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
+#include "racetick/runtime/budget_monitor_json.hpp"
 #include "racetick/sim/point_mass_bound.hpp"
 #include "racetick/version.hpp"
 #include "scene.hpp"

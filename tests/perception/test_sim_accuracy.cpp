@@ -99,7 +99,8 @@ TEST_CASE("vq1 look, shipped tracks, distractors in view: detector recall, preci
                         << s.false_dets << " of " << s.detections << ") corner median " << median
                         << " px p95 " << p95 << " px, corners missing " << s.corners_missing);
   REQUIRE(s.eligible > 600);
-  // The perception targets (docs/perception.md), asserted: recall >= 0.98, precision >= 0.99, corner median <= 0.5 px, p95
+  // The perception targets (docs/perception.md), asserted: recall >= 0.98, precision >= 0.99, corner median
+  // <= 0.5 px, p95
   // <= 1.5 px (measured 0.983, 0.993, 0.20 px, 0.83 px; docs/perception.md).
   CHECK(recall >= 0.98);
   CHECK(precision >= 0.99);

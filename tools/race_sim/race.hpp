@@ -27,7 +27,7 @@ struct Controllers {
 
 /// `write_log`: log into `out_dir` (a previous run's log there is replaced) and fill `report`.
 harness::RaceResult fly_race(const Options& o, const sim::Track& track, const std::string& track_file,
-                         std::uint64_t seed, const Controllers& controllers, bool write_log,
-                         const std::string& out_dir, LogReport& report);
+                             std::uint64_t seed, const Controllers& controllers, bool write_log,
+                             const std::string& out_dir, LogReport& report);
 
 }  // namespace racetick::race_sim

@@ -21,8 +21,8 @@ decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig&
                               Fly&& fly) {
   if (pipeline == "vision") {
     harness::VisionRaceTick<Controller, Logger> tick(config, ColorGateDetector(), GateCornerModel(),
-                                                 SquarePnpSolver(), IgppFuser(), std::move(controller),
-                                                 SamdDepthRefiner(), std::move(logger));
+                                                     SquarePnpSolver(), IgppFuser(), std::move(controller),
+                                                     SamdDepthRefiner(), std::move(logger));
     return fly(tick);
   }
   harness::TruthRaceTick<Controller, SquarePnpSolver, Logger> tick(

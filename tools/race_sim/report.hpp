@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "racetick/log/async_logger.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
+#include "racetick/log/async_logger.hpp"
 #include "racetick/sim/point_mass_bound.hpp"
 #include "racetick/sim/track.hpp"
 

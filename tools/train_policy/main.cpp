@@ -45,8 +45,8 @@ harness::RaceResult fly(const std::string& track, std::uint64_t seed, Controller
   sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
   harness::TruthSource truth{&simulator};
   harness::TruthRaceTick<Controller, SquarePnpSolver> tick(
-      harness::race_tick_config_for(simulator), harness::TruthDetector(&truth), harness::TruthKeypoints(&truth),
-      SquarePnpSolver(), harness::TruthFuser(&truth), std::move(controller));
+      harness::race_tick_config_for(simulator), harness::TruthDetector(&truth),
+      harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth), std::move(controller));
   harness::RaceRunOptions ro;
   ro.vq1_telemetry = false;  // VQ2: no position or velocity telemetry
   ro.max_time_s = 60.0;

@@ -12,8 +12,8 @@
 #include "racetick/core/command.hpp"
 #include "racetick/core/fused_gate.hpp"
 #include "racetick/core/gate.hpp"
-#include "racetick/core/telemetry.hpp"
 #include "racetick/core/race_state.hpp"
+#include "racetick/core/telemetry.hpp"
 
 namespace racetick {
 

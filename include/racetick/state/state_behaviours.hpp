@@ -7,8 +7,8 @@
 #include <optional>
 
 #include "racetick/core/command.hpp"
-#include "racetick/core/telemetry.hpp"
 #include "racetick/core/race_state.hpp"
+#include "racetick/core/telemetry.hpp"
 #include "racetick/state/race_state_machine.hpp"
 
 namespace racetick {

@@ -14,8 +14,8 @@
 
 #include "racetick/concepts/controller.hpp"
 #include "racetick/core/camera.hpp"
-#include "racetick/core/telemetry.hpp"
 #include "racetick/core/race_state.hpp"
+#include "racetick/core/telemetry.hpp"
 
 namespace racetick::obs {
 
