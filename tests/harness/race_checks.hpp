@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -49,6 +50,24 @@ inline void crash_after_second_gate(harness::RaceRunOptions& opt, bool& pushed) 
       pushed = true;
     }
   };
+}
+
+/// Blinds the camera from `from_s` to `to_s` after the first gate pass (no frame to the tick).
+inline void blind_after_first_pass(harness::RaceRunOptions& opt, double from_s, double to_s) {
+  auto first_pass_t = std::make_shared<double>(-1.0);
+  opt.blind = [first_pass_t, from_s, to_s](std::int64_t, const sim::SimStep& s) {
+    if (*first_pass_t < 0.0 && s.gates_passed >= 1) *first_pass_t = s.t_s;
+    return *first_pass_t >= 0.0 && s.t_s > *first_pass_t + from_s && s.t_s < *first_pass_t + to_s;
+  };
+}
+
+/// SEEK was entered and left for APPROACH (reacquisition).
+inline void check_seek_then_approach(const harness::RaceResult& r) {
+  CHECK(r.count(RaceState::seek) >= 1);
+  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::seek);
+  REQUIRE(it != r.state_sequence.end());
+  REQUIRE(it + 1 != r.state_sequence.end());
+  CHECK(*(it + 1) == RaceState::approach);
 }
 
 /// What crash_after_second_gate must lead to: a collision, RECOVER, then more gates (TRANSIT after the

@@ -85,20 +85,11 @@ TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE"
 
 TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, and the race goes on") {
   // Blind the camera for 1 s, starting 0.5 s after the first gate is passed.
-  double first_pass_t = -1.0;
   harness::RaceRunOptions opt;
-  opt.blind = [&](std::int64_t, const sim::SimStep& s) {
-    if (first_pass_t < 0.0 && s.gates_passed >= 1) first_pass_t = s.t_s;
-    return first_pass_t >= 0.0 && s.t_s > first_pass_t + 0.5 && s.t_s < first_pass_t + 1.5;
-  };
+  test::blind_after_first_pass(opt, 0.5, 1.5);
   const harness::RaceResult r = fly("circuit", 4, opt);
   INFO(describe(r));
-  CHECK(r.count(RaceState::seek) >= 1);
-  // SEEK is left for APPROACH (reacquisition), and the race still finishes.
-  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::seek);
-  REQUIRE(it != r.state_sequence.end());
-  REQUIRE(it + 1 != r.state_sequence.end());
-  CHECK(*(it + 1) == RaceState::approach);
+  test::check_seek_then_approach(r);
   CHECK(r.finished);
   CHECK(r.state_machine_passes == r.gates_total);
   CHECK(r.count(RaceState::recover) == 0);

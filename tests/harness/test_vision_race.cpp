@@ -84,19 +84,11 @@ TEST_CASE(
     "vision_race: the camera blinded after a pass gives SEEK, then reacquisition, and the race goes on") {
   // 2.5 s without frames from 0.3 s after the first pass: longer than the map prior lives (IGPP
   // max_prior_prediction_s 4 s counts from the pass), so the state machine must SEEK.
-  double first_pass_t = -1.0;
   harness::RaceRunOptions opt;
-  opt.blind = [&](std::int64_t, const sim::SimStep& s) {
-    if (first_pass_t < 0.0 && s.gates_passed >= 1) first_pass_t = s.t_s;
-    return first_pass_t >= 0.0 && s.t_s > first_pass_t + 0.3 && s.t_s < first_pass_t + 4.8;
-  };
+  test::blind_after_first_pass(opt, 0.3, 4.8);
   const harness::RaceResult r = fly("circuit", 2, opt);
   INFO(describe(r));
-  CHECK(r.count(RaceState::seek) >= 1);
-  const auto it = std::find(r.state_sequence.begin(), r.state_sequence.end(), RaceState::seek);
-  REQUIRE(it != r.state_sequence.end());
-  REQUIRE(it + 1 != r.state_sequence.end());
-  CHECK(*(it + 1) == RaceState::approach);
+  test::check_seek_then_approach(r);
   CHECK(r.state_machine_passes == r.gates_total);
   CHECK(r.state_sequence.back() == RaceState::done);
 }
