@@ -11,6 +11,9 @@ option(RACETICK_BUILD_TESTS "Build racetick's tests" ${PROJECT_IS_TOP_LEVEL})
 option(RACETICK_BUILD_EXAMPLES "Build racetick's examples" ${PROJECT_IS_TOP_LEVEL})
 option(RACETICK_BUILD_BENCHMARKS "Build racetick's benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(RACETICK_WARNINGS_AS_ERRORS "-Werror on racetick's own tests, examples and benchmarks" ON)
+# The build is what the test suite costs: a multi-file test area, tool or benchmark compiles as one
+# translation unit (they share the heavy pipeline headers). OFF to see a compile error in its own file.
+option(RACETICK_UNITY_BUILD "Compile each multi-file test area, tool and benchmark as one translation unit" ON)
 option(RACETICK_INSTALL "Generate racetick's install rules" ${PROJECT_IS_TOP_LEVEL})
 
 # The OpenCV modules the library's policies use; forwarded to consumers by racetickConfig.cmake.

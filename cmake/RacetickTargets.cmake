@@ -18,4 +18,5 @@ function(racetick_add_executable target)
     RACETICK_DATA_DIR="${RACETICK_DATA_DIR}"
     RACETICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   racetick_strict_warnings(${target})
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ${RACETICK_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 0)
 endfunction()

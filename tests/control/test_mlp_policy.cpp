@@ -16,14 +16,15 @@
 
 #include "racetick/control/policy/mlp_policy.hpp"
 #include "support/catch.hpp"
+#include "support/test_files.hpp"
 
 using namespace racetick;
 using nlohmann::json;
 
 namespace {
 
-json random_weights(std::mt19937& rng, int obs_size, const std::vector<int>& hidden,
-                    const std::vector<std::string>& acts, double scale = 0.5) {
+json random_weights_json(std::mt19937& rng, int obs_size, const std::vector<int>& hidden,
+                         const std::vector<std::string>& acts, double scale = 0.5) {
   std::normal_distribution<double> n(0.0, scale);
   std::uniform_real_distribution<double> u(0.1, 3.0);
   json j;
@@ -96,14 +97,8 @@ std::vector<double> naive_forward(const json& j, const std::vector<double>& obs)
   return out;
 }
 
-std::string write_file(const std::string& name, const json& j) {
-  const std::string path = std::string(RACETICK_TEST_OUTPUT_DIR) + "/" + name;
-  std::ofstream(path) << j.dump();
-  return path;
-}
-
 std::string load_error(const std::string& name, const json& j) {
-  const std::string path = write_file(name, j);
+  const std::string path = test::write_test_file(name, j.dump());
   try {
     (void)MlpPolicy::from_json(path);
   } catch (const std::runtime_error& e) {
@@ -114,21 +109,15 @@ std::string load_error(const std::string& name, const json& j) {
 
 }  // namespace
 
-#define RACETICK_CHECK_CONTAINS(text, part)            \
-  do {                                                 \
-    const std::string check_text = (text);             \
-    INFO(check_text);                                  \
-    CHECK(check_text.find(part) != std::string::npos); \
-  } while (false)
-
 TEST_CASE("mlp_policy: forward pass matches a naive implementation within 1e-5") {
   std::mt19937 rng(1234);
   const std::vector<std::vector<int>> shapes{{64, 64}, {32}, {16, 24, 8}, {}};
   const std::vector<std::vector<std::string>> acts{
       {"tanh"}, {"relu", "identity"}, {"elu", "tanh", "relu"}, {"identity"}};
   for (std::size_t s = 0; s < shapes.size(); ++s) {
-    const json j = random_weights(rng, 42, shapes[s], acts[s]);
-    MlpPolicy policy = MlpPolicy::from_json(write_file("golden_" + std::to_string(s) + ".json", j));
+    const json j = random_weights_json(rng, 42, shapes[s], acts[s]);
+    MlpPolicy policy =
+        MlpPolicy::from_json(test::write_test_file("golden_" + std::to_string(s) + ".json", j.dump()));
     std::normal_distribution<double> n(0.0, 2.0);
     for (int trial = 0; trial < 50; ++trial) {
       std::vector<double> obs(42);
@@ -143,7 +132,7 @@ TEST_CASE("mlp_policy: forward pass matches a naive implementation within 1e-5")
 
 TEST_CASE("mlp_policy: the same input gives the same action (deterministic mean action)") {
   std::mt19937 rng(7);
-  json j = random_weights(rng, 42, {32}, {"tanh"});
+  json j = random_weights_json(rng, 42, {32}, {"tanh"});
   j["action"]["log_std"] = {-0.5, -0.5, -0.5, -0.5};  // a PPO export's exploration noise: ignored
   MlpPolicy policy(MlpWeights::from_json(j, "mem"));
   std::vector<double> obs(42, 0.3);
@@ -155,7 +144,7 @@ TEST_CASE("mlp_policy: the same input gives the same action (deterministic mean 
 
 TEST_CASE("mlp_policy: forward() does not allocate") {
   std::mt19937 rng(3);
-  MlpPolicy policy(MlpWeights::from_json(random_weights(rng, 42, {64, 64}, {"tanh", "elu"}), "mem"));
+  MlpPolicy policy(MlpWeights::from_json(random_weights_json(rng, 42, {64, 64}, {"tanh", "elu"}), "mem"));
   std::vector<double> obs(42, 0.1);
   std::array<double, 4> a{};
   policy.forward(obs, a);                         // warm-up
@@ -173,7 +162,7 @@ TEST_CASE("mlp_policy: output never leaves the action limits under extreme weigh
   constexpr double inf = std::numeric_limits<double>::infinity();
   constexpr double nan = std::numeric_limits<double>::quiet_NaN();
   for (int k = 0; k < 20; ++k) {
-    const json j = random_weights(rng, 42, {16}, {k % 2 ? "relu" : "identity"}, 1e6);  // huge weights
+    const json j = random_weights_json(rng, 42, {16}, {k % 2 ? "relu" : "identity"}, 1e6);  // huge weights
     MlpPolicy policy(MlpWeights::from_json(j, "mem"));
     std::uniform_real_distribution<double> pick(0.0, 1.0);
     for (int trial = 0; trial < 100; ++trial) {
@@ -199,7 +188,7 @@ TEST_CASE("mlp_policy: output never leaves the action limits under extreme weigh
 
 TEST_CASE("mlp_policy: a wrong-size observation is refused, not read out of bounds") {
   std::mt19937 rng(5);
-  MlpPolicy policy(MlpWeights::from_json(random_weights(rng, 42, {8}, {"tanh"}), "mem"));
+  MlpPolicy policy(MlpWeights::from_json(random_weights_json(rng, 42, {8}, {"tanh"}), "mem"));
   std::vector<double> obs(41, 0.0);
   std::array<double, 4> a{};
   CHECK_FALSE(policy.forward(obs, a));
@@ -207,7 +196,7 @@ TEST_CASE("mlp_policy: a wrong-size observation is refused, not read out of boun
 
 TEST_CASE("mlp_policy: malformed weights files are rejected with the field named") {
   std::mt19937 rng(11);
-  const json good = random_weights(rng, 42, {8}, {"tanh"});
+  const json good = random_weights_json(rng, 42, {8}, {"tanh"});
   auto with = [&](auto edit) {
     json j = good;
     edit(j);
@@ -254,7 +243,7 @@ TEST_CASE("mlp_policy: malformed weights files are rejected with the field named
 
 TEST_CASE("mlp_policy: to_json round-trips exactly") {
   std::mt19937 rng(21);
-  const MlpWeights w = MlpWeights::from_json(random_weights(rng, 42, {8, 8}, {"elu"}), "mem");
+  const MlpWeights w = MlpWeights::from_json(random_weights_json(rng, 42, {8, 8}, {"elu"}), "mem");
   const MlpWeights back = MlpWeights::from_json(w.to_json(), "mem");
   REQUIRE(back.layers.size() == w.layers.size());
   for (std::size_t i = 0; i < w.layers.size(); ++i) {

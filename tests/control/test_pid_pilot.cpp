@@ -9,12 +9,13 @@
 
 #include "racetick/control/pid_pilot.hpp"
 #include "support/catch.hpp"
+#include "support/test_files.hpp"
 
 using namespace racetick;
 
 namespace {
 
-struct Rig {
+struct PilotRig {
   Telemetry telemetry;
   FusedGate gate;
   std::optional<GateCorners> corners;
@@ -23,7 +24,7 @@ struct Rig {
   RaceState state = RaceState::approach;
   double dt = 1.0 / 30.0;
 
-  Rig() {
+  PilotRig() {
     gate.valid = true;
     gate.p_body_gate_m = {10.0, 0.0, 0.0};
     gate.n_body_gate = {1.0, 0.0, 0.0};
@@ -33,12 +34,6 @@ struct Rig {
     return pilot.compute(ControlInput{telemetry, gate, corners, camera, last, state, true, 0, dt});
   }
 };
-
-std::string write_file(const std::string& name, const std::string& text) {
-  const std::string path = std::string(RACETICK_TEST_OUTPUT_DIR) + "/" + name;
-  std::ofstream(path) << text;
-  return path;
-}
 
 std::string error_of(const std::string& path) {
   try {
@@ -51,16 +46,8 @@ std::string error_of(const std::string& path) {
 
 }  // namespace
 
-// The message is printed when the check fails.
-#define RACETICK_CHECK_CONTAINS(text, part)            \
-  do {                                                 \
-    const std::string check_text = (text);             \
-    INFO(check_text);                                  \
-    CHECK(check_text.find(part) != std::string::npos); \
-  } while (false)
-
 TEST_CASE("pid_pilot: gate to the right gives +yaw (nose right) and +roll (right side down)") {
-  Rig rig;
+  PilotRig rig;
   rig.gate.p_body_gate_m = {8.0, 3.0, 0.0};
   PidPilot pilot;
   const Command c = rig.run(pilot);
@@ -75,7 +62,7 @@ TEST_CASE("pid_pilot: gate to the right gives +yaw (nose right) and +roll (right
 }
 
 TEST_CASE("pid_pilot: gate above gives more than hover throttle, gate below less") {
-  Rig rig;
+  PilotRig rig;
   PidPilot pilot;
   rig.gate.p_body_gate_m = {8.0, 0.0, -2.0};  // FRD: z up is negative
   const double up = rig.run(pilot).throttle;
@@ -87,7 +74,7 @@ TEST_CASE("pid_pilot: gate above gives more than hover throttle, gate below less
 }
 
 TEST_CASE("pid_pilot: a far gate pitches nose down, harder than a near one, then too fast brakes") {
-  Rig rig;
+  PilotRig rig;
   rig.telemetry.v_world_ned_mps = Eigen::Vector3d::Zero();
   PidPilot far_pilot;
   rig.gate.p_body_gate_m = {20.0, 0.0, 0.0};
@@ -106,7 +93,7 @@ TEST_CASE("pid_pilot: a far gate pitches nose down, harder than a near one, then
 TEST_CASE("pid_pilot: errors are measured in the level heading frame, not the tilted body frame") {
   // Nose down 30 deg, gate level ahead at 10 m: in the body frame the gate looks above the nose,
   // but it is at the drone's height: throttle must be about hover / cos(tilt), not a climb.
-  Rig rig;
+  PilotRig rig;
   const double pitch = -30.0 * 3.14159265358979 / 180.0;
   rig.telemetry.q_wb = Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
   const Eigen::Vector3d p_world(10.0, 0.0, 0.0);
@@ -123,7 +110,7 @@ TEST_CASE("pid_pilot: errors are measured in the level heading frame, not the ti
 }
 
 TEST_CASE("pid_pilot: the aim point pursues the gate's through-axis at range, the centre close in") {
-  Rig rig;
+  PilotRig rig;
   // Gate 10 m ahead, 0 lateral, but its axis is rotated 45 deg: the approach should line up.
   rig.gate.p_body_gate_m = {10.0, 0.0, 0.0};
   rig.gate.n_body_gate = Eigen::Vector3d(1.0, 1.0, 0.0).normalized();
@@ -147,7 +134,7 @@ TEST_CASE("pid_pilot: the aim point pursues the gate's through-axis at range, th
 }
 
 TEST_CASE("pid_pilot: extreme errors saturate inside the configured loop limits") {
-  Rig rig;
+  PilotRig rig;
   PidPilot pilot;
   const auto& cfg = pilot.config();
   for (const Eigen::Vector3d& p :
@@ -168,7 +155,7 @@ TEST_CASE("pid_pilot: extreme errors saturate inside the configured loop limits"
 
 TEST_CASE("pid_pilot: non-finite estimate coasts level, then non-finite velocity or dt stays finite") {
   constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-  Rig rig;
+  PilotRig rig;
   PidPilot pilot;
   rig.gate.p_body_gate_m = {nan, 1.0, 0.0};
   Command c = rig.run(pilot);
@@ -191,7 +178,7 @@ TEST_CASE("pid_pilot: non-finite estimate coasts level, then non-finite velocity
 }
 
 TEST_CASE("pid_pilot: invalid estimate coasts level at hover throttle, tilt-compensated") {
-  Rig rig;
+  PilotRig rig;
   rig.gate.valid = false;
   rig.telemetry.q_wb = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
   PidPilot pilot;
@@ -204,7 +191,7 @@ TEST_CASE("pid_pilot: invalid estimate coasts level at hover throttle, tilt-comp
 }
 
 TEST_CASE("pid_pilot: TRANSIT holds the entry pitch and turns the yaw gain down") {
-  Rig rig;
+  PilotRig rig;
   rig.gate.p_body_gate_m = {2.0, 0.5, 0.0};
   PidPilot approach;
   const Command a = rig.run(approach);
@@ -234,18 +221,20 @@ TEST_CASE("pid_pilot: shipped config loads, then a bad field is named in the err
   CHECK(back.yaw.kp == cfg.yaw.kp);
   CHECK(back.vertical.kd == cfg.vertical.kd);
 
-  CHECK(error_of(write_file("p1.json", R"({"pid": {"yaw": {"kp": "fast"}}})")) ==
+  CHECK(error_of(test::write_test_file("p1.json", R"({"pid": {"yaw": {"kp": "fast"}}})")) ==
         std::string(RACETICK_TEST_OUTPUT_DIR) + "/p1.json: field 'pid.yaw.kp': expected a number, got " +
             "string \"fast\"");
-  RACETICK_CHECK_CONTAINS(error_of(write_file("p2.json", R"({"pid": {"yaw": {"kpp": 1.0}}})")),
+  RACETICK_CHECK_CONTAINS(error_of(test::write_test_file("p2.json", R"({"pid": {"yaw": {"kpp": 1.0}}})")),
                           "field 'pid.yaw.kpp': expected no such field");
-  RACETICK_CHECK_CONTAINS(error_of(write_file("p3.json", R"({"hover_throttle": 1.5})")),
+  RACETICK_CHECK_CONTAINS(error_of(test::write_test_file("p3.json", R"({"hover_throttle": 1.5})")),
                           "field 'hover_throttle': expected a number in [0.05, 0.95]");
-  RACETICK_CHECK_CONTAINS(error_of(write_file("p4.json", R"({"version": 2})")),
+  RACETICK_CHECK_CONTAINS(error_of(test::write_test_file("p4.json", R"({"version": 2})")),
                           "field 'version': expected 1");
-  RACETICK_CHECK_CONTAINS(error_of(write_file("p5.json", R"({"speed_schedule": {"far_distance_m": 1.0}})")),
-                          "speed_schedule.far_distance_m");
-  RACETICK_CHECK_CONTAINS(error_of(write_file("p6.json", "{ not json")), "p6.json: not valid JSON");
+  RACETICK_CHECK_CONTAINS(
+      error_of(test::write_test_file("p5.json", R"({"speed_schedule": {"far_distance_m": 1.0}})")),
+      "speed_schedule.far_distance_m");
+  RACETICK_CHECK_CONTAINS(error_of(test::write_test_file("p6.json", "{ not json")),
+                          "p6.json: not valid JSON");
   RACETICK_CHECK_CONTAINS(error_of(std::string(RACETICK_TEST_OUTPUT_DIR) + "/missing.json"),
                           "missing.json: cannot open file");
 }

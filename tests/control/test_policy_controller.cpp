@@ -14,7 +14,7 @@ using nlohmann::json;
 
 namespace {
 
-struct Rig {
+struct PolicyRig {
   Telemetry telemetry;
   FusedGate gate;
   std::optional<GateCorners> corners;
@@ -27,7 +27,7 @@ struct Rig {
   }
 };
 
-MlpWeights random_weights(std::mt19937& rng, double scale) {
+MlpWeights random_policy_weights(std::mt19937& rng, double scale) {
   std::normal_distribution<double> n(0.0, scale);
   MlpWeights w;
   w.observation_size = static_cast<int>(obs::size);
@@ -54,7 +54,7 @@ TEST_CASE("observation: layout indices match the documented blocks and the value
   }
   CHECK(next == obs::size);
 
-  Rig rig;
+  PolicyRig rig;
   rig.gate.valid = true;
   rig.gate.p_body_gate_m = {5.0, -1.0, 0.5};
   rig.gate.n_body_gate = {-1.0, 0.0, 0.0};  // pointing at the drone: the builder flips it
@@ -94,7 +94,7 @@ TEST_CASE("observation: layout indices match the documented blocks and the value
 
 TEST_CASE("observation: non-finite inputs become zero and are counted, then invalid gate zeroes its block") {
   constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-  Rig rig;
+  PolicyRig rig;
   rig.gate.valid = false;
   rig.gate.p_body_gate_m = {5.0, 0.0, 0.0};
   rig.telemetry.omega_frd_radps = {nan, 0.0, 0.0};
@@ -122,8 +122,8 @@ TEST_CASE("policy_controller: rate-mode output stays inside the command limits u
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   CommandGuard guard;
   for (int k = 0; k < 10; ++k) {
-    PolicyController pc(MlpPolicy(random_weights(rng, k < 5 ? 1.0 : 1e8)));
-    Rig rig;
+    PolicyController pc(MlpPolicy(random_policy_weights(rng, k < 5 ? 1.0 : 1e8)));
+    PolicyRig rig;
     rig.gate.valid = true;
     for (int t = 0; t < 200; ++t) {
       const double big = t % 3 == 0 ? 1e12 : 10.0;
@@ -149,8 +149,8 @@ TEST_CASE("policy_controller: rate-mode output stays inside the command limits u
 
 TEST_CASE("policy_controller: invalid estimate gives the level-off fallback in rate mode") {
   std::mt19937 rng(1);
-  PolicyController pc(MlpPolicy(random_weights(rng, 1.0)));
-  Rig rig;
+  PolicyController pc(MlpPolicy(random_policy_weights(rng, 1.0)));
+  PolicyRig rig;
   rig.gate.valid = false;
   rig.telemetry.q_wb = Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()));  // rolled right
   const Command c = pc.compute(rig.input());
@@ -163,11 +163,11 @@ TEST_CASE("policy_controller: invalid estimate gives the level-off fallback in r
 
 TEST_CASE("policy_controller: a non-finite network output falls back to the level-off command") {
   std::mt19937 rng(2);
-  MlpWeights w = random_weights(rng, 1.0);
+  MlpWeights w = random_policy_weights(rng, 1.0);
   w.layers.back().bias[2] = std::numeric_limits<double>::infinity();
   w.layers.back().weight(2, 0) = std::numeric_limits<double>::infinity();  // inf * 0 -> NaN
   PolicyController pc{MlpPolicy(w)};
-  Rig rig;
+  PolicyRig rig;
   rig.gate.valid = true;
   rig.gate.p_body_gate_m = {5.0, 0.0, 0.0};
   const Command c = pc.compute(rig.input());
@@ -178,7 +178,7 @@ TEST_CASE("policy_controller: a non-finite network output falls back to the leve
 
 TEST_CASE("policy_controller: a policy for another observation layout is refused at construction") {
   std::mt19937 rng(3);
-  MlpWeights w = random_weights(rng, 1.0);
+  MlpWeights w = random_policy_weights(rng, 1.0);
   w.observation_layout = "someone.else.v3";
   CHECK_THROWS_WITH(PolicyController(MlpPolicy(w)),
                     "PolicyController: the policy's observation.layout is \"someone.else.v3\", expected "

@@ -28,8 +28,8 @@ PidPilotConfig pilot_config(const sim::Simulator& s) {
 }
 
 /// One race with the truth-fed pipeline (no rendering) and the shipped pilot config.
-harness::RaceResult fly(const std::string& track, std::uint64_t seed,
-                        const harness::RaceRunOptions& opt = {}) {
+harness::RaceResult fly_truth_race(const std::string& track, std::uint64_t seed,
+                                   const harness::RaceRunOptions& opt = {}) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = false;
@@ -42,9 +42,9 @@ harness::RaceResult fly(const std::string& track, std::uint64_t seed,
   return harness::run_race(simulator, tick, opt);
 }
 
-void check_track(const std::string& track) {
+void check_truth_track(const std::string& track) {
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-    const harness::RaceResult r = fly(track, seed);
+    const harness::RaceResult r = fly_truth_race(track, seed);
     INFO(track << " seed " << seed << ": " << describe(r));
     CHECK(r.finished);
     CHECK(r.gates_passed == r.gates_total);
@@ -58,17 +58,17 @@ void check_track(const std::string& track) {
 }  // namespace
 
 TEST_CASE("closed_loop: PID pilot flies circuit, every gate in order, no collision, 10 seeds") {
-  check_track("circuit");
+  check_truth_track("circuit");
 }
 TEST_CASE("closed_loop: PID pilot flies height_turns, every gate in order, no collision, 10 seeds") {
-  check_track("height_turns");
+  check_truth_track("height_turns");
 }
 TEST_CASE("closed_loop: PID pilot flies split_s, every gate in order, no collision, 10 seeds") {
-  check_track("split_s");
+  check_truth_track("split_s");
 }
 
 TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE") {
-  const harness::RaceResult r = fly("circuit", 3);
+  const harness::RaceResult r = fly_truth_race("circuit", 3);
   INFO(describe(r));
   REQUIRE(r.success);
   CHECK(is_clean_sequence(r.state_sequence, r.gates_total));
@@ -87,7 +87,7 @@ TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, 
   // Blind the camera for 1 s, starting 0.5 s after the first gate is passed.
   harness::RaceRunOptions opt;
   test::blind_after_first_pass(opt, 0.5, 1.5);
-  const harness::RaceResult r = fly("circuit", 4, opt);
+  const harness::RaceResult r = fly_truth_race("circuit", 4, opt);
   INFO(describe(r));
   test::check_seek_then_approach(r);
   CHECK(r.finished);
@@ -99,6 +99,6 @@ TEST_CASE("closed_loop: a forced crash gives RECOVER and the race continues to t
   bool pushed = false;
   harness::RaceRunOptions opt;
   test::crash_after_second_gate(opt, pushed);
-  const harness::RaceResult r = fly("circuit", 5, opt);
+  const harness::RaceResult r = fly_truth_race("circuit", 5, opt);
   test::check_recovered_to_finish(r, pushed);
 }

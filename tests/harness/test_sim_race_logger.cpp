@@ -39,7 +39,7 @@ struct Flown {
   std::vector<Eigen::Vector3d> p_ned;     // true position per tick
 };
 
-const std::string track_file = std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json";
+const std::string circuit_file = std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json";
 
 PidPilot pilot() {
   PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
@@ -51,7 +51,7 @@ PidPilot pilot() {
 Flown fly_vision(const std::filesystem::path& dir, double seconds, bool frames) {
   sim::SimConfig sc;
   sc.seed = 3;
-  sim::Simulator simulator(sc, racetick::load_track_map(track_file));
+  sim::Simulator simulator(sc, racetick::load_track_map(circuit_file));
   const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
   harness::VisionRaceTick<PidPilot, harness::SimRaceLogger> tick(
       cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), pilot(),
@@ -77,7 +77,8 @@ Flown fly_vision(const std::filesystem::path& dir, double seconds, bool frames) 
 
 }  // namespace
 
-TEST_CASE("a simulated race logs one line per tick and every frame losslessly", "[log][sim]") {
+TEST_CASE("sim_race_logger: a simulated race logs one line per tick and every frame losslessly",
+          "[log][sim]") {
   const auto dir = scratch_dir("sim_race_frames");
   const Flown f = fly_vision(dir, 2.0, true);
   REQUIRE(f.result.frames > 50);  // 2 s at 30 Hz
@@ -124,13 +125,14 @@ TEST_CASE("a simulated race logs one line per tick and every frame losslessly", 
   }
   CHECK(m["camera"]["width_px"].get<int>() == 640);
   CHECK(m["configuration"]["state"]["gate_count"].get<int>() ==
-        racetick::load_track_map(track_file).gate_count_total());
+        racetick::load_track_map(circuit_file).gate_count_total());
   CHECK(m["configuration"]["host"].get<std::string>() == "test");
-  CHECK(m["extra"]["track"]["gates"].size() == racetick::load_track_map(track_file).gates.size());
+  CHECK(m["extra"]["track"]["gates"].size() == racetick::load_track_map(circuit_file).gates.size());
 }
 
-TEST_CASE("a full-pipeline replay of a logged simulated race is exact and sees a changed frame",
-          "[log][sim]") {
+TEST_CASE(
+    "sim_race_logger: a full-pipeline replay of a logged simulated race is exact and sees a changed frame",
+    "[log][sim]") {
   const auto dir = scratch_dir("sim_race_replay");
   const Flown f = fly_vision(dir, 1.5, true);
   const auto replay_once = [&] {
@@ -158,7 +160,7 @@ TEST_CASE("a full-pipeline replay of a logged simulated race is exact and sees a
   CHECK(changed.lines[*changed.first_divergence].seq == k);
 }
 
-TEST_CASE("a simulated race logged without frames still validates", "[log][sim]") {
+TEST_CASE("sim_race_logger: a simulated race logged without frames still validates", "[log][sim]") {
   const auto dir = scratch_dir("sim_race_no_frames");
   const Flown f = fly_vision(dir, 1.0, false);
   CHECK(f.counters.lines_written == static_cast<std::uint64_t>(f.result.frames));

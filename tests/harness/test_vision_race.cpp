@@ -27,8 +27,8 @@ struct VisionRace {
   bool vq1_telemetry = true;
 };
 
-harness::RaceResult fly(const std::string& track, std::uint64_t seed,
-                        const harness::RaceRunOptions& base = {}, VisionRace how = {}) {
+harness::RaceResult fly_vision_race(const std::string& track, std::uint64_t seed,
+                                    const harness::RaceRunOptions& base = {}, VisionRace how = {}) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = true;
@@ -44,10 +44,10 @@ harness::RaceResult fly(const std::string& track, std::uint64_t seed,
   return harness::run_race(simulator, tick, opt);
 }
 
-void check_track(const std::string& track) {
+void check_vision_track(const std::string& track) {
   int successes = 0;
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-    const harness::RaceResult r = fly(track, seed);
+    const harness::RaceResult r = fly_vision_race(track, seed);
     INFO(track << " seed " << seed << ": " << describe(r));
     CHECK(r.finished);
     CHECK(r.gates_passed == r.gates_total);
@@ -63,18 +63,18 @@ void check_track(const std::string& track) {
 }  // namespace
 
 TEST_CASE("vision_race: PID pilot flies circuit on rendered frames, every gate, no collision, 10 seeds") {
-  check_track("circuit");
+  check_vision_track("circuit");
 }
 TEST_CASE(
     "vision_race: PID pilot flies height_turns on rendered frames, every gate, no collision, 10 seeds") {
-  check_track("height_turns");
+  check_vision_track("height_turns");
 }
 TEST_CASE("vision_race: PID pilot flies split_s on rendered frames, every gate, no collision, 10 seeds") {
-  check_track("split_s");
+  check_vision_track("split_s");
 }
 
 TEST_CASE("vision_race: a clean vision race is IDLE, (APPROACH TRANSIT) per gate, DONE") {
-  const harness::RaceResult r = fly("height_turns", 3);
+  const harness::RaceResult r = fly_vision_race("height_turns", 3);
   INFO(describe(r));
   REQUIRE(r.success);
   CHECK(is_clean_sequence(r.state_sequence, r.gates_total));
@@ -86,7 +86,7 @@ TEST_CASE(
   // max_prior_prediction_s 4 s counts from the pass), so the state machine must SEEK.
   harness::RaceRunOptions opt;
   test::blind_after_first_pass(opt, 0.3, 4.8);
-  const harness::RaceResult r = fly("circuit", 2, opt);
+  const harness::RaceResult r = fly_vision_race("circuit", 2, opt);
   INFO(describe(r));
   test::check_seek_then_approach(r);
   CHECK(r.state_machine_passes == r.gates_total);
@@ -97,6 +97,6 @@ TEST_CASE("vision_race: a forced crash gives RECOVER and the race continues to t
   bool pushed = false;
   harness::RaceRunOptions opt;
   test::crash_after_second_gate(opt, pushed);
-  const harness::RaceResult r = fly("circuit", 5, opt);
+  const harness::RaceResult r = fly_vision_race("circuit", 5, opt);
   test::check_recovered_to_finish(r, pushed);
 }

@@ -30,7 +30,7 @@ std::string write_model(const std::string& name, const std::vector<std::vector<f
   return path;
 }
 
-struct Frame {
+struct DnnFrame {
   cv::Mat img = cv::Mat(360, 640, CV_8UC3, cv::Scalar(40, 80, 120));
   [[nodiscard]] ImageView view() const {
     ImageView v;
@@ -57,7 +57,7 @@ TEST_CASE("yolo detect layout: boxes come back in frame coordinates, duplicates 
   cfg.model_path = write_model("detect_ok.onnx", detect_rows);
   cfg.input_width = cfg.input_height = 320;
   dnn::YoloDetector det(cfg);
-  Frame f;
+  DnnFrame f;
   const Detections d = det.detect(f.view());
   REQUIRE(d.size() == 2);
   CHECK(d[0].confidence == Approx(0.9));
@@ -84,7 +84,7 @@ TEST_CASE("yolo detect layout: class filter and per-gate classes") {
   cfg.num_classes = 2;
   cfg.classes_are_gate_ids = true;
   dnn::YoloDetector all(cfg);
-  const Detections d = all.detect(Frame{}.view());
+  const Detections d = all.detect(DnnFrame{}.view());
   REQUIRE(d.size() == 2);
   CHECK(d[0].class_id == 1);
   CHECK(d[0].gate_id == 1);
@@ -92,7 +92,7 @@ TEST_CASE("yolo detect layout: class filter and per-gate classes") {
   CHECK(d[1].class_id == 0);
   cfg.gate_class = 0;
   dnn::YoloDetector only0(cfg);
-  const Detections d0 = only0.detect(Frame{}.view());
+  const Detections d0 = only0.detect(DnnFrame{}.view());
   REQUIRE(d0.size() == 1);
   CHECK(d0[0].bbox.cx == Approx(500.0 / 640.0));
 }
@@ -111,7 +111,7 @@ TEST_CASE("yolo pose layout: the target's corners, TL TR BR BL, low-visibility c
   dnn::YoloPoseKeypoints kp(cfg);
   Detection target;
   target.bbox = BBoxNorm{0.5, 0.5, 0.125, 80.0 / 360.0};
-  const auto c = kp.locate(Frame{}.view(), target);
+  const auto c = kp.locate(DnnFrame{}.view(), target);
   REQUIRE(c.has_value());
   CHECK(c->px[0].x() == Approx(280.0));
   CHECK(c->px[0].y() == Approx(140.0));
@@ -123,7 +123,7 @@ TEST_CASE("yolo pose layout: the target's corners, TL TR BR BL, low-visibility c
   CHECK(c->confidence == Approx(0.9 * 0.6));
   Detection elsewhere;
   elsewhere.bbox = BBoxNorm{0.1, 0.9, 0.05, 0.05};
-  CHECK_FALSE(kp.locate(Frame{}.view(), elsewhere).has_value());
+  CHECK_FALSE(kp.locate(DnnFrame{}.view(), elsewhere).has_value());
 }
 
 TEST_CASE("malformed models are rejected at load time with the file and what was expected") {

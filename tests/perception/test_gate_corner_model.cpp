@@ -23,13 +23,13 @@ Detection target_of(const SynthGateTruth& t, int w = 640, int h = 360, double ji
   return d;
 }
 
-struct Frame {
+struct CornerFrame {
   cv::Mat img = cv::Mat(360, 640, CV_8UC3);
   SynthGateTruth truth;
 };
 
-Frame render(const Eigen::Isometry3d& T, std::uint64_t seed, double noise = 5.0) {
-  Frame f;
+CornerFrame render(const Eigen::Isometry3d& T, std::uint64_t seed, double noise = 5.0) {
+  CornerFrame f;
   std::mt19937_64 rng(seed);
   test::background(f.img, rng);
   f.truth = test::project_gate(Camera::ai_grand_prix(), T);
@@ -67,8 +67,8 @@ std::vector<double> errors_over_poses(CornerRefinement refinement, int n, std::s
   *misses = 0;
   for (int i = 0; i < n; ++i) {
     const double r = ur(rng);
-    const Frame f = render(test::gate_pose(ux(rng) * 0.25 * r, ux(rng) * 0.12 * r, r, ua(rng), ul(rng)),
-                           100 + static_cast<std::uint64_t>(i));
+    const CornerFrame f = render(test::gate_pose(ux(rng) * 0.25 * r, ux(rng) * 0.12 * r, r, ua(rng), ul(rng)),
+                                 100 + static_cast<std::uint64_t>(i));
     const auto c = model.locate(view(f.img), target_of(f.truth));
     if (!c || !c->complete()) {
       ++*misses;
@@ -82,7 +82,7 @@ std::vector<double> errors_over_poses(CornerRefinement refinement, int n, std::s
 }  // namespace
 
 TEST_CASE("the four corners of an upright gate come out TL TR BR BL at sub-pixel accuracy") {
-  const Frame f = render(test::gate_pose(0.4, -0.3, 7.0), 1);
+  const CornerFrame f = render(test::gate_pose(0.4, -0.3, 7.0), 1);
   GateCornerModel model(flat_config());
   const auto c = model.locate(view(f.img), target_of(f.truth));
   REQUIRE(c.has_value());
@@ -99,7 +99,7 @@ TEST_CASE("the four corners of an upright gate come out TL TR BR BL at sub-pixel
 
 TEST_CASE("rolled and yawed gates keep the GATE_3D corner order") {
   for (double roll : {-0.6, -0.3, 0.3, 0.6}) {
-    const Frame f = render(test::gate_pose(0.0, 0.0, 6.0, 0.5, roll), 2);
+    const CornerFrame f = render(test::gate_pose(0.0, 0.0, 6.0, 0.5, roll), 2);
     GateCornerModel model(flat_config());
     const auto c = model.locate(view(f.img), target_of(f.truth));
     REQUIRE(c.has_value());
@@ -131,7 +131,7 @@ TEST_CASE("the edge-line refinement beats the raw contour polygon") {
 
 TEST_CASE("a corner cut by the image border is extrapolated and flagged not visible") {
   // The gate's top-right corner is out of view (top and right sides partly visible).
-  const Frame f = render(test::gate_pose(0.9, -0.5, 2.4, 0.0, -0.35), 3);
+  const CornerFrame f = render(test::gate_pose(0.9, -0.5, 2.4, 0.0, -0.35), 3);
   REQUIRE(f.truth.inner_px[1].y() < -5.0);
   for (std::size_t k : {0u, 2u, 3u}) REQUIRE(f.truth.inner_px[k].y() > 20.0);
   GateCornerModel model(flat_config());
@@ -149,7 +149,7 @@ TEST_CASE("a corner cut by the image border is extrapolated and flagged not visi
 }
 
 TEST_CASE("a whole side out of view gives no corners") {
-  const Frame f = render(test::gate_pose(-1.6, 0.0, 2.0), 4);  // left side beyond the border
+  const CornerFrame f = render(test::gate_pose(-1.6, 0.0, 2.0), 4);  // left side beyond the border
   REQUIRE(f.truth.inner_px[0].x() < 0.0);
   REQUIRE(f.truth.inner_px[3].x() < 0.0);
   GateCornerModel model(flat_config());
@@ -157,7 +157,7 @@ TEST_CASE("a whole side out of view gives no corners") {
 }
 
 TEST_CASE("a target box with no gate behind it gives no corners") {
-  const Frame f = render(test::gate_pose(-2.0, 0.0, 8.0), 5);
+  const CornerFrame f = render(test::gate_pose(-2.0, 0.0, 8.0), 5);
   GateCornerModel model(flat_config());
   Detection elsewhere;
   elsewhere.bbox = BBoxNorm{0.8, 0.5, 0.1, 0.15};

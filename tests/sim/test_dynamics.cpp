@@ -7,6 +7,7 @@
 #include "racetick/sim/quadrotor.hpp"
 #include "racetick/sim/simulator.hpp"
 #include "support/catch.hpp"
+#include "support/test_files.hpp"
 
 using racetick::Command;
 using racetick::CommandLimits;
@@ -45,11 +46,6 @@ struct Loop {
   }
 };
 
-std::string write_file(const std::string& name, const std::string& text) {
-  const std::string path = std::string(RACETICK_TEST_OUTPUT_DIR) + "/" + name;
-  std::ofstream(path) << text;
-  return path;
-}
 }  // namespace
 
 TEST_CASE("default parameters are a 5-inch racer: TWR about 4.5, hover throttle = 1 / TWR") {
@@ -232,16 +228,18 @@ TEST_CASE("quad params load from the shipped JSON, then bad files name the file 
     }
     return "";
   };
-  const std::string typo = write_file("quad_typo.json", R"({"mass_kgs": 0.8})");
+  const std::string typo = racetick::test::write_test_file("quad_typo.json", R"({"mass_kgs": 0.8})");
   std::string msg = error_of(typo);
   CHECK(msg.find("quad_typo.json") != std::string::npos);
   CHECK(msg.find("mass_kgs") != std::string::npos);
-  const std::string neg = write_file("quad_neg.json", R"({"mass_kg": -1})");
+  const std::string neg = racetick::test::write_test_file("quad_neg.json", R"({"mass_kg": -1})");
   msg = error_of(neg);
   CHECK(msg.find("'mass_kg'") != std::string::npos);
-  const std::string inertia = write_file("quad_inertia.json", R"({"inertia_diag_kgm2": [1, 2]})");
+  const std::string inertia =
+      racetick::test::write_test_file("quad_inertia.json", R"({"inertia_diag_kgm2": [1, 2]})");
   CHECK(error_of(inertia).find("inertia_diag_kgm2") != std::string::npos);
-  const std::string weak = write_file("quad_weak.json", R"({"thrust_coefficient": 1e-7})");
+  const std::string weak =
+      racetick::test::write_test_file("quad_weak.json", R"({"thrust_coefficient": 1e-7})");
   CHECK(error_of(weak).find("thrust-to-weight") != std::string::npos);
   CHECK(error_of("/nonexistent/quad.json").find("/nonexistent/quad.json") != std::string::npos);
 }

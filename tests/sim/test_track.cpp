@@ -5,18 +5,13 @@
 
 #include "racetick/sim/track.hpp"
 #include "support/catch.hpp"
+#include "support/test_files.hpp"
 
 using racetick::sim::Track;
 
 namespace {
 std::string track_path(const std::string& name) {
   return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
-}
-
-std::string write_file(const std::string& name, const std::string& text) {
-  const std::string path = std::string(RACETICK_TEST_OUTPUT_DIR) + "/" + name;
-  std::ofstream(path) << text;
-  return path;
 }
 
 std::string load_error(const std::string& path) {
@@ -99,15 +94,17 @@ TEST_CASE("gate frame: z through the gate along the yaw, x right, y down") {
 }
 
 TEST_CASE("bad track files give messages naming the file and the field") {
-  const std::string missing = write_file("track_missing_yaw.json",
-                                         R"({"start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
+  const std::string missing =
+      racetick::test::write_test_file("track_missing_yaw.json",
+                                      R"({"start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
       "gates": [{"id": 0, "position_ned_m": [5, 0, -2]}]})");
   std::string msg = load_error(missing);
   CHECK(msg.find("track_missing_yaw.json") != std::string::npos);
   CHECK(msg.find("gates[0].yaw_deg") != std::string::npos);
 
-  const std::string bad_pos = write_file("track_bad_pos.json",
-                                         R"({"start": {"position_ned_m": [0, 0], "yaw_deg": 0},
+  const std::string bad_pos =
+      racetick::test::write_test_file("track_bad_pos.json",
+                                      R"({"start": {"position_ned_m": [0, 0], "yaw_deg": 0},
       "gates": [{"id": 0, "position_ned_m": [5, 0, -2], "yaw_deg": 0}]})");
   msg = load_error(bad_pos);
   CHECK(msg.find("track_bad_pos.json") != std::string::npos);
@@ -115,22 +112,22 @@ TEST_CASE("bad track files give messages naming the file and the field") {
   CHECK(msg.find("3 numbers") != std::string::npos);
 
   const std::string bad_laps =
-      write_file("track_bad_laps.json",
-                 R"({"laps": 0, "start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
+      racetick::test::write_test_file("track_bad_laps.json",
+                                      R"({"laps": 0, "start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
       "gates": [{"id": 0, "position_ned_m": [5, 0, -2], "yaw_deg": 0}]})");
   CHECK(load_error(bad_laps).find("'laps'") != std::string::npos);
 
-  const std::string dup =
-      write_file("track_dup_id.json", R"({"start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
+  const std::string dup = racetick::test::write_test_file(
+      "track_dup_id.json", R"({"start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0},
       "gates": [{"id": 0, "position_ned_m": [5, 0, -2], "yaw_deg": 0},
                 {"id": 0, "position_ned_m": [15, 0, -2], "yaw_deg": 0}]})");
   CHECK(load_error(dup).find("gates[1].id") != std::string::npos);
 
-  const std::string no_gates = write_file(
+  const std::string no_gates = racetick::test::write_test_file(
       "track_no_gates.json", R"({"start": {"position_ned_m": [0, 0, -1], "yaw_deg": 0}, "gates": []})");
   CHECK(load_error(no_gates).find("'gates'") != std::string::npos);
 
-  const std::string not_json = write_file("track_not_json.json", "{ this is not json");
+  const std::string not_json = racetick::test::write_test_file("track_not_json.json", "{ this is not json");
   msg = load_error(not_json);
   CHECK(msg.find("track_not_json.json") != std::string::npos);
   CHECK(msg.find("JSON") != std::string::npos);
