@@ -49,6 +49,9 @@ build_preset() {
   cmake -S "$RACETICK_ROOT" --preset "$preset" "${configure_args[@]}" >/dev/null ||
     die "configure ($preset) failed"
   log "building preset '$preset' (jobs: $(nproc))"
+  local build_start
+  build_start=$(date +%s)
   cmake --build "$RACETICK_ROOT/build/$preset" --parallel "$(nproc)" "${build_args[@]}" ||
     die "build ($preset) failed"
+  log "built preset '$preset' in $(( $(date +%s) - build_start )) s"
 }
