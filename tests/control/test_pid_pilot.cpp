@@ -212,6 +212,16 @@ TEST_CASE("pid_pilot: TRANSIT holds the entry pitch and turns the yaw gain down"
   CHECK(rig.run(transit).pitch == Approx(transit.config().transit_pitch_min));
 }
 
+TEST_CASE("pid_pilot: the struct defaults are the shipped config, field for field") {
+  // The unit tests here build the pilot from the defaults; race_sim and the race tests load the file.
+  const PidPilotConfig shipped =
+      PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  const nlohmann::json from_file = shipped.to_json();
+  const nlohmann::json from_defaults = PidPilotConfig{}.to_json();
+  INFO("file: " << from_file.dump() << "\ndefaults: " << from_defaults.dump());
+  CHECK(from_file == from_defaults);
+}
+
 TEST_CASE("pid_pilot: shipped config loads, then a bad field is named in the error") {
   const std::string shipped = std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json";
   const PidPilotConfig cfg = PidPilotConfig::from_json(shipped);

@@ -71,12 +71,15 @@ struct PidPilotConfig {
   double transit_pitch_min = -0.45;  ///< the held pitch is clamped into [min, max]
   double transit_pitch_max = 0.05;
 
+  // The defaults are the shipped data/config/pid_pilot.json (a test holds them equal), so a pilot
+  // built in code flies what race_sim flies.
   // Loops (output units: normalised command). Signs: all four outputs are "positive = towards the
   // target" and are mapped to FRD signs by the pilot (pitch is negated: nose down = faster).
-  PidGains speed{0.15, 0.02, 0.0, 0.0, 5.0, 0.1, -0.35, 0.6, 0.1};      ///< forward speed error (m/s)
-  PidGains yaw{1.2, 0.0, 0.08, 0.0, 8.0, 0.0, -1.0, 1.0, 0.1};          ///< heading error (rad)
-  PidGains lateral{0.3, 0.02, 0.0, 0.0, 5.0, 0.1, -0.5, 0.5, 0.1};      ///< lateral velocity error (m/s)
-  PidGains vertical{0.10, 0.03, 0.09, 0.0, 8.0, 0.1, -0.3, 0.35, 0.1};  ///< vertical error (m), D on v_up
+  PidGains speed{0.15, 0.02, 0.0, 0.0, 5.0, 0.1, -0.35, 0.6, 0.1};  ///< forward speed error (m/s)
+  PidGains yaw{1.2, 0.0, 0.08, 0.0, 8.0, 0.0, -1.0, 1.0, 0.1};      ///< heading error (rad)
+  PidGains lateral{0.3, 0.02, 0.0, 0.0, 5.0, 0.1, -0.5, 0.5, 0.1};  ///< lateral velocity error (m/s)
+  PidGains vertical{0.08, 0.05, 0.0,  0.0, 8.0,
+                    0.1,  -0.3, 0.35, 0.1};  ///< vertical error (m); kd acts on v_up
 
   /// Loads a config: every field optional (defaults above), unknown fields rejected; errors name
   /// the file, the field and what was expected.
