@@ -3,11 +3,13 @@
 // crash). Frames are not written (truth-fed pipeline, no rendering).
 #include <algorithm>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "harness/race_checks.hpp"
 #include "racetick/control/pid_pilot.hpp"
+#include "racetick/control/policy/policy_controller.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
@@ -101,4 +103,36 @@ TEST_CASE("closed_loop: a forced crash gives RECOVER and the race continues to t
   test::crash_after_second_gate(opt, pushed);
   const harness::RaceResult r = fly_truth_race("circuit", 5, opt);
   test::check_recovered_to_finish(r, pushed);
+}
+
+TEST_CASE("closed_loop: every shipped policy weights file says how it was made and flies circuit") {
+  // Truth-fed pipeline, VQ2 telemetry (no position, no velocity), map prior: what the weights were
+  // evaluated under when they were made (their meta.evaluation_truth_pipeline).
+  std::set<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(RACETICK_DATA_DIR) + "/weights"))
+    if (e.path().extension() == ".json") files.insert(e.path().string());
+  REQUIRE(!files.empty());
+  for (const std::string& file : files) {
+    const MlpPolicy policy = MlpPolicy::from_json(file);
+    INFO(file << " (training: " << policy.weights().training() << ")");
+    CHECK((policy.weights().training() == "distilled" || policy.weights().training() == "ppo"));
+    sim::SimConfig sc;
+    sc.seed = 1;
+    sc.render_frames = false;
+    sim::Simulator simulator(sc, racetick::load_track_map(track_file("circuit")));
+    harness::TruthSource truth{&simulator};
+    PolicyControllerConfig pc;
+    pc.hover_throttle = simulator.hover_throttle();
+    harness::TruthRaceTick<PolicyController, SquarePnpSolver> tick(
+        harness::race_tick_config_for(simulator), harness::TruthDetector(&truth),
+        harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth),
+        PolicyController(policy, pc));
+    harness::RaceRunOptions opt;
+    opt.vq1_telemetry = false;
+    const harness::RaceResult r = harness::run_race(simulator, tick, opt);
+    INFO(describe(r));
+    CHECK(r.gates_passed == r.gates_total);
+    CHECK(r.collisions == 0);
+    CHECK(r.success);
+  }
 }

@@ -4,11 +4,13 @@
 // (p50/p99/max). The run log (ticks.jsonl + frames/*.png + meta.json, docs/logging.md) is written by
 // the AsyncLogger as RaceTick's Logger policy (harness::SimRaceLogger adds the simulator's ground truth);
 // the logger's counters are printed at the end (exit 4 if anything was not written).
+// `--controller policy` flies the weights of --weights (the shipped ones are distilled from the PID
+// pilot); `--controller ppo` the same but refuses weights whose meta.training is not "ppo".
 // `--pipeline truth` swaps perception and fusion for ground truth (controller tuning). `--seeds N`
 // flies N seeds and prints the success rate and median lap time. `--replay RUN` re-runs the vision
 // pipeline on a logged run's frames, telemetry and IMU samples and diffs the commands.
 //
-//   race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S] [--seeds N]
+//   race_sim [--track NAME|PATH] [--controller pid|policy|ppo] [--look vq1|vq2] [--seed S] [--seeds N]
 //            [--out DIR] [--weights PATH] [--pilot-config PATH] [--pipeline vision|truth]
 //            [--no-frames] [--no-log] [--max-time S] [--trace CSV] [--quiet] [--no-map]
 //            [--telemetry vq1|vq2]   (default: as --look; vq2 strips position and velocity)
@@ -34,7 +36,17 @@ int main(int argc, char** argv) {
     const std::string track_file = track_path(o.track);
     const sim::Track track = racetick::load_track_map(track_file);
     Controllers controllers{PidPilotConfig::from_json(o.pilot_config), std::nullopt};
-    if (o.controller == "ppo") controllers.policy.emplace(MlpPolicy::from_json(o.weights));
+    if (o.controller != "pid") {
+      controllers.policy.emplace(MlpPolicy::from_json(o.weights));
+      // `ppo` promises a reinforcement-learned policy: refuse weights that say they are something else.
+      const std::string training = controllers.policy->weights().training();
+      if (o.controller == "ppo" && training != "ppo") {
+        throw std::runtime_error(
+            o.weights + ": --controller ppo needs PPO-trained weights (meta.training \"ppo\"), " +
+            "these are \"" + training + "\"; the shipped policy is distilled from the PID " +
+            "pilot: --controller policy");
+      }
+    }
 
     if (!o.replay.empty()) return replay_run(o);
 

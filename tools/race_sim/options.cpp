@@ -13,7 +13,7 @@ namespace {
 [[noreturn]] void usage(const std::string& why) {
   std::cerr
       << "race_sim: " << why << "\n"
-      << "usage: race_sim [--track NAME|PATH] [--controller pid|ppo] [--look vq1|vq2] [--seed S]\n"
+      << "usage: race_sim [--track NAME|PATH] [--controller pid|policy|ppo] [--look vq1|vq2] [--seed S]\n"
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
       << "                [--quiet] [--no-map] [--telemetry vq1|vq2]\n"
@@ -35,13 +35,14 @@ Options parse_options(int argc, char** argv) {
       o.track = value();
     } else if (a == "--controller") {
       o.controller = value();
-      if (o.controller != "pid" && o.controller != "ppo") usage("--controller must be pid or ppo");
+      if (o.controller != "pid" && o.controller != "policy" && o.controller != "ppo")
+        usage("--controller must be pid, policy or ppo");
     } else if (a == "--look") {
       o.look = value();
+      if (o.look != "vq1" && o.look != "vq2") usage("--look must be vq1 or vq2");
     } else if (a == "--telemetry") {
       o.telemetry = value();
       if (o.telemetry != "vq1" && o.telemetry != "vq2") usage("--telemetry must be vq1 or vq2");
-      if (o.look != "vq1" && o.look != "vq2") usage("--look must be vq1 or vq2");
     } else if (a == "--pipeline") {
       o.pipeline = value();
       if (o.pipeline != "vision" && o.pipeline != "truth") usage("--pipeline must be vision or truth");

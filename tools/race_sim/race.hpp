@@ -19,7 +19,8 @@ namespace racetick::race_sim {
 struct Options;
 struct LogReport;
 
-/// The controller the race flies: `pilot` for --controller pid, `policy` for ppo (loaded already).
+/// The controller the race flies: `pilot` for --controller pid, `policy` for --controller policy|ppo
+/// (the weights, loaded already).
 struct Controllers {
   PidPilotConfig pilot;
   std::optional<MlpPolicy> policy;

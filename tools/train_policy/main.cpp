@@ -163,6 +163,7 @@ int main(int argc, char** argv) {
         {"method",
          "behaviour cloning + DAgger of a rate-mode expert (PID pilot, angle -> body rates as the flight "
          "controller's angle mode), truth-fed estimates, VQ2 telemetry; NOT PPO-trained"},
+        {"training", "distilled"},
         {"trainer", "tools/train_policy"},
         {"seed", seed},
         {"iterations", iterations},

@@ -55,7 +55,11 @@ struct MlpWeights {
   CommandMode action_mode = CommandMode::rate;
   std::array<double, action_size> action_low{0.0, -1.0, -1.0, -1.0};
   std::array<double, action_size> action_high{1.0, 1.0, 1.0, 1.0};
-  nlohmann::json meta = nlohmann::json::object();
+  nlohmann::json meta = nlohmann::json::object();  ///< how the weights were made; `training` names the method
+
+  /// meta.training: "distilled" (imitation of another controller) or "ppo" (reinforcement learning);
+  /// "unspecified" when the file does not say.
+  [[nodiscard]] std::string training() const { return meta.value("training", std::string("unspecified")); }
 
   /// Reads and validates a file.
   static MlpWeights from_json(const std::string& path) {
@@ -157,6 +161,11 @@ struct MlpWeights {
     if (a.contains("log_std"))
       (void)vector(a["log_std"], file, "action.log_std", action_size);  // ignored: mean action
     if (j.contains("meta")) w.meta = jf::object(j["meta"], file, "meta");
+    if (w.meta.contains("training")) {
+      const nlohmann::json& t = w.meta["training"];
+      if (!t.is_string() || (t != "distilled" && t != "ppo"))
+        jf::fail(file, "meta.training", "\"distilled\" or \"ppo\"", t.dump());
+    }
     return w;
   }
 
