@@ -34,9 +34,9 @@ ensure_packages "${RACETICK_BUILD_PACKAGES[@]}"
 cd "$RACETICK_ROOT"
 targets=(--target bench_race_tick)
 if [ "$run_all" = 1 ]; then
+  # One benchmark per benchmarks/bench_*.cpp (bench_race_tick is built from benchmarks/race_tick/).
   for source in benchmarks/bench_*.cpp; do
-    name=$(basename "$source" .cpp)
-    [ "$name" = bench_race_tick ] || targets+=(--target "$name")
+    targets+=(--target "$(basename "$source" .cpp)")
   done
 fi
 build_preset bench "${targets[@]}"
@@ -55,7 +55,6 @@ build/bench/benchmarks/bench_race_tick "${args[@]}" --json "$out_dir/bench_race_
 if [ "$run_all" = 1 ]; then
   for source in benchmarks/bench_*.cpp; do
     name=$(basename "$source" .cpp)
-    [ "$name" = bench_race_tick ] && continue
     extra=()
     # bench_log's sustained mode defaults to 30 s per rate; 10 s keeps --all to a few minutes.
     [ "$name" = bench_log ] && extra=(--seconds 10)
