@@ -330,6 +330,45 @@ TEST_CASE("non-finite inputs are ignored") {
   CHECK((after.p_body_gate_m - before.p_body_gate_m).norm() < 1e-12);
 }
 
+TEST_CASE("absurd but finite IMU samples are ignored, and an overflowing gap restarts the filter") {
+  // Found by tests/runtime/test_hostile_inputs.cpp: a 1e300 m/s^2 sample (finite) drove the state to
+  // ~1e296 m, whose range overflowed to inf in a still "valid" estimate; a 1e300 s gap overflowed the
+  // covariance, and every later estimate stayed NaN: the fuser was lost for the rest of the run.
+  const Camera cam;
+  double t = 0.0;
+  Eigen::Vector3d p_cam;
+  IgppFuser fuser = converged(t, cam, p_cam);
+  const FusedGate before = fuser.estimate(t);
+  for (int k = 1; k <= 8; ++k) {
+    ImuSample absurd;
+    absurd.t_s = t + k * 0.001;
+    absurd.accel_frd_mps2 = Eigen::Vector3d(1e300, -1e300, 1e300);
+    if (k % 2 == 0) absurd.accel_frd_mps2 = Eigen::Vector3d(0.0, 0.0, -gravity_mps2);
+    if (k % 2 == 0) absurd.omega_frd_radps = Eigen::Vector3d(1e200, 0.0, 0.0);
+    fuser.propagate(absurd);
+  }
+  const FusedGate after = fuser.estimate(t);
+  REQUIRE(after.valid);
+  CHECK((after.p_body_gate_m - before.p_body_gate_m).norm() < 1e-12);
+
+  ImuSample s;
+  s.t_s = t + 1e300;  // a gap no covariance survives
+  s.accel_frd_mps2 = Eigen::Vector3d(0.0, 0.0, -gravity_mps2);
+  fuser.propagate(s);
+  CHECK(fuser.non_finite_restarts() == 1);
+  CHECK_FALSE(fuser.estimate(s.t_s).valid);
+  s.t_s += 0.01;
+  fuser.propagate(s);
+  GatePose p;
+  p.p_cam_gate_m = p_cam;
+  fuser.vision_update(VisionMeasurement{p, cam.T_body_cam, 0.9, false, s.t_s});
+  const FusedGate g = fuser.estimate(s.t_s);
+  REQUIRE(g.valid);
+  CHECK((g.p_body_gate_m - cam.T_body_cam * p_cam).norm() < 1e-6);
+  CHECK(fuser.v_world_mps().allFinite());
+  CHECK(fuser.covariance().allFinite());
+}
+
 TEST_CASE(
     "a map-seeded target is valid before vision, keeps through another gate's fixes, then vision refines "
     "it") {

@@ -46,6 +46,11 @@ struct IgppConfig {
   /// drone may have to turn for a second or two before the next gate comes into view.
   double max_prior_prediction_s = 4.0;
   double max_imu_dt_s = 0.1;  ///< a larger IMU gap is bridged at constant velocity
+  /// IMU samples and host velocities beyond these are broken sensor data and ignored (as a
+  /// non-finite sample is): a racing quad stays far below them, even in a crash.
+  double max_accel_mps2 = 1000.0;
+  double max_rate_radps = 100.0;
+  double max_speed_mps = 300.0;
 
   // Gate orientation: exponential smoothing of the through-axis, weighted by confidence and range.
   double normal_gain = 0.5;
@@ -79,6 +84,10 @@ class IgppFuser {
   /// for every sample between frames gets its gyro integrated instead.
   void propagate(const ImuSample& s) noexcept {
     if (!s.accel_frd_mps2.allFinite() || !s.omega_frd_radps.allFinite() || !std::isfinite(s.t_s)) return;
+    if (!(s.accel_frd_mps2.norm() <= config_.max_accel_mps2) ||
+        !(s.omega_frd_radps.norm() <= config_.max_rate_radps)) {
+      return;
+    }
     const Eigen::Quaterniond q_in = finite_unit(s.q_wb) ? s.q_wb.normalized() : q_wb_;
     if (!started_) {
       started_ = true;
@@ -110,6 +119,7 @@ class IgppFuser {
     }
     predict(dt, a_world, use_accel);
     t_s_ = s.t_s;
+    restart_if_non_finite();
   }
 
   /// One vision measurement of the target: p_cam_gate (after SAMD when it refined) and R_cam_gate.
@@ -170,6 +180,7 @@ class IgppFuser {
     t_vision_s_ = m.t_s;
     prior_only_ = false;
     info_ = {IgppUpdateInfo::Result::accepted, d2, 0};
+    restart_if_non_finite();
   }
 
   /// A new target from a map prior (RaceTick calls this after a pass, or at the start, when the host
@@ -208,7 +219,9 @@ class IgppFuser {
   }
   /// Drone velocity from the host, world NED; optional.
   void velocity_update_world(const Vec3& v_world_ned_mps, double sigma_mps = 0.2) noexcept {
-    if (!v_world_ned_mps.allFinite() || !(sigma_mps > 0.0)) return;
+    if (!v_world_ned_mps.allFinite() || !(v_world_ned_mps.norm() <= config_.max_speed_mps) ||
+        !(sigma_mps > 0.0))
+      return;
     const Vec3 y = v_world_ned_mps - x_.segment<3>(3);
     const Mat3 R = Mat3::Identity() * sigma_mps * sigma_mps;
     const Mat3 S_inv = (P_.block<3, 3>(3, 3) + R).inverse();
@@ -218,7 +231,12 @@ class IgppFuser {
     IKH.middleCols<3>(3) -= K;
     P_ = IKH * P_ * IKH.transpose() + K * R * K.transpose();
     symmetrise();
+    restart_if_non_finite();
   }
+
+  /// Times the filter overflowed (finite but absurd inputs such as a 1e300 s gap between samples)
+  /// and started again from nothing, rather than carry a non-finite state for the rest of the run.
+  [[nodiscard]] std::uint64_t non_finite_restarts() const noexcept { return non_finite_restarts_; }
 
   [[nodiscard]] FusedGate estimate(double t_s) const noexcept {
     FusedGate g;
@@ -237,7 +255,6 @@ class IgppFuser {
     const Mat3 R_bw = q_wb_.toRotationMatrix().transpose();
     g.age_s = std::max(0.0, t_s - t_vision_s_);
     const double max_age_s = prior_only_ ? config_.max_prior_prediction_s : config_.max_prediction_s;
-    g.valid = g.age_s <= max_age_s && p.allFinite();
     g.p_body_gate_m = R_bw * p;
     g.v_body_mps = R_bw * v;
     g.n_body_gate = R_bw * n_world_;
@@ -245,6 +262,10 @@ class IgppFuser {
     const double r = p.norm();
     // d|p|/dt = p.p'/|p| with p' = -v (the gate is fixed in the world); rotation does not change |p|.
     g.closing_rate_mps = r > 1e-6 ? p.dot(v) / r : 0.0;
+    // Valid only when every output is finite (a huge but finite state can overflow on the way).
+    g.valid = g.age_s <= max_age_s && g.p_body_gate_m.allFinite() && std::isfinite(g.range_m()) &&
+              g.v_body_mps.allFinite() && g.n_body_gate.allFinite() && g.P_position_m2.allFinite() &&
+              std::isfinite(g.closing_rate_mps);
     return g;
   }
 
@@ -361,6 +382,17 @@ class IgppFuser {
 
   void symmetrise() noexcept { P_ = 0.5 * (P_ + P_.transpose()); }
 
+  // A state or covariance that overflowed stays non-finite for good (every later product carries
+  // the NaN): start again from nothing, counted.
+  void restart_if_non_finite() noexcept {
+    if (x_.allFinite() && P_.allFinite() && n_world_.allFinite() && q_wb_.coeffs().allFinite() &&
+        std::isfinite(t_s_)) {
+      return;
+    }
+    ++non_finite_restarts_;
+    clear_all();
+  }
+
   static bool finite_unit(const Eigen::Quaterniond& q) noexcept {
     return q.coeffs().allFinite() && q.norm() > 0.5;
   }
@@ -378,6 +410,7 @@ class IgppFuser {
   double t_s_ = 0.0;
   double t_vision_s_ = 0.0;
   IgppUpdateInfo info_;
+  std::uint64_t non_finite_restarts_ = 0;
 };
 
 static_assert(Fuser<IgppFuser>);
