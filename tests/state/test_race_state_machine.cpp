@@ -1,4 +1,5 @@
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <set>
@@ -405,6 +406,33 @@ TEST_CASE("RECOVER is not left while tilted or spinning, even with a gate in vie
   for (int i = 0; i < 30; ++i) d.frame(true, 8.0, spinning);
   CHECK(d.sm.state() == RaceState::recover);
   d.frame(true, 8.0);
+  CHECK(d.sm.state() == RaceState::approach);
+}
+
+TEST_CASE(
+    "a zero or non-finite quaternion is no attitude: RECOVER is not left on it; a scaled one is normalised") {
+  // A zero quaternion rotated nothing (q * v = v for q = 0), so it read as exactly level and let
+  // RECOVER end with no attitude known; one scaled by 1000 gave a tilt from the unnormalised formula.
+  Driver d;
+  d.enter_approach();
+  Telemetry crash;
+  crash.collision = true;
+  d.frame(true, 8.0, crash);
+  Telemetry zero;
+  zero.q_wb = Eigen::Quaterniond(0.0, 0.0, 0.0, 0.0);
+  Telemetry nan;
+  nan.q_wb = Eigen::Quaterniond(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0, 0.0);
+  for (int i = 0; i < 30; ++i) d.frame(true, 8.0, i % 2 == 0 ? zero : nan);
+  CHECK(d.sm.state() == RaceState::recover);
+  CHECK(std::isnan(racetick::tilt_rad(zero.q_wb)));
+  Telemetry scaled_tilt = tilted(40.0);
+  scaled_tilt.q_wb.coeffs() *= 1000.0;
+  CHECK(racetick::tilt_rad(scaled_tilt.q_wb) == Approx(40.0 * std::numbers::pi / 180.0));
+  for (int i = 0; i < 30; ++i) d.frame(true, 8.0, scaled_tilt);
+  CHECK(d.sm.state() == RaceState::recover);
+  Telemetry scaled_level;
+  scaled_level.q_wb.coeffs() *= 1000.0;
+  d.frame(true, 8.0, scaled_level);
   CHECK(d.sm.state() == RaceState::approach);
 }
 

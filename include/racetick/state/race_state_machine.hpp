@@ -75,9 +75,13 @@ struct StateInput {
   const Telemetry* telemetry = nullptr;  ///< may be null (no crash checks then)
 };
 
-/// Tilt of the body z axis from the world down axis, radians.
+/// Tilt of the body z axis from the world down axis, radians. A quaternion that is not unit length
+/// is normalised first; a zero, non-finite or overflowing one is no attitude at all: NaN (never
+/// "level", never a crash by attitude).
 inline double tilt_rad(const Eigen::Quaterniond& q_wb) noexcept {
-  const Eigen::Vector3d z_body_in_world = q_wb * Eigen::Vector3d::UnitZ();
+  const double norm = q_wb.norm();
+  if (!std::isfinite(norm) || !(norm > 1e-9)) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d z_body_in_world = Eigen::Quaterniond(q_wb.coeffs() / norm) * Eigen::Vector3d::UnitZ();
   return std::acos(std::clamp(z_body_in_world.z(), -1.0, 1.0));
 }
 
