@@ -1,4 +1,5 @@
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "racetick/state/state_behaviours.hpp"
@@ -65,4 +66,54 @@ TEST_CASE("DONE without altitude cuts throttle after the descent time") {
   CHECK(b.command(RaceState::done, t).throttle > 0.0);
   t.t_s = 10.0 + b.config().done_descent_max_s + 0.1;
   CHECK(b.command(RaceState::done, t).throttle == 0.0);
+}
+
+TEST_CASE("DONE stays landed: a later altitude or clock reading does not spin the motors up again") {
+  // Found by tests/runtime/test_hostile_inputs.cpp: after the throttle was cut, an altitude reading
+  // above the landed height (or the clock going back) brought the descent throttle back.
+  StateBehaviours b;
+  Telemetry t;
+  t.t_s = 10.0;
+  t.altitude_m = 2.0;
+  b.on_enter(RaceState::done, t);
+  CHECK(b.command(RaceState::done, t).throttle > 0.0);
+  t.altitude_m = 0.1;
+  CHECK(b.command(RaceState::done, t).throttle == 0.0);
+  t.altitude_m = 3.0;
+  CHECK(b.command(RaceState::done, t).throttle == 0.0);
+  t.altitude_m.reset();
+  t.t_s = 0.0;  // backwards
+  CHECK(b.command(RaceState::done, t).throttle == 0.0);
+}
+
+TEST_CASE("DONE entered on a NaN clock still cuts the throttle after the descent time") {
+  StateBehaviours b;
+  Telemetry t;
+  t.t_s = std::numeric_limits<double>::quiet_NaN();
+  b.on_enter(RaceState::done, t);
+  CHECK(b.command(RaceState::done, t).throttle > 0.0);
+  t.t_s = 20.0;
+  CHECK(b.command(RaceState::done, t).throttle > 0.0);
+  t.t_s = 20.0 + b.config().done_descent_max_s + 0.1;
+  CHECK(b.command(RaceState::done, t).throttle == 0.0);
+}
+
+TEST_CASE("RECOVER with no attitude or a NaN altitude still commands a finite level-off") {
+  // A NaN quaternion (or a NaN altitude at entry) made the tilt-compensated throttle NaN, which the
+  // guard then replaced and counted as a broken controller.
+  StateBehaviours b;
+  Telemetry entry;
+  entry.altitude_m = std::numeric_limits<double>::quiet_NaN();
+  b.on_enter(RaceState::recover, entry);
+  Telemetry t;
+  t.altitude_m = 2.0;
+  t.q_wb = Eigen::Quaterniond(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0, 0.0);
+  Command c = b.command(RaceState::recover, t);
+  CHECK(c.throttle == Approx(b.config().hover_throttle));
+  CHECK(c.roll == 0.0);
+  CHECK(c.pitch == 0.0);
+  CHECK(c.yaw == 0.0);
+  t.q_wb = Eigen::Quaterniond(0.0, 0.0, 0.0, 0.0);
+  c = b.command(RaceState::recover, t);
+  CHECK(c.throttle == Approx(b.config().hover_throttle));
 }

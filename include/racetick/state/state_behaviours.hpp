@@ -35,7 +35,8 @@ void fields(V& v, StateBehaviourConfig& c) {
   v.field("altitude_hold_gain", c.altitude_hold_gain);
 }
 
-/// Stateless apart from the SEEK sweep direction and the DONE timer.
+/// Stateless apart from the SEEK sweep direction and the DONE timer and landing. Once DONE has cut
+/// the throttle it stays cut: a later altitude or clock reading cannot spin the motors up again.
 class StateBehaviours {
  public:
   explicit StateBehaviours(StateBehaviourConfig config = {}) noexcept : config_(config) {}
@@ -48,10 +49,11 @@ class StateBehaviours {
   void on_enter(RaceState s, const Telemetry& tel) noexcept {
     entered_t_s_ = tel.t_s;
     hold_altitude_m_ = tel.altitude_m;
+    landed_ = false;
     (void)s;
   }
 
-  [[nodiscard]] Command command(RaceState s, const Telemetry& tel) const noexcept {
+  [[nodiscard]] Command command(RaceState s, const Telemetry& tel) noexcept {
     switch (s) {
       case RaceState::idle: return Command{0.0, 0.0, 0.0, 0.0, CommandMode::angle};
       case RaceState::seek:
@@ -59,9 +61,11 @@ class StateBehaviours {
                        CommandMode::angle};
       case RaceState::recover: return Command{level_throttle(tel), 0.0, 0.0, 0.0, CommandMode::angle};
       case RaceState::done: {
-        const bool landed = tel.altitude_m ? *tel.altitude_m < config_.done_landed_altitude_m
-                                           : tel.t_s - entered_t_s_ > config_.done_descent_max_s;
-        const double thr = landed ? 0.0 : config_.hover_throttle - config_.done_descent_throttle_drop;
+        // DONE entered on a non-finite clock reading: the descent time counts from the first finite one.
+        if (!std::isfinite(entered_t_s_)) entered_t_s_ = tel.t_s;
+        landed_ = landed_ || (tel.altitude_m ? *tel.altitude_m < config_.done_landed_altitude_m
+                                             : tel.t_s - entered_t_s_ > config_.done_descent_max_s);
+        const double thr = landed_ ? 0.0 : config_.hover_throttle - config_.done_descent_throttle_drop;
         return Command{thr, 0.0, 0.0, 0.0, CommandMode::angle};
       }
       case RaceState::approach:
@@ -72,10 +76,13 @@ class StateBehaviours {
 
  private:
   // Hover throttle corrected for the current tilt, holding the altitude the state was entered at.
+  // An attitude or altitude that is not finite (or a zero quaternion) gives no correction.
   [[nodiscard]] double level_throttle(const Telemetry& tel) const noexcept {
-    const double tilt = std::clamp(tilt_rad(tel.q_wb), 0.0, 1.0);  // cap the correction (~57 deg)
+    const double raw_tilt = tilt_rad(tel.q_wb);                                          // NaN: no attitude
+    const double tilt = std::isfinite(raw_tilt) ? std::clamp(raw_tilt, 0.0, 1.0) : 0.0;  // cap (~57 deg)
     double thr = config_.hover_throttle / std::cos(tilt);
-    if (tel.altitude_m && hold_altitude_m_ && std::isfinite(*tel.altitude_m)) {
+    if (tel.altitude_m && hold_altitude_m_ && std::isfinite(*tel.altitude_m) &&
+        std::isfinite(*hold_altitude_m_)) {
       thr += std::clamp(config_.altitude_hold_gain * (*hold_altitude_m_ - *tel.altitude_m), -0.15, 0.15);
     }
     return thr;
@@ -85,6 +92,7 @@ class StateBehaviours {
   double sweep_sign_ = 1.0;
   double entered_t_s_ = 0.0;
   std::optional<double> hold_altitude_m_;
+  bool landed_ = false;
 };
 
 }  // namespace racetick
