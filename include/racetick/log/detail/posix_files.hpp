@@ -1,13 +1,18 @@
 // The log's POSIX file calls, so that no public header includes <unistd.h>: LineFile (ticks.jsonl,
 // one write(2) per line on an O_APPEND descriptor) and write_file_atomic (temporary name, then
 // rename(2)), both public in namespace racetick; whole-file reads and unlink for the spool.
+// FileFaults injects disk-full and not-writable errors into those calls, for the failure-path tests.
 #pragma once
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -19,19 +24,79 @@
 namespace racetick {
 namespace detail {
 
-/// Writes all `size` bytes to `fd`, continuing after a short write or EINTR. False on any other error.
-inline bool write_all(int fd, const void* bytes, std::size_t size) noexcept {
+/// Faults injected into the log's writes (process-wide; tests arm it, nothing else does). Disarmed,
+/// each write and open costs one relaxed atomic load.
+struct FileFaults {
+  std::atomic<bool> armed{false};
+  /// Opens for writing fail with EACCES (the log directory is not writable).
+  std::atomic<bool> deny_open{false};
+  /// Bytes the "disk" still takes (-1: no limit); a write past it is short, then fails with ENOSPC.
+  std::atomic<std::int64_t> space_bytes{-1};
+  std::atomic<std::uint64_t> injected{0};  ///< calls failed (or shortened) by a fault
+
+  /// Back to no faults.
+  void disarm() noexcept {
+    armed.store(false);
+    deny_open.store(false);
+    space_bytes.store(-1);
+  }
+};
+
+inline FileFaults& file_faults() noexcept {
+  static FileFaults faults;
+  return faults;
+}
+
+// open(2) for writing, or the injected EACCES.
+inline int open_for_write(const char* path, int flags) noexcept {
+  FileFaults& f = file_faults();
+  if (f.armed.load(std::memory_order_relaxed) && f.deny_open.load()) {
+    f.injected.fetch_add(1);
+    errno = EACCES;
+    return -1;
+  }
+  return ::open(path, flags, 0644);
+}
+
+// write(2), or its injected short write / ENOSPC.
+inline ssize_t write_some(int fd, const char* p, std::size_t n) noexcept {
+  FileFaults& f = file_faults();
+  if (f.armed.load(std::memory_order_relaxed)) {
+    std::int64_t space = f.space_bytes.load();
+    while (space >= 0) {
+      const auto take =
+          static_cast<std::int64_t>(std::min<std::uint64_t>(n, static_cast<std::uint64_t>(space)));
+      if (take == 0) {
+        f.injected.fetch_add(1);
+        errno = ENOSPC;
+        return -1;
+      }
+      if (f.space_bytes.compare_exchange_weak(space, space - take)) {
+        if (static_cast<std::size_t>(take) < n) f.injected.fetch_add(1);
+        n = static_cast<std::size_t>(take);
+        break;
+      }
+    }
+  }
+  return ::write(fd, p, n);
+}
+
+/// Writes all `size` bytes to `fd`, continuing after a short write or EINTR. False on any other error;
+/// `written` (if given) then says how many bytes did reach the file.
+inline bool write_all(int fd, const void* bytes, std::size_t size, std::size_t* written = nullptr) noexcept {
   const char* p = static_cast<const char*>(bytes);
   std::size_t left = size;
   while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
+    const ssize_t n = write_some(fd, p, left);
     if (n < 0) {
       if (errno == EINTR) continue;
+      if (written != nullptr) *written = size - left;
       return false;
     }
     p += n;
     left -= static_cast<std::size_t>(n);
   }
+  if (written != nullptr) *written = size;
   return true;
 }
 
@@ -83,7 +148,7 @@ class LineFile {
 
   void open(const std::filesystem::path& path) {
     close();
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    fd_ = detail::open_for_write(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC);
     if (fd_ < 0) {
       throw std::runtime_error("racetick log: cannot open " + path.string() +
                                " for appending: " + std::strerror(errno));
@@ -92,9 +157,18 @@ class LineFile {
   [[nodiscard]] bool is_open() const noexcept { return fd_ >= 0; }
 
   /// Writes the whole line (it must end with '\n'). One write(2) in the normal case; a short write
-  /// (disk full, signal) is continued so the line is not left torn when space comes back.
+  /// (signal) is continued. A line that still fails part-way (disk full) is cut off the file again,
+  /// so the next line does not land on its torn start when space comes back: the file holds whole
+  /// lines only, and false means this line is not in it.
   bool append(std::string_view line) noexcept {
-    return fd_ >= 0 && detail::write_all(fd_, line.data(), line.size());
+    if (fd_ < 0) return false;
+    std::size_t written = 0;
+    if (detail::write_all(fd_, line.data(), line.size(), &written)) return true;
+    struct stat st {};
+    if (written > 0 && ::fstat(fd_, &st) == 0 && st.st_size >= static_cast<off_t>(written)) {
+      (void)::ftruncate(fd_, st.st_size - static_cast<off_t>(written));
+    }
+    return false;
   }
   bool sync() noexcept { return fd_ >= 0 && ::fdatasync(fd_) == 0; }
   void close() noexcept {
@@ -112,7 +186,7 @@ inline bool write_file_atomic(const std::filesystem::path& dir, const std::strin
                               std::size_t size, bool fsync_file = false) noexcept {
   const std::string final_path = (dir / name).string();
   const std::string tmp_path = (dir / ("." + name + ".tmp")).string();
-  const int fd = ::open(tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  const int fd = detail::open_for_write(tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC);
   if (fd < 0) return false;
   bool ok = detail::write_all(fd, bytes, size);
   if (ok && fsync_file) ok = ::fdatasync(fd) == 0;
