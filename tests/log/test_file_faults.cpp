@@ -77,3 +77,80 @@ TEST_CASE("an unwritable run directory: AsyncLogger refuses to start and names t
     CHECK(std::string(e.what()).find("meta.json") != std::string::npos);
   }
 }
+
+TEST_CASE("a disk that fills up mid-run and frees again: every tick is a line or in a write_failed record") {
+  const auto dir = scratch_dir("faults_disk_full");
+  const NoisyFrame frame(64, 48, 3);
+  LogCounters k;
+  {
+    ArmedFileFaults faults;
+    AsyncLogger logger(faults_logger_config(dir));
+    std::uint64_t seq = 0;
+    const auto submit_n = [&](int n) {
+      for (int i = 0; i < n; ++i, ++seq) {
+        const auto id = static_cast<std::int64_t>(1000 + seq);
+        REQUIRE(logger.submit(sample_record(seq, id), frame.view(id, 0.01 * static_cast<double>(seq))));
+        logger.flush();  // one tick at a time: each sees the disk as the test set it
+      }
+    };
+    submit_n(30);
+    faults.disk_space(700);  // part of the next line or frame, then full
+    submit_n(40);
+    faults.disk_space(-1);  // space again
+    submit_n(30);
+    logger.shutdown();
+    k = logger.counters();
+  }
+  CHECK(k.ticks_accepted == 100);
+  CHECK(k.line_write_errors >= 39);  // the disk filled within the first tick of the full stretch
+  CHECK(k.ticks_accepted == k.lines_written + k.line_write_errors);
+  CHECK(k.frames_submitted == k.frames_png + k.frames_spooled + k.frames_dropped);
+  CHECK(k.frames_dropped >= 39);
+
+  const RunLog log = read_run(dir);
+  INFO(log.report());
+  CHECK(log.ok());  // whole lines only: nothing torn, nothing glued
+  CHECK_FALSE(log.truncated_tail);
+  std::set<std::uint64_t> written, lost;
+  for (const TickLine& t : log.ticks) written.insert(*t.seq);
+  std::uint64_t write_failed_records = 0;
+  for (const DropoutLine& d : log.dropouts) {
+    if (d.dropout.what != "tick") continue;
+    CHECK(d.dropout.reason == "write_failed");
+    ++write_failed_records;
+    for (std::uint64_t s = d.dropout.seq_first; s <= d.dropout.seq_last; ++s) lost.insert(s);
+  }
+  CHECK(write_failed_records == 1);  // one record for the whole full stretch
+  CHECK(written.size() == k.lines_written);
+  CHECK(lost.size() == k.line_write_errors);
+  for (std::uint64_t s = 0; s < 100; ++s) CHECK(written.count(s) + lost.count(s) == 1);
+  for (std::uint64_t s = 70; s < 100; ++s) CHECK(written.count(s) == 1);  // back to normal
+}
+
+TEST_CASE("a disk that stays full to the end: the counters still say what was lost") {
+  const auto dir = scratch_dir("faults_disk_stays_full");
+  const NoisyFrame frame(64, 48, 4);
+  LogCounters k;
+  {
+    ArmedFileFaults faults;
+    AsyncLogger logger(faults_logger_config(dir));
+    for (std::uint64_t seq = 0; seq < 20; ++seq) {
+      const auto id = static_cast<std::int64_t>(seq);
+      REQUIRE(logger.submit(sample_record(seq, id), frame.view(id, 0.01 * static_cast<double>(seq))));
+    }
+    logger.flush();
+    faults.disk_space(0);
+    for (std::uint64_t seq = 20; seq < 50; ++seq) {
+      const auto id = static_cast<std::int64_t>(seq);
+      REQUIRE(logger.submit(sample_record(seq, id), frame.view(id, 0.01 * static_cast<double>(seq))));
+    }
+    logger.shutdown();  // summary.json cannot be written either
+    k = logger.counters();
+  }
+  CHECK(k.lines_written == 20);
+  CHECK(k.line_write_errors == 30);
+  CHECK(k.ticks_accepted == k.lines_written + k.line_write_errors);
+  const RunLog log = read_run(dir);
+  CHECK(log.ticks.size() == 20);
+  CHECK_FALSE(log.truncated_tail);
+}

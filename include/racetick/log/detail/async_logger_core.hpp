@@ -269,27 +269,57 @@ class AsyncLoggerCore {
 
   // ---- the writer thread --------------------------------------------------------------------
 
-  bool write_line(const std::string& line) {
-    if (lines_.append(line)) return true;
-    WorkerCounters::add(wc_.line_write_errors);
-    return false;
+  bool write_line(const std::string& line) { return lines_.append(line); }
+  bool write_dropout(const Dropout& d) {
+    if (!write_line(dropout_to_line(d))) return false;
+    WorkerCounters::add(wc_.dropout_records);
+    return true;
   }
-  void write_dropout(const Dropout& d) {
-    if (write_line(dropout_to_line(d))) WorkerCounters::add(wc_.dropout_records);
+
+  // Ticks whose line (or "tick" dropout record) could not be written, e.g. on a full disk: one
+  // "write_failed" dropout record covers them before the next line that can be written, and at
+  // shutdown, so the log itself says what it lost (the counters say it too).
+  void note_unwritten(std::uint64_t count, std::uint64_t seq_first, std::uint64_t seq_last,
+                      std::int64_t frame_id_first, std::int64_t frame_id_last) {
+    if (unwritten_.count == 0) {
+      unwritten_.seq_first = seq_first;
+      unwritten_.frame_id_first = frame_id_first;
+    }
+    unwritten_.count += count;
+    unwritten_.seq_last = seq_last;
+    unwritten_.frame_id_last = frame_id_last;
+  }
+  bool write_unwritten() {
+    if (unwritten_.count == 0) return true;
+    if (!write_dropout(unwritten_)) return false;
+    unwritten_.count = 0;
+    return true;
+  }
+  void lost_line(const TickRecord& r) {
+    WorkerCounters::add(wc_.line_write_errors);
+    note_unwritten(1, r.sequence, r.sequence, r.frame_id, r.frame_id);
   }
 
   void write_slot(const TickSlot& s) {
-    if (s.dropped_before.count > 0) write_dropout(s.dropped_before.dropout());
+    if (s.dropped_before.count > 0) {
+      const Dropout d = s.dropped_before.dropout();
+      if (!(write_unwritten() && write_dropout(d)))
+        note_unwritten(d.count, d.seq_first, d.seq_last, d.frame_id_first, d.frame_id_last);
+    }
     if (s.marker) return;
     const TickRecord& r = s.record;
     const std::string path = slot_frame_path(s);
     if (config_.hooks.before_line) config_.hooks.before_line(r.sequence);
     const CameraIntrinsics& camera = config_.meta.camera.intrinsics;
-    if (write_line(slot_tick_line(s, path, camera.width_px, camera.height_px))) {
+    if (write_unwritten() && write_line(slot_tick_line(s, path, camera.width_px, camera.height_px))) {
       WorkerCounters::add(wc_.lines_written);
+    } else {
+      lost_line(r);
     }
     if (path.empty() && std::strcmp(s.frame_error, "no_frame") != 0) {
-      write_dropout(Dropout{"frame", s.frame_error, 1, r.sequence, r.sequence, r.frame_id, r.frame_id});
+      // When this record cannot be written either, the tick's line (if written) still says
+      // "frame": null with its frame_error.
+      (void)write_dropout(Dropout{"frame", s.frame_error, 1, r.sequence, r.sequence, r.frame_id, r.frame_id});
     }
   }
 
@@ -307,7 +337,7 @@ class AsyncLoggerCore {
         try {
           write_slot(*s);
         } catch (...) {
-          WorkerCounters::add(wc_.line_write_errors);
+          if (!s->marker) lost_line(s->record);
         }
         ring_.pop();  // the producer may reuse the slot now
         if (config_.fsync_interval_s > 0.0 &&
@@ -319,7 +349,13 @@ class AsyncLoggerCore {
       }
       // The producer publishes its last record before it sets `stopping_`: seen stopping, head is final.
       if (stopping_.load(std::memory_order_acquire)) {
-        if (ring_.front() == nullptr) break;
+        if (ring_.front() == nullptr) {
+          try {
+            (void)write_unwritten();  // last chance for the record of lines lost
+          } catch (...) {
+          }
+          break;
+        }
         continue;
       }
       idle.sleep();
@@ -382,6 +418,7 @@ class AsyncLoggerCore {
   AsyncLoggerConfig config_;
   std::filesystem::path frames_dir_;
   LineFile lines_;
+  Dropout unwritten_{"tick", "write_failed", 0, 0, 0, -1, -1};  ///< writer thread only
   RecordRing<TickSlot> ring_;
   FrameJobQueue jobs_;
   FrameArena arena_;
