@@ -17,6 +17,7 @@
 //   race_sim --replay RUN [--csv FILE]
 // By default the track is also the race loop's map prior (RaceTickConfig::track_map): each next
 // gate starts from the map; `--no-map` flies on vision alone.
+#include <cstdio>
 #include <exception>
 #include <iostream>
 #include <string>
@@ -68,6 +69,11 @@ int main(int argc, char** argv) {
         print_latency(r);
       }
       if (log_report.written && !print_log_report(log_report)) log_incomplete = true;
+      if (!log_report.error.empty()) {
+        std::printf("run log: NOT WRITTEN (the race flew without it; %llu ticks rejected): %s\n",
+                    static_cast<unsigned long long>(log_report.ticks_rejected), log_report.error.c_str());
+        log_incomplete = true;
+      }
       if (r.success) {
         ++successes;
         lap_times.push_back(r.lap_time_s);

@@ -55,6 +55,12 @@ harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick,
   };
   harness::RaceResult res = harness::run_race(simulator, tick, ro);
   if constexpr (logging) {
+    if (!tick.logger().logging()) {  // the race flew without a log: say why
+      report.error = tick.logger().error();
+      report.ticks = res.frames;
+      report.ticks_rejected = tick.log_rejections();
+      return res;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     tick.logger().logger().shutdown();  // drains every accepted line and frame, writes summary.json
     report.shutdown_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

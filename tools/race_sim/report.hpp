@@ -21,6 +21,7 @@ struct Options;
 struct LogReport {
   bool written = false;
   std::string dir;
+  std::string error;                   ///< why the log could not be opened (the race flew without it)
   std::int64_t ticks = 0;              ///< ticks the race ran
   std::uint64_t ticks_rejected = 0;    ///< RaceTick::log_rejections (submit returned false)
   std::uint64_t extras_truncated = 0;  ///< ticks whose truth did not fit (never expected)

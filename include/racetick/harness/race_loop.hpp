@@ -33,6 +33,12 @@ struct RaceRunOptions {
   std::function<void(sim::Simulator&, const sim::SimStep&, const TickRecord&)> before_step;
   /// Called after each tick with the step that fed it and the record it produced (logging).
   std::function<void(const sim::SimStep&, const TickRecord&)> on_tick;
+  /// Faults for tests. Frames the host loses before the library sees them (never the first): no
+  /// tick, the previous command is held for that step, and the lost frame's IMU samples go with
+  /// the next tick.
+  std::function<bool(std::int64_t frame_id, const sim::SimStep&)> drop;
+  /// Called with each tick's input just before the tick (IMU dropouts, frozen frames, telemetry).
+  std::function<void(const sim::SimStep&, TickInput&)> alter_input;
 };
 
 /// Flies one race from sim.reset() and returns its result. `tick` is any RaceTick (or a type with
@@ -52,31 +58,45 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
   double finish_t = -1.0;
   int last_lap_pass = 0;
   double last_lap_t = 0.0;
+  std::vector<ImuSample> carried_imu;  // the IMU samples of dropped frames, for the next tick
+  TickRecord rec;                      // the last tick's (a dropped frame holds its command)
   while (true) {
-    TickInput in;
-    in.telemetry = step->telemetry;
-    if (!opt.vq1_telemetry) {
-      in.telemetry.p_world_ned_m.reset();
-      in.telemetry.v_world_ned_mps.reset();
-    }
-    in.imu_since_last_frame = std::span<const ImuSample>(step->imu_since_last_frame);
-    const bool blind = opt.blind && opt.blind(step->frame_id, *step);
-    if (!blind) {
-      in.frame = step->view();
-      if (in.frame.empty()) {
-        in.frame.data = dummy_pixel.data();
-        in.frame.width_px = 1;
-        in.frame.height_px = 1;
-        in.frame.stride_bytes = 3;
-        in.frame.frame_id = step->frame_id;
-        in.frame.t_capture_s = step->t_s;
+    if (res.frames > 0 && opt.drop && opt.drop(step->frame_id, *step)) {
+      carried_imu.insert(carried_imu.end(), step->imu_since_last_frame.begin(),
+                         step->imu_since_last_frame.end());
+    } else {
+      TickInput in;
+      in.telemetry = step->telemetry;
+      if (!opt.vq1_telemetry) {
+        in.telemetry.p_world_ned_m.reset();
+        in.telemetry.v_world_ned_mps.reset();
       }
+      in.imu_since_last_frame = std::span<const ImuSample>(step->imu_since_last_frame);
+      if (!carried_imu.empty()) {
+        carried_imu.insert(carried_imu.end(), step->imu_since_last_frame.begin(),
+                           step->imu_since_last_frame.end());
+        in.imu_since_last_frame = std::span<const ImuSample>(carried_imu);
+      }
+      const bool blind = opt.blind && opt.blind(step->frame_id, *step);
+      if (!blind) {
+        in.frame = step->view();
+        if (in.frame.empty()) {
+          in.frame.data = dummy_pixel.data();
+          in.frame.width_px = 1;
+          in.frame.height_px = 1;
+          in.frame.stride_bytes = 3;
+          in.frame.frame_id = step->frame_id;
+          in.frame.t_capture_s = step->t_s;
+        }
+      }
+      if (opt.alter_input) opt.alter_input(*step, in);
+      rec = tick.tick(in);
+      carried_imu.clear();
+      ++res.frames;
+      if (res.state_sequence.empty()) res.state_sequence.push_back(rec.transition.from);
+      if (res.state_sequence.back() != rec.state) res.state_sequence.push_back(rec.state);
+      if (opt.on_tick) opt.on_tick(*step, rec);
     }
-    const TickRecord rec = tick.tick(in);
-    ++res.frames;
-    if (res.state_sequence.empty()) res.state_sequence.push_back(rec.transition.from);
-    if (res.state_sequence.back() != rec.state) res.state_sequence.push_back(rec.state);
-    if (opt.on_tick) opt.on_tick(*step, rec);
 
     if (step->finished && finish_t < 0.0) finish_t = step->t_s;
     if (rec.state == RaceState::done && step->finished) break;

@@ -11,10 +11,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <thread>
 
+#include "racetick/core/assert.hpp"
 #include "racetick/core/image_view.hpp"
 #include "racetick/core/tick_record.hpp"
 #include "racetick/log/async_logger.hpp"
@@ -75,23 +78,38 @@ class SimRaceLogger {
  public:
   /// `log_frames` false: lines only (the frame is not handed over; lines say "frame": null,
   /// "frame_error": "no_frame").
+  /// A run directory the logger cannot open (not writable, full, already holding a log) does not
+  /// stop the race: logging() is false, error() says why, and every submit() is rejected (counted
+  /// by RaceTick::log_rejections()).
   SimRaceLogger(AsyncLoggerConfig config, const sim::Simulator* sim, bool log_frames = true)
-      : logger_(std::move(config)), sim_(sim), log_frames_(log_frames) {}
+      : sim_(sim), log_frames_(log_frames) {
+    try {
+      logger_.emplace(std::move(config));
+    } catch (const std::exception& e) {
+      error_ = e.what();
+    }
+  }
 
   bool submit(const TickRecord& record, const ImageView& frame) noexcept {
+    if (!logger_) return false;
     const std::string_view extra = sim_ ? format_truth(sim_->last()) : std::string_view{};
     if (truncated_) ++extras_truncated_;
-    return logger_.submit(record, log_frames_ ? frame : ImageView{}, extra);
+    return logger_->submit(record, log_frames_ ? frame : ImageView{}, extra);
   }
+
+  /// False when the run directory could not be opened (see error()).
+  [[nodiscard]] bool logging() const noexcept { return logger_.has_value(); }
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
 
   /// Between ticks, never inside one: waits while more than `frame_fill` of the frame buffers (or
   /// half the record queue) are waiting. A simulator owns time, so it may let the logger catch up
   /// instead of spooling or dropping; a flight host cannot (it relies on the overflow policy).
   /// Returns the seconds waited.
   double wait_for_backlog_below(double frame_fill = 0.2) const {
+    if (!logger_) return 0.0;
     const auto t0 = std::chrono::steady_clock::now();
     for (;;) {
-      const AsyncLogger::Backlog b = logger_.backlog();
+      const AsyncLogger::Backlog b = logger_->backlog();
       if (static_cast<double>(b.frames_waiting) <= frame_fill * static_cast<double>(b.frame_buffers) &&
           2 * b.records_waiting <= b.record_capacity)
         break;
@@ -100,8 +118,15 @@ class SimRaceLogger {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
-  AsyncLogger& logger() noexcept { return logger_; }
-  [[nodiscard]] const AsyncLogger& logger() const noexcept { return logger_; }
+  /// The AsyncLogger; only while logging().
+  AsyncLogger& logger() noexcept {
+    RACETICK_ASSERT(logger_.has_value());
+    return *logger_;
+  }
+  [[nodiscard]] const AsyncLogger& logger() const noexcept {
+    RACETICK_ASSERT(logger_.has_value());
+    return *logger_;
+  }
   /// Ticks whose truth did not fit the format buffer (their line then has no truth: never expected).
   [[nodiscard]] std::uint64_t extras_truncated() const noexcept { return extras_truncated_; }
 
@@ -171,7 +196,8 @@ class SimRaceLogger {
     return {buf_.data(), len_};
   }
 
-  AsyncLogger logger_;
+  std::optional<AsyncLogger> logger_;
+  std::string error_;
   const sim::Simulator* sim_;
   bool log_frames_;
   std::array<char, sim_truth_extra_bytes> buf_{};
