@@ -54,6 +54,11 @@ endif()
 if(RACETICK_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+# Fuzz targets (fuzz/): with the tests they are short ctest runs; scripts/fuzz.sh builds them for libFuzzer.
+option(RACETICK_BUILD_FUZZERS "Build racetick's fuzz targets" ${RACETICK_BUILD_TESTS})
+if(RACETICK_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
 
 if(RACETICK_INSTALL)
   install(TARGETS racetick EXPORT racetickTargets)
