@@ -23,7 +23,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     RACETICK_FUZZ_CHECK(racetick::config_to_json(again) == written);
   } catch (const std::runtime_error& e) {
     std::fprintf(stderr, "%s\n", e.what());
-    RACETICK_FUZZ_CHECK(!"a loaded QuadConfig does not read back from config_to_json");
+    ::racetick::fuzz::fail("a loaded QuadConfig does not read back from config_to_json", __FILE__, __LINE__);
   }
   return 0;
 }

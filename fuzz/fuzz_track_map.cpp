@@ -27,7 +27,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     again = racetick::track_map_from_json(racetick::track_map_to_json(map), "fuzz_track_roundtrip.json");
   } catch (const std::runtime_error& e) {
     std::fprintf(stderr, "%s\n", e.what());
-    RACETICK_FUZZ_CHECK(!"a loaded track map does not read back from track_map_to_json");
+    ::racetick::fuzz::fail("a loaded track map does not read back from track_map_to_json", __FILE__,
+                           __LINE__);
   }
   RACETICK_FUZZ_CHECK(again.gates.size() == map.gates.size());
   return 0;
