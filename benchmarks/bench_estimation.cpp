@@ -148,6 +148,8 @@ int main(int argc, char** argv) {
     SamdDepthRefiner samd;
     SquarePnpSolver solver;
     const Telemetry tel;
+    DroneState drone;  // level, at rest
+    drone.attitude_valid = true;
     const FusedGate prior;
     std::vector<GateCorners> seq;
     std::vector<GatePose> poses;
@@ -171,7 +173,7 @@ int main(int argc, char** argv) {
       t += 1.0 / 30.0;
       const long a0 = g_allocations.load();
       const auto t0 = clock_type::now();
-      samd.observe(DepthObservation{seq[k], poses[k], cam, gate, tel, prior, t});
+      samd.observe(DepthObservation{seq[k], poses[k], cam, gate, tel, drone, prior, t});
       Eigen::Vector3d e = Eigen::Vector3d::Zero();
       if (samd.has_estimate()) e = samd.estimate();
       const double dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();

@@ -245,19 +245,20 @@ std::vector<Alternative> bench_controllers(const std::vector<Scene>& scenes, int
           fused.n_body_gate = camera.T_body_cam.linear() * g->R_cam_gate.col(2);
           const Eigen::Vector3d v_world =
               tel.v_world_ned_mps.value_or(Eigen::Vector3d(s.range_m * 0.25, 0, 0));
-          fused.v_body_mps = tel.q_wb.conjugate() * v_world;
+          fused.v_body_mps = tel.q_wb.value_or(Eigen::Quaterniond::Identity()).conjugate() * v_world;
           fused.closing_rate_mps = fused.v_body_mps.x();
           fused.t_s = tel.t_s;
         }
-        const ControlInput in_pid{s.telemetry[k], fused,    no_corners,
-                                  camera,         last_pid, RaceState::approach,
-                                  g != nullptr,   0,        1.0 / camera.rate_hz};
+        const DroneState drone = DroneState::from_telemetry(s.telemetry[k]);
+        const ControlInput in_pid{
+            s.telemetry[k],      drone,        fused, no_corners,          camera, last_pid,
+            RaceState::approach, g != nullptr, 0,     1.0 / camera.rate_hz};
         alts[0].h.record(time_s([&] { last_pid = pid.compute(in_pid); }));
         ++alts[0].runs;
         alts[0].ok += std::isfinite(last_pid.throttle) ? 1 : 0;
-        const ControlInput in_policy{s.telemetry[k], fused,       no_corners,
-                                     camera,         last_policy, RaceState::approach,
-                                     g != nullptr,   0,           1.0 / camera.rate_hz};
+        const ControlInput in_policy{
+            s.telemetry[k],      drone,        fused, no_corners,          camera, last_policy,
+            RaceState::approach, g != nullptr, 0,     1.0 / camera.rate_hz};
         alts[1].h.record(time_s([&] { last_policy = policy.compute(in_policy); }));
         ++alts[1].runs;
         alts[1].ok += std::isfinite(last_policy.throttle) ? 1 : 0;

@@ -31,7 +31,8 @@ struct PilotRig {
     telemetry.v_world_ned_mps = Eigen::Vector3d(3.0, 0.0, 0.0);
   }
   Command run(PidPilot& pilot) {
-    return pilot.compute(ControlInput{telemetry, gate, corners, camera, last, state, true, 0, dt});
+    const DroneState drone = DroneState::from_telemetry(telemetry);
+    return pilot.compute(ControlInput{telemetry, drone, gate, corners, camera, last, state, true, 0, dt});
   }
 };
 
@@ -97,8 +98,8 @@ TEST_CASE("pid_pilot: errors are measured in the level heading frame, not the ti
   const double pitch = -30.0 * 3.14159265358979 / 180.0;
   rig.telemetry.q_wb = Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
   const Eigen::Vector3d p_world(10.0, 0.0, 0.0);
-  rig.gate.p_body_gate_m = rig.telemetry.q_wb.inverse() * p_world;
-  rig.gate.n_body_gate = rig.telemetry.q_wb.inverse() * Eigen::Vector3d::UnitX();
+  rig.gate.p_body_gate_m = rig.telemetry.q_wb->inverse() * p_world;
+  rig.gate.n_body_gate = rig.telemetry.q_wb->inverse() * Eigen::Vector3d::UnitX();
   rig.telemetry.v_world_ned_mps = Eigen::Vector3d(4.0, 0.0, 0.0);
   PidPilotConfig cfg;
   cfg.low_offset_m = 0.0;  // aim exactly at the centre for this check
@@ -172,7 +173,7 @@ TEST_CASE("pid_pilot: non-finite estimate coasts level, then non-finite velocity
   rig.dt = 0.0;
   c = rig.run(pilot);
   CHECK(std::isfinite(c.throttle + c.roll + c.pitch + c.yaw));
-  rig.telemetry.q_wb.coeffs().setConstant(nan);
+  rig.telemetry.q_wb = Eigen::Quaterniond(nan, nan, nan, nan);
   c = rig.run(pilot);
   CHECK(std::isfinite(c.throttle + c.roll + c.pitch + c.yaw));
 }

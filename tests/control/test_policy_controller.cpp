@@ -22,8 +22,10 @@ struct PolicyRig {
   Command last{0.5, 0.1, -0.2, 0.3, CommandMode::rate};
   RaceState state = RaceState::approach;
   bool detected = true;
-  ControlInput input() const {
-    return ControlInput{telemetry, gate, corners, camera, last, state, detected, 0, 1.0 / 30};
+  DroneState drone;  // refreshed from the telemetry by input()
+  ControlInput input() {
+    drone = DroneState::from_telemetry(telemetry);
+    return ControlInput{telemetry, drone, gate, corners, camera, last, state, detected, 0, 1.0 / 30};
   }
 };
 

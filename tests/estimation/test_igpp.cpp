@@ -72,7 +72,7 @@ Run fly(const Scenario& sc) {
     const double t = k / imu_hz;
     ImuSample s = imu.sample(flight, t, rng);
     if (sc.hold_attitude_between_frames) {
-      if (k % imu_per_frame == 0) held = s.q_wb;
+      if (k % imu_per_frame == 0) held = *s.q_wb;
       s.q_wb = held;
     }
     fuser.propagate(s);
@@ -91,7 +91,8 @@ Run fly(const Scenario& sc) {
             Telemetry tel;
             tel.t_s = t;
             tel.q_wb = s.q_wb;
-            refiner.observe(DepthObservation{c, *pose, cam, gate, tel, fuser.estimate(t), t});
+            refiner.observe(DepthObservation{c, *pose, cam, gate, tel, DroneState::from_telemetry(tel),
+                                             fuser.estimate(t), t});
             refined = refiner.has_estimate();
             if (refined) used.p_cam_gate_m = refiner.estimate();
           }

@@ -59,7 +59,7 @@ void approach(unsigned seed, double gate_yaw, const SamdConfig& config, bool vel
           flight.velocity(t) + Eigen::Vector3d(vel_noise(rng), vel_noise(rng), vel_noise(rng));
     }
     const FusedGate prior = fuser.estimate(t);
-    samd.observe(DepthObservation{c, *pose, cam, gate, tel, prior, t});
+    samd.observe(DepthObservation{c, *pose, cam, gate, tel, DroneState::from_telemetry(tel), prior, t});
     GatePose used = *pose;
     const bool refined = samd.has_estimate();
     if (refined) used.p_cam_gate_m = samd.estimate();
@@ -164,9 +164,10 @@ void feed(SamdDepthRefiner& samd, double range, int n, double& t, double noise, 
     const GateCorners c = test::project_corners(cam, gate, truth, noise, rng);
     const auto pose = solver.solve(PoseQuery{c, cam, gate, std::optional<GatePose>(truth), t});
     REQUIRE(pose);
-    const Telemetry tel;
+    Telemetry tel;
+    tel.q_wb = Eigen::Quaterniond::Identity();  // level
     const FusedGate none;
-    samd.observe(DepthObservation{c, *pose, cam, gate, tel, none, t});
+    samd.observe(DepthObservation{c, *pose, cam, gate, tel, DroneState::from_telemetry(tel), none, t});
   }
 }
 }  // namespace

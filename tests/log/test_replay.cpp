@@ -15,8 +15,8 @@ namespace {
 const Eigen::Vector3d gate_ned{12.0, 0.5, -1.5};
 
 Eigen::Vector3d gate_in_cam(const Telemetry& t, const Camera& cam) {
-  const Eigen::Vector3d p_body =
-      t.q_wb.conjugate() * (gate_ned - t.p_world_ned_m.value_or(Eigen::Vector3d::Zero()));
+  const Eigen::Vector3d p_body = t.q_wb.value_or(Eigen::Quaterniond::Identity()).conjugate() *
+                                 (gate_ned - t.p_world_ned_m.value_or(Eigen::Vector3d::Zero()));
   return cam.T_body_cam.inverse() * p_body;
 }
 

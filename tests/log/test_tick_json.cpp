@@ -25,7 +25,7 @@ TEST_CASE("a tick line carries the seed's fields first - in the seed's order") {
   CHECK(j["detections"][0]["kp"][1].get<double>() == Approx(108.0 / 360.0));
   CHECK(j["latency_ms"]["detector"].get<double>() == Approx(4.1));
   CHECK_FALSE(j["latency_ms"].contains("samd"));  // did not run
-  CHECK(j["telemetry"]["q"][0].get<double>() == Approx(r.telemetry.q_wb.w()));
+  CHECK(j["telemetry"]["q"][0].get<double>() == Approx(r.telemetry.q_wb->w()));
   CHECK(validate_tick_json(nlohmann::json::parse(tick_to_line(r))).empty());
 }
 
@@ -42,7 +42,7 @@ TEST_CASE("a tick record survives serialise -> parse -> rebuild") {
   CHECK(b.t_s == a.t_s);  // shortest round-trip formatting: exact
   CHECK(b.telemetry.omega_frd_radps == a.telemetry.omega_frd_radps);
   CHECK(b.telemetry.accel_frd_mps2 == a.telemetry.accel_frd_mps2);
-  CHECK(b.telemetry.q_wb.coeffs() == a.telemetry.q_wb.coeffs());
+  CHECK(b.telemetry.q_wb->coeffs() == a.telemetry.q_wb->coeffs());
   CHECK(*b.telemetry.p_world_ned_m == *a.telemetry.p_world_ned_m);
   CHECK(*b.telemetry.altitude_m == *a.telemetry.altitude_m);
   REQUIRE(b.detections.size() == 2);

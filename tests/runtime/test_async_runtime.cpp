@@ -208,6 +208,36 @@ TEST_CASE("IMU samples up to the frame's capture time go with it, later ones wai
   CHECK(rt.stats().imu_pushed == 5);
 }
 
+TEST_CASE("a repeated frame (same id or capture time) is dropped and counted; its IMU samples wait") {
+  EchoLog log;
+  ManualRuntime rt(EchoTick{&log}, small_config(), ManualClock(1.0));
+  Frames frames;
+  auto push_imu_at = [&](double t) {
+    ImuSample s;
+    s.t_s = t;
+    REQUIRE(rt.push_imu(s));
+  };
+  push_imu_at(0.10);
+  rt.push_frame(frames.at(1, 0.10));
+  rt.step_once();
+  push_imu_at(0.12);
+  rt.push_frame(frames.at(1, 0.10));  // the camera delivers frame 1 again
+  rt.step_once();
+  push_imu_at(0.14);
+  rt.push_frame(frames.at(7, 0.10));  // a new id, but the same capture time
+  rt.step_once();
+  push_imu_at(0.16);
+  rt.push_frame(frames.at(2, 0.16));
+  rt.step_once();
+  REQUIRE(log.seen.size() == 2);
+  CHECK(rt.stats().frames_repeated == 2);
+  CHECK(rt.stats().ticks == 2);
+  // The samples that arrived with the two dropped frames go with frame 2.
+  CHECK(log.seen[1].imu == 3);
+  CHECK(log.seen[1].first_imu_t == Approx(0.12));
+  CHECK(log.seen[1].last_imu_t == Approx(0.16));
+}
+
 TEST_CASE("telemetry pushed with the frame is what the tick sees") {
   EchoLog log;
   ManualRuntime rt(EchoTick{&log}, small_config(), ManualClock(1.0));
@@ -303,7 +333,7 @@ TEST_CASE("with the real RaceTick the host reads the budget monitor through stat
   AsyncRuntime<FakeTick, ManualClock> rt(std::move(tick), small_config(), ManualClock(5.0));
   Frames frames;
   for (int i = 0; i < 3; ++i) {
-    rt.push_frame(frames.at(i, 4.99));
+    rt.push_frame(frames.at(i, 4.97 + 0.01 * i));
     rt.step_once();
   }
   const RuntimeStats s = rt.stats();

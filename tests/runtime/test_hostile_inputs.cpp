@@ -278,9 +278,11 @@ struct CommandSafety {
         !(std::isfinite(r.command_raw.throttle) && std::isfinite(r.command_raw.roll) &&
           std::isfinite(r.command_raw.pitch) && std::isfinite(r.command_raw.yaw)))
       why += "fixed behaviour not finite; ";
-    // RECOVER is left only on a level, slow telemetry attitude (a zero or NaN quaternion is none).
+    // RECOVER is left only on a level, slow attitude of the drone state the state machine read (the
+    // telemetry's, or the latest IMU sample's; a zero or NaN quaternion is none).
     if (r.transition.from == RaceState::recover && r.state != RaceState::recover) {
-      const Eigen::Quaterniond& q = r.telemetry.q_wb;
+      const Eigen::Quaterniond q =
+          r.drone.attitude_valid ? r.drone.q_wb : Eigen::Quaterniond(0.0, 0.0, 0.0, 0.0);
       const double n = q.norm();
       const bool level = std::isfinite(n) && n > 1e-9 &&
                          (Eigen::Quaterniond(q.coeffs() / n) * Eigen::Vector3d::UnitZ()).z() >

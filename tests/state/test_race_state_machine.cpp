@@ -20,7 +20,9 @@ using racetick::Telemetry;
 namespace {
 
 Telemetry level_telemetry() {
-  return Telemetry{};
+  Telemetry t;
+  t.q_wb = Eigen::Quaterniond::Identity();
+  return t;
 }
 
 Telemetry tilted(double deg) {
@@ -424,14 +426,14 @@ TEST_CASE(
   nan.q_wb = Eigen::Quaterniond(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0, 0.0);
   for (int i = 0; i < 30; ++i) d.frame(true, 8.0, i % 2 == 0 ? zero : nan);
   CHECK(d.sm.state() == RaceState::recover);
-  CHECK(std::isnan(racetick::tilt_rad(zero.q_wb)));
+  CHECK(std::isnan(racetick::tilt_rad(*zero.q_wb)));
   Telemetry scaled_tilt = tilted(40.0);
-  scaled_tilt.q_wb.coeffs() *= 1000.0;
-  CHECK(racetick::tilt_rad(scaled_tilt.q_wb) == Approx(40.0 * std::numbers::pi / 180.0));
+  scaled_tilt.q_wb->coeffs() *= 1000.0;
+  CHECK(racetick::tilt_rad(*scaled_tilt.q_wb) == Approx(40.0 * std::numbers::pi / 180.0));
   for (int i = 0; i < 30; ++i) d.frame(true, 8.0, scaled_tilt);
   CHECK(d.sm.state() == RaceState::recover);
   Telemetry scaled_level;
-  scaled_level.q_wb.coeffs() *= 1000.0;
+  scaled_level.q_wb = Eigen::Quaterniond(1000.0, 0.0, 0.0, 0.0);
   d.frame(true, 8.0, scaled_level);
   CHECK(d.sm.state() == RaceState::approach);
 }
@@ -496,7 +498,7 @@ std::vector<StateStep> random_run(unsigned seed) {
   std::vector<StateStep> steps;
   double dist = 10.0;
   for (int i = 0; i < 3000; ++i) {
-    Telemetry t;
+    Telemetry t = level_telemetry();
     t.collision = u(rng) < 0.01;
     if (u(rng) < 0.01) t.q_wb = tilted(95.0).q_wb;
     dist = std::clamp(dist + (u(rng) - 0.6), 0.2, 15.0);

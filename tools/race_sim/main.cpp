@@ -13,7 +13,8 @@
 //   race_sim [--track NAME|PATH] [--controller pid|policy|ppo] [--look vq1|vq2] [--seed S] [--seeds N]
 //            [--out DIR] [--weights PATH] [--pilot-config PATH] [--pipeline vision|truth]
 //            [--no-frames] [--no-log] [--max-time S] [--trace CSV] [--quiet] [--no-map]
-//            [--telemetry vq1|vq2]   (default: as --look; vq2 strips position and velocity)
+//            [--telemetry vq1|vq2]   (default: as --look; vq2: IMU only, the drone state estimated)
+//            [--imu-rate HZ] [--repeated-frames P]   (vq2: IMU rate, default 55; repeated frames, 0.05)
 //   race_sim --replay RUN [--csv FILE]
 // By default the track is also the race loop's map prior (RaceTickConfig::track_map): each next
 // gate starts from the map; `--no-map` flies on vision alone.

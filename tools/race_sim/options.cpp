@@ -16,7 +16,7 @@ namespace {
       << "usage: race_sim [--track NAME|PATH] [--controller pid|policy|ppo] [--look vq1|vq2] [--seed S]\n"
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
-      << "                [--quiet] [--no-map] [--telemetry vq1|vq2]\n"
+      << "                [--quiet] [--no-map] [--telemetry vq1|vq2] [--imu-rate HZ] [--repeated-frames P]\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -70,6 +70,13 @@ Options parse_options(int argc, char** argv) {
       o.csv = value();
     } else if (a == "--quiet") {
       o.quiet = true;
+    } else if (a == "--imu-rate") {
+      o.imu_rate_hz = std::stod(value());
+      if (!(o.imu_rate_hz > 0.0)) usage("--imu-rate must be > 0");
+    } else if (a == "--repeated-frames") {
+      o.repeated_frames = std::stod(value());
+      if (!(o.repeated_frames >= 0.0 && o.repeated_frames < 1.0))
+        usage("--repeated-frames must be in [0, 1)");
     } else if (a == "--max-time") {
       o.max_time_s = std::stod(value());
     } else if (a == "-h" || a == "--help") {

@@ -12,7 +12,9 @@ struct Options {
   std::string track = "circuit";
   std::string controller = "pid";
   std::string look = "vq1";
-  std::string telemetry;  ///< vq1 (position + velocity) or vq2 (IMU only); empty: as the look
+  std::string telemetry;      ///< vq1 (attitude, position, velocity) or vq2 (IMU only); empty: as the look
+  double imu_rate_hz = 55.0;  ///< vq2: the IMU's rate (vq1 keeps the simulator's 120 Hz)
+  double repeated_frames = 0.05;  ///< vq2: chance that the camera delivers a frame twice
   std::string pipeline = "vision";
   bool map = true;
   std::uint64_t seed = 1;

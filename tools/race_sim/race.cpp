@@ -46,7 +46,7 @@ harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick,
   harness::RaceRunOptions ro;
   ro.max_time_s = o.max_time_s;
   ro.vq1_telemetry = o.telemetry_or_look() == "vq1";
-  TraceCsv trace(o.trace);
+  TraceCsv trace(o.trace, o.telemetry_or_look() == "vq2");
   ro.on_tick = [&](const sim::SimStep& s, const TickRecord& r) {
     // Between ticks: the simulator owns time, so it lets the logger's encoders catch up rather than
     // spool or drop frames (a race simulated ~30x faster than real time would otherwise outrun them).
@@ -85,19 +85,28 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const st
   sc.seed = seed;
   sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
   sc.render_frames = o.pipeline == "vision" || (write_log && o.frames);
+  const bool imu_only = o.telemetry_or_look() == "vq2";
+  if (imu_only) {
+    // The VQ2 host: accelerometer and gyro at ~55 Hz, nothing else; a camera that repeats frames.
+    sc.telemetry = sim::TelemetryProfile::vq2;
+    sc.imu_rate_hz = o.imu_rate_hz;
+    sc.repeated_frame_probability = o.repeated_frames;
+  }
   sim::Simulator simulator(sc, track);
   const RaceTickConfig cfg = harness::race_tick_config_for(simulator, o.map);
   const harness::TruthSource truth{&simulator};
+  std::optional<EskfEstimator> eskf;
+  if (imu_only) eskf.emplace(harness::eskf_config_for(simulator), cfg.track_map);
   auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
   if (!write_log)
-    return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), fly_tick);
+    return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, fly_tick);
   report.dir = fs::absolute(out_dir).string();
   AsyncLoggerConfig log_config = harness::sim_logger_config(
       out_dir, harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover)));
   // A re-used run directory must not keep a previous run's lines or frames (ticks.jsonl is appended to).
   log_config.existing_run = ExistingRun::overwrite;
   return with_race_tick(o.pipeline, cfg, &truth, std::move(controller),
-                        harness::SimRaceLogger(std::move(log_config), &simulator, o.frames), fly_tick);
+                        harness::SimRaceLogger(std::move(log_config), &simulator, o.frames), eskf, fly_tick);
 }
 
 }  // namespace

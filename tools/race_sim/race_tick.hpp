@@ -4,6 +4,7 @@
 // lives on the stack for the call of `fly(tick)`, whose result is returned.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -14,21 +15,29 @@
 
 namespace racetick::race_sim {
 
-/// `pipeline` is "vision" or "truth"; `truth` is read only by the truth-fed stages.
+/// `pipeline` is "vision" or "truth"; `truth` is read only by the truth-fed stages. With `eskf` the
+/// drone state is estimated by it (IMU-only telemetry), else the telemetry passes through.
 template <class Controller, class Logger, class Fly>
 decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig& config,
                               const harness::TruthSource* truth, Controller controller, Logger logger,
-                              Fly&& fly) {
-  if (pipeline == "vision") {
-    harness::VisionRaceTick<Controller, Logger> tick(config, ColorGateDetector(), GateCornerModel(),
-                                                     SquarePnpSolver(), IgppFuser(), std::move(controller),
-                                                     SamdDepthRefiner(), std::move(logger));
+                              const std::optional<EskfEstimator>& eskf, Fly&& fly) {
+  auto with_estimator = [&](auto estimator) -> decltype(auto) {
+    using Estimator = decltype(estimator);
+    if (pipeline == "vision") {
+      harness::VisionRaceTick<Controller, Logger, Estimator> tick(
+          config, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
+          std::move(controller), SamdDepthRefiner(), std::move(logger), ContinuitySelector(),
+          std::move(estimator));
+      return fly(tick);
+    }
+    harness::TruthRaceTick<Controller, SquarePnpSolver, Logger, Estimator> tick(
+        config, harness::TruthDetector(truth), harness::TruthKeypoints(truth), SquarePnpSolver(),
+        harness::TruthFuser(truth), std::move(controller), NullDepthRefiner(), std::move(logger),
+        ContinuitySelector(), std::move(estimator));
     return fly(tick);
-  }
-  harness::TruthRaceTick<Controller, SquarePnpSolver, Logger> tick(
-      config, harness::TruthDetector(truth), harness::TruthKeypoints(truth), SquarePnpSolver(),
-      harness::TruthFuser(truth), std::move(controller), NullDepthRefiner(), std::move(logger));
-  return fly(tick);
+  };
+  if (eskf) return with_estimator(*eskf);
+  return with_estimator(PassThroughEstimator());
 }
 
 }  // namespace racetick::race_sim

@@ -34,7 +34,7 @@ int replay_run(const Options& o) {
   const RaceTickConfig cfg = race_config_from_meta(log.meta);
   const double hover = c.value("pilot_hover_throttle", sim::QuadConfig{}.hover_throttle());
   auto run = [&](auto controller) {
-    return with_race_tick("vision", cfg, nullptr, std::move(controller), NullLogger(),
+    return with_race_tick("vision", cfg, nullptr, std::move(controller), NullLogger(), std::nullopt,
                           [&](auto& tick) { return replay(log, tick); });
   };
   ReplayResult r;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <numbers>
 
 #include "options.hpp"
 
@@ -17,6 +18,17 @@ void print_result(const harness::RaceResult& r, std::uint64_t seed) {
     std::printf("not finished%s", r.timed_out ? " (timeout)" : "");
   }
   std::printf(", %s\n", r.success ? "SUCCESS" : "FAIL");
+  if (r.estimate) {
+    const harness::EstimateErrorSummary& e = *r.estimate;
+    std::printf(
+        "  estimator error over %zu ticks: attitude p50 %.2f / p95 %.2f / max %.2f deg, position p50 %.3f / "
+        "p95 "
+        "%.3f / max %.3f m, velocity p50 %.3f / p95 %.3f / max %.3f m/s; %lld repeated frames dropped\n",
+        e.ticks, e.attitude_rad.median * 180.0 / std::numbers::pi,
+        e.attitude_rad.p95 * 180.0 / std::numbers::pi, e.attitude_rad.max * 180.0 / std::numbers::pi,
+        e.position_m.median, e.position_m.p95, e.position_m.max, e.velocity_mps.median, e.velocity_mps.p95,
+        e.velocity_mps.max, static_cast<long long>(r.frames_repeated));
+  }
 }
 
 void print_states(const harness::RaceResult& r) {

@@ -2,13 +2,18 @@
 
 #include <numbers>
 
+#include "racetick/harness/estimate_errors.hpp"
+
 namespace racetick::race_sim {
 
-TraceCsv::TraceCsv(const std::string& path) {
+TraceCsv::TraceCsv(const std::string& path, bool with_estimate) : with_estimate_(with_estimate) {
   if (path.empty()) return;
   out_.open(path);
   out_ << "t,state,n,e,d,vn,ve,vd,roll_deg,pitch_deg,yaw_deg,fused_valid,gx,gy,gz,thr,cr,cp,cy,sim_gates,"
-          "collisions,n_det,target,corners,pnp\n";
+          "collisions,n_det,target,corners,pnp";
+  if (with_estimate_)
+    out_ << ",est_n,est_e,est_d,est_vn,est_ve,est_vd,err_att_deg,err_pos_m,err_vel_mps,fix_gate";
+  out_ << "\n";
 }
 
 void TraceCsv::write(const sim::SimStep& s, const TickRecord& r) {
@@ -22,7 +27,16 @@ void TraceCsv::write(const sim::SimStep& s, const TickRecord& r) {
        << r.fused.p_body_gate_m.z() << "," << r.command.throttle << "," << r.command.roll << ","
        << r.command.pitch << "," << r.command.yaw << "," << s.gates_passed << "," << s.collisions << ","
        << r.detections.size() << "," << (r.target_index ? static_cast<int>(*r.target_index) : -1) << ","
-       << r.corners.has_value() << "," << r.pnp_pose.has_value() << "\n";
+       << r.corners.has_value() << "," << r.pnp_pose.has_value();
+  if (with_estimate_) {
+    const auto& ep = r.drone.p_world_ned_m;
+    const auto& ev = r.drone.v_world_ned_mps;
+    const harness::EstimateError err = harness::estimate_error(r.drone, s.state);
+    out_ << "," << ep.x() << "," << ep.y() << "," << ep.z() << "," << ev.x() << "," << ev.y() << "," << ev.z()
+         << "," << err.attitude_rad * 180.0 / std::numbers::pi << "," << err.position_m << ","
+         << err.velocity_mps << "," << r.drone.last_fix_gate;
+  }
+  out_ << "\n";
 }
 
 }  // namespace racetick::race_sim

@@ -13,11 +13,13 @@ namespace racetick::race_sim {
 class TraceCsv {
  public:
   /// An empty path writes nothing.
-  explicit TraceCsv(const std::string& path);
+  /// with_estimate: the estimator's position, velocity and errors against the truth as extra columns.
+  explicit TraceCsv(const std::string& path, bool with_estimate = false);
   void write(const sim::SimStep& step, const TickRecord& record);
 
  private:
   std::ofstream out_;
+  bool with_estimate_ = false;
 };
 
 }  // namespace racetick::race_sim

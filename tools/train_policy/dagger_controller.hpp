@@ -48,12 +48,12 @@ class DaggerController {
     const obs::Vector& o = builder_.build(in);
     // The pilot holds its TRANSIT pitch from its own previous angle command.
     const ControlInput expert_in{
-        in.telemetry,       in.gate,         in.corners, in.camera, last_expert_angle_, in.state,
-        in.target_detected, in.gates_passed, in.dt_s};
+        in.telemetry, in.drone,           in.gate,         in.corners, in.camera, last_expert_angle_,
+        in.state,     in.target_detected, in.gates_passed, in.dt_s};
     const Command angle = expert_.compute(expert_in);
     last_expert_angle_ = angle;
-    if (!in.gate.valid) return level_rate_command(in.telemetry.q_wb, pcfg_);
-    const Command expert = angle_to_rate(angle, in.telemetry.q_wb, limits_, attitude_p_);
+    if (!in.gate.valid) return level_rate_command(in.drone.q_wb, pcfg_);
+    const Command expert = angle_to_rate(angle, in.drone.q_wb, limits_, attitude_p_);
     if (data_ != nullptr) {
       data_->x.push_back(o);
       data_->y.push_back({std::clamp(expert.throttle, 0.0, 1.0), expert.roll, expert.pitch, expert.yaw});

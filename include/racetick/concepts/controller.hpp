@@ -10,6 +10,7 @@
 
 #include "racetick/core/camera.hpp"
 #include "racetick/core/command.hpp"
+#include "racetick/core/drone_state.hpp"
 #include "racetick/core/fused_gate.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/race_state.hpp"
@@ -18,8 +19,9 @@
 namespace racetick {
 
 struct ControlInput {
-  const Telemetry& telemetry;
-  const FusedGate& gate;                      ///< fused target estimate (check .valid)
+  const Telemetry& telemetry;  ///< the host's raw telemetry (rates, accelerometer, altitude)
+  const DroneState& drone;     ///< the StateEstimator's attitude, position, velocity: read these
+  const FusedGate& gate;       ///< fused target estimate (check .valid)
   const std::optional<GateCorners>& corners;  ///< this frame's target corners, if seen
   const Camera& camera;
   const Command& last_command;  ///< previous guarded command

@@ -9,6 +9,7 @@
 #include <concepts>
 
 #include "racetick/core/camera.hpp"
+#include "racetick/core/drone_state.hpp"
 #include "racetick/core/fused_gate.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/telemetry.hpp"
@@ -21,6 +22,7 @@ struct DepthObservation {
   const Camera& camera;
   const GateModel& gate;
   const Telemetry& telemetry;
+  const DroneState& drone;  ///< the StateEstimator's attitude and velocity
   /// The fuser's estimate propagated to this frame, before this frame's vision update: the ego
   /// motion a refiner needs for motion compensation (invalid until the fuser has a target).
   const FusedGate& prior;

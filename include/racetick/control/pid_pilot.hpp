@@ -186,7 +186,7 @@ class PidPilot {
 
   Command compute(const ControlInput& in) noexcept {
     debug_ = PidPilotDebug{};
-    const Eigen::Quaterniond q = finite_quat(in.telemetry.q_wb);
+    const Eigen::Quaterniond q = finite_quat(in.drone.q_wb);
     const double tilt = tilt_of(q);
     const double tilt_comp = 1.0 / std::cos(std::clamp(tilt, 0.0, config_.max_compensated_tilt_rad));
     const Eigen::Matrix3d R_wb = q.toRotationMatrix();
@@ -242,11 +242,12 @@ class PidPilot {
     aim.z() += config_.low_offset_m * std::clamp(gate_range / config_.low_fade_m, 0.0, 1.0);  // z down: lower
     debug_.aim_heading_m = aim;
 
-    // Velocity in the heading frame: telemetry (VQ1) first, else the fuser's, else closing rate.
+    // Velocity in the heading frame: the drone state's (VQ1 telemetry, or an estimator's) first,
+    // else the fuser's, else closing rate.
     Eigen::Vector3d v_h = Eigen::Vector3d::Zero();
     bool have_velocity = false;
-    if (in.telemetry.v_world_ned_mps && in.telemetry.v_world_ned_mps->allFinite()) {
-      v_h = R_world_heading.transpose() * *in.telemetry.v_world_ned_mps;
+    if (in.drone.velocity_valid && in.drone.v_world_ned_mps.allFinite()) {
+      v_h = R_world_heading.transpose() * in.drone.v_world_ned_mps;
       have_velocity = true;
     } else if (g.v_body_mps.allFinite() && g.v_body_mps.squaredNorm() > 0.0) {
       v_h = R_heading_body * g.v_body_mps;

@@ -12,21 +12,23 @@ namespace racetick {
 inline constexpr double gravity_mps2 = 9.80665;
 
 /// One IMU sample. IMU usually runs faster than the camera; the host passes the samples taken since
-/// the previous frame so the fuser can propagate between frames.
+/// the previous frame (TickInput::imu_since_last_frame) so the StateEstimator and the fuser
+/// propagate with each of them.
 struct ImuSample {
   double t_s = 0.0;                                           ///< monotonic, same clock as frames
   Eigen::Vector3d omega_frd_radps = Eigen::Vector3d::Zero();  ///< gyro, body FRD
   Eigen::Vector3d accel_frd_mps2 = Eigen::Vector3d::Zero();   ///< specific force, body FRD
-  /// Attitude estimate at this sample (the flight controller's). Hosts without one pass the
-  /// latest frame's attitude.
-  Eigen::Quaterniond q_wb = Eigen::Quaterniond::Identity();
+  /// Attitude at this sample, when the host's flight controller reports one (VQ1); absent on an
+  /// IMU-only host (VQ2). RaceTick hands the fuser each sample with the StateEstimator's attitude.
+  std::optional<Eigen::Quaterniond> q_wb;
 };
 
 /// Telemetry at frame time. The optional fields are what some hosts have: the AI Grand Prix VQ1
-/// gives position and velocity, VQ2 does not.
+/// gives attitude, position and velocity, VQ2 gives none of them (IMU only). Consumers read the
+/// StateEstimator's DroneState (core/drone_state.hpp), not these fields.
 struct Telemetry {
-  double t_s = 0.0;  ///< monotonic
-  Eigen::Quaterniond q_wb = Eigen::Quaterniond::Identity();
+  double t_s = 0.0;                        ///< monotonic
+  std::optional<Eigen::Quaterniond> q_wb;  ///< attitude, body FRD -> world NED
   Eigen::Vector3d omega_frd_radps = Eigen::Vector3d::Zero();
   Eigen::Vector3d accel_frd_mps2{0.0, 0.0, -gravity_mps2};
 

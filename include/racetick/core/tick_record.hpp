@@ -9,6 +9,7 @@
 
 #include "racetick/core/command.hpp"
 #include "racetick/core/detection.hpp"
+#include "racetick/core/drone_state.hpp"
 #include "racetick/core/fused_gate.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/race_state.hpp"
@@ -22,6 +23,8 @@ struct TickRecord {
   std::int64_t frame_id = -1;  ///< the frame's id (names its PNG)
   double t_s = 0.0;            ///< telemetry time of the tick
   Telemetry telemetry;
+  /// The StateEstimator's state every consumer of this tick read (after this frame's gate fix).
+  DroneState drone;
 
   Detections detections;
   std::optional<std::size_t> target_index;  ///< index into detections of the target gate

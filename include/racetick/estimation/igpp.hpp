@@ -80,15 +80,18 @@ class IgppFuser {
   [[nodiscard]] bool has_target() const noexcept { return has_target_; }
   [[nodiscard]] Vec3 accel_bias_mps2() const noexcept { return x_.tail<3>(); }
 
-  /// One IMU sample. The attitude comes from the sample's q_wb; a host that repeats the same q_wb
-  /// for every sample between frames gets its gyro integrated instead.
+  /// One IMU sample. The attitude comes from the sample's q_wb (RaceTick gives the StateEstimator's);
+  /// a sample without one, or a host that repeats the same q_wb for every sample between frames,
+  /// gets its gyro integrated instead.
   void propagate(const ImuSample& s) noexcept {
     if (!s.accel_frd_mps2.allFinite() || !s.omega_frd_radps.allFinite() || !std::isfinite(s.t_s)) return;
     if (!(s.accel_frd_mps2.norm() <= config_.max_accel_mps2) ||
         !(s.omega_frd_radps.norm() <= config_.max_rate_radps)) {
       return;
     }
-    const Eigen::Quaterniond q_in = finite_unit(s.q_wb) ? s.q_wb.normalized() : q_wb_;
+    // Without an attitude the last one counts as repeated: the gyro is integrated.
+    const Eigen::Quaterniond q_in =
+        s.q_wb && finite_unit(*s.q_wb) ? s.q_wb->normalized() : (started_ ? last_q_in_ : q_wb_);
     if (!started_) {
       started_ = true;
       t_s_ = s.t_s;

@@ -71,9 +71,9 @@ class SamdDepthRefiner {
     expire(obs.t_s);
     // Ego-motion prior on d(range)/dt: r' = -b . v for a gate fixed in the world.
     prior_rate_valid_ = false;
-    if (obs.telemetry.v_world_ned_mps && obs.telemetry.v_world_ned_mps->allFinite()) {
+    if (obs.drone.velocity_valid && obs.drone.v_world_ned_mps.allFinite()) {
       prior_rate_valid_ = true;
-      prior_rate_mps_ = -(newest().R_wc * newest().b_cam).dot(*obs.telemetry.v_world_ned_mps);
+      prior_rate_mps_ = -(newest().R_wc * newest().b_cam).dot(obs.drone.v_world_ned_mps);
       prior_rate_sigma_ = config_.telemetry_rate_sigma_mps;
     } else if (config_.use_fuser_rate && obs.prior.valid && std::isfinite(obs.prior.closing_rate_mps)) {
       prior_rate_valid_ = true;
@@ -142,9 +142,9 @@ class SamdDepthRefiner {
     const Eigen::Vector3d c = d0.cross(d1);
     if (!(std::abs(c.z()) > 1e-12)) return false;
     const Eigen::Vector3d b_cam = Eigen::Vector3d(c.x() / c.z(), c.y() / c.z(), 1.0).normalized();
-    if (!b_cam.allFinite() || !obs.telemetry.q_wb.coeffs().allFinite()) return false;
+    if (!b_cam.allFinite() || !obs.drone.attitude_valid || !obs.drone.q_wb.coeffs().allFinite()) return false;
     const Eigen::Matrix3d R_wc =
-        obs.telemetry.q_wb.normalized().toRotationMatrix() * obs.camera.T_body_cam.linear();
+        obs.drone.q_wb.normalized().toRotationMatrix() * obs.camera.T_body_cam.linear();
     s.t_s = obs.t_s;
     s.area_norm = 0.5 * std::abs(area2);
     s.b_cam = b_cam;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "racetick/core/stage.hpp"
+#include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/estimation/igpp.hpp"
 #include "racetick/estimation/samd.hpp"
 #include "racetick/geometry/square_pnp.hpp"
@@ -32,17 +33,29 @@ inline RaceTickConfig race_tick_config_for(const sim::Simulator& sim, bool with_
   return c;
 }
 
+/// The state estimator of an IMU-only (vq2) race in `sim`: the vehicle's drag over its mass, the
+/// IMU's noise, and the track as the map (a race without a map has no position fixes).
+inline EskfConfig eskf_config_for(const sim::Simulator& sim) {
+  EskfConfig c;
+  const sim::QuadConfig& q = sim.config().quad;
+  // The body drag is per axis; the filter's model is one horizontal coefficient (x and y alike).
+  c.drag_linear_per_s = 0.5 * (q.drag_linear.x() + q.drag_linear.y()) / q.mass_kg;
+  c.drag_cubic_s_per_m2 = 0.5 * (q.drag_cubic.x() + q.drag_cubic.y()) / q.mass_kg;
+  return c;
+}
+
 /// The whole race loop on rendered frames: colour detector -> corner model -> square PnP -> SAMD ->
 /// IGPP -> state machine -> the given controller (-> the simulator's flight controller).
-template <class ControllerT, class LoggerT = NullLogger>
+template <class ControllerT, class LoggerT = NullLogger, class EstimatorT = PassThroughEstimator>
 using VisionRaceTick = RaceTick<ColorGateDetector, GateCornerModel, SquarePnpSolver, IgppFuser, ControllerT,
-                                SamdDepthRefiner, LoggerT>;
+                                SamdDepthRefiner, LoggerT, ContinuitySelector, EstimatorT>;
 
 /// Truth-fed RaceTick: perfect detections and corners and a fuser that reads the simulator's state
 /// (the PnP still runs on the exact corners), with the given controller. For tuning and tests of
 /// the controllers and the state machine without perception. LoggerT: see harness/sim_race_logger.hpp.
-template <class ControllerT, class PoseSolverT = SquarePnpSolver, class LoggerT = NullLogger>
-using TruthRaceTick =
-    RaceTick<TruthDetector, TruthKeypoints, PoseSolverT, TruthFuser, ControllerT, NullDepthRefiner, LoggerT>;
+template <class ControllerT, class PoseSolverT = SquarePnpSolver, class LoggerT = NullLogger,
+          class EstimatorT = PassThroughEstimator>
+using TruthRaceTick = RaceTick<TruthDetector, TruthKeypoints, PoseSolverT, TruthFuser, ControllerT,
+                               NullDepthRefiner, LoggerT, ContinuitySelector, EstimatorT>;
 
 }  // namespace racetick::harness

@@ -1,6 +1,9 @@
 // The closed-loop race: feeds a racetick::sim::Simulator's frames, telemetry and IMU samples to a
 // RaceTick and its guarded commands back to the simulated flight controller, until the race is
 // finished (and the state machine reached DONE), timed out or given up, and returns its RaceResult.
+// A repeated camera frame (the image of the last ticked one) is dropped and counted, as a host does:
+// the previous command holds and its IMU samples go with the next new frame. With an estimating
+// StateEstimator the estimate's error against the truth is recorded per tick (RaceResult::estimate).
 #pragma once
 
 #include <algorithm>
@@ -14,6 +17,7 @@
 #include "racetick/core/race_state.hpp"
 #include "racetick/core/stage.hpp"
 #include "racetick/core/tick_record.hpp"
+#include "racetick/harness/estimate_errors.hpp"
 #include "racetick/harness/race_result.hpp"
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/sim/simulator.hpp"
@@ -25,7 +29,8 @@ struct RaceRunOptions {
   /// After the simulator's finish, keep ticking until DONE or this long (the state machine counts a
   /// pass a few frames after the plane is crossed).
   double after_finish_s = 2.0;
-  /// VQ1 telemetry (position, velocity, altitude); false strips position and velocity (VQ2).
+  /// Keep the telemetry's position and velocity; false strips them (the simulator's own
+  /// TelemetryProfile::vq2 strips them too, with attitude and altitude).
   bool vq1_telemetry = true;
   /// Frames for which the camera input is withheld (an empty frame: the detector does not run).
   std::function<bool(std::int64_t frame_id, const sim::SimStep&)> blind;
@@ -60,8 +65,12 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
   double last_lap_t = 0.0;
   std::vector<ImuSample> carried_imu;  // the IMU samples of dropped frames, for the next tick
   TickRecord rec;                      // the last tick's (a dropped frame holds its command)
+  std::int64_t last_image_id = -1;
+  EstimateErrorLog estimate_errors;
   while (true) {
-    if (res.frames > 0 && opt.drop && opt.drop(step->frame_id, *step)) {
+    const bool repeated = res.frames > 0 && step->image_frame_id == last_image_id;
+    if (repeated) ++res.frames_repeated;
+    if (repeated || (res.frames > 0 && opt.drop && opt.drop(step->frame_id, *step))) {
       carried_imu.insert(carried_imu.end(), step->imu_since_last_frame.begin(),
                          step->imu_since_last_frame.end());
     } else {
@@ -92,6 +101,8 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
       if (opt.alter_input) opt.alter_input(*step, in);
       rec = tick.tick(in);
       carried_imu.clear();
+      last_image_id = step->image_frame_id;
+      if (rec.drone.estimated) estimate_errors.add(estimate_error(rec.drone, step->state));
       ++res.frames;
       if (res.state_sequence.empty()) res.state_sequence.push_back(rec.transition.from);
       if (res.state_sequence.back() != rec.state) res.state_sequence.push_back(rec.state);
@@ -124,6 +135,7 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
     res.lap_time_s = step->finish_time_s / std::max(1, track.laps);
   }
   res.guard_non_finite = tick.guard().stats().non_finite;
+  if (!estimate_errors.empty()) res.estimate = estimate_errors.summary();
   res.success = res.finished && res.collisions == 0 && res.state_machine_passes == res.gates_total &&
                 !res.state_sequence.empty() && res.state_sequence.back() == RaceState::done;
   for (std::size_t s = 0; s < stage_count; ++s)

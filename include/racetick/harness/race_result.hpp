@@ -6,10 +6,12 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "racetick/core/race_state.hpp"
 #include "racetick/core/stage.hpp"
+#include "racetick/harness/estimate_errors.hpp"
 #include "racetick/runtime/budget_monitor.hpp"
 
 namespace racetick::harness {
@@ -26,8 +28,11 @@ struct RaceResult {
   bool finished = false;                  ///< all gates of all laps passed
   bool success = false;                   ///< finished, no collision, state machine agrees, reached DONE
   bool timed_out = false;
-  std::int64_t frames = 0;
+  std::int64_t frames = 0;           ///< ticks run
+  std::int64_t frames_repeated = 0;  ///< repeated camera frames the host loop dropped (not ticked)
   std::uint64_t guard_non_finite = 0;
+  /// The StateEstimator's error against the truth over the race's ticks (when it estimated).
+  std::optional<EstimateErrorSummary> estimate;
   /// Per stage over the race: the tick's BudgetMonitor at the end (histogram quantiles, bins 12 %
   /// wide; count 0 for a stage that never ran).
   std::array<StageStats, stage_count> latency{};

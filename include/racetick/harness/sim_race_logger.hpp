@@ -187,8 +187,10 @@ class SimRaceLogger {
       put_vec("omega", m.omega_frd_radps);
       put(",");
       put_vec("accel", m.accel_frd_mps2);
-      put(",");
-      put_quat("q", m.q_wb);
+      if (m.q_wb) {
+        put(",");
+        put_quat("q", *m.q_wb);
+      }
       put("}");
     }
     put("]}");

@@ -105,7 +105,7 @@ inline LogJson tick_to_json(const TickRecord& rec, const TickLineContext& ctx = 
   j["gate_cam_m"] = rec.gate_cam_m ? vec3(*rec.gate_cam_m) : LogJson(nullptr);
 
   LogJson tel = LogJson::object();
-  tel["q"] = quat(rec.telemetry.q_wb);
+  tel["q"] = rec.telemetry.q_wb ? quat(*rec.telemetry.q_wb) : LogJson(nullptr);  // null: host has none
   tel["omega"] = vec3(rec.telemetry.omega_frd_radps);
   tel["accel"] = vec3(rec.telemetry.accel_frd_mps2);
   if (rec.telemetry.p_world_ned_m) tel["p_ned"] = vec3(*rec.telemetry.p_world_ned_m);
@@ -131,6 +131,17 @@ inline LogJson tick_to_json(const TickRecord& rec, const TickLineContext& ctx = 
     j["pnp"] = nullptr;
   }
   j["depth_refined"] = rec.depth_refined;
+  if (rec.drone.estimated) {
+    // The StateEstimator's state (absent when the telemetry was passed through).
+    LogJson est = LogJson::object();
+    est["q"] = quat(rec.drone.q_wb);
+    est["p_ned"] = vec3(rec.drone.p_world_ned_m);
+    est["v_ned"] = vec3(rec.drone.v_world_ned_mps);
+    est["sigma"] = LogJson::array({number(rec.drone.attitude_sigma_rad), number(rec.drone.position_sigma_m),
+                                   number(rec.drone.velocity_sigma_mps)});
+    est["fix_gate"] = rec.drone.last_fix_gate;
+    j["est"] = std::move(est);
+  }
   LogJson fused = LogJson::object();
   fused["valid"] = rec.fused.valid;
   fused["p_body_m"] = vec3(rec.fused.p_body_gate_m);
@@ -304,7 +315,7 @@ inline std::string validate_tick_json(const nlohmann::json& j) {
   if (!src.ok()) return error;
   for (const char* k : {"q", "omega", "accel"}) (void)required(tel, src, "telemetry", k);
   if (!src.ok()) return error;
-  (void)jf::numbers_or_null<4>(tel["q"], src, "telemetry.q");
+  if (!tel["q"].is_null()) (void)jf::numbers_or_null<4>(tel["q"], src, "telemetry.q");  // null: no attitude
   (void)jf::numbers_or_null<3>(tel["omega"], src, "telemetry.omega");
   (void)jf::numbers_or_null<3>(tel["accel"], src, "telemetry.accel");
   for (const char* k : {"p_ned", "v_ned"}) {
@@ -380,7 +391,7 @@ inline Telemetry telemetry_from_json(const nlohmann::json& line) {
   const auto& tel = line.at("telemetry");
   Telemetry t;
   t.t_s = num(line.at("t"));
-  t.q_wb = quat_from(tel.at("q"));
+  if (!tel.at("q").is_null()) t.q_wb = quat_from(tel.at("q"));
   t.omega_frd_radps = vec3_from(tel.at("omega"));
   t.accel_frd_mps2 = vec3_from(tel.at("accel"));
   if (tel.contains("p_ned")) t.p_world_ned_m = vec3_from(tel["p_ned"]);

@@ -45,6 +45,9 @@ struct AsyncRuntimeConfig {
 struct RuntimeStats {
   std::uint64_t ticks = 0;
   FrameMailboxCounters frames;
+  /// Frames the worker dropped because they repeated the last ticked one (same frame_id or capture
+  /// time, as a camera that delivers a frame twice); their IMU samples go with the next frame.
+  std::uint64_t frames_repeated = 0;
   std::uint64_t imu_pushed = 0;
   std::uint64_t imu_overflows = 0;  ///< IMU samples refused because the queue was full
   std::uint64_t failsafe_engagements = 0;
@@ -206,6 +209,15 @@ class AsyncRuntime {
     if (slot == nullptr) return false;
     const double t_start = clock_.now_s();
     const double t_capture = slot->t_capture_s;
+    if (ticked_any_ && (slot->frame_id == last_frame_id_ || t_capture == last_t_capture_s_)) {
+      ++worker_stats_.frames_repeated;
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      snapshot_.frames_repeated = worker_stats_.frames_repeated;
+      return true;
+    }
+    ticked_any_ = true;
+    last_frame_id_ = slot->frame_id;
+    last_t_capture_s_ = t_capture;
 
     // IMU samples up to the frame go with it; later ones wait for the next frame.
     ImuBuffer& pending = *imu_pending_;
@@ -274,6 +286,9 @@ class AsyncRuntime {
   ImuSample last_imu_{};                    ///< worker-owned
   std::uint64_t published_ = 0;             ///< worker-owned
   RuntimeStats worker_stats_{};             ///< worker-owned
+  bool ticked_any_ = false;                 ///< worker-owned: the last ticked frame, for repeats
+  std::int64_t last_frame_id_ = -1;
+  double last_t_capture_s_ = 0.0;
 
   SeqLock<PublishedCommand> latest_{};
   std::atomic<bool> in_failsafe_{false};

@@ -1,8 +1,9 @@
 // RaceTick: one camera frame + telemetry in, one guarded command out, in the seed design's order
-// (docs/architecture.md, "One tick"): perception (detect, select, corners, square PnP, SAMD, IGPP),
-// state transition, command (Controller or fixed behaviour, then the guard), log hand-off. Every stage
-// is timed into the TickRecord and the BudgetMonitor; tick() is noexcept and does not allocate.
-// With a TrackMap and a MapSeededFuser each new target starts from the map (RaceTickConfig::track_map).
+// (docs/architecture.md, "One tick"): the StateEstimator (IMU samples, telemetry), perception
+// (detect, select, corners, square PnP -> gate fix, SAMD, IGPP), state transition, command (Controller or
+// fixed behaviour, then the guard), log hand-off. Every stage is timed into the TickRecord and the
+// BudgetMonitor; tick() is noexcept and does not allocate. With a TrackMap and a MapSeededFuser each new
+// target starts from the map (RaceTickConfig::track_map).
 #pragma once
 
 #include <chrono>
@@ -19,14 +20,17 @@
 #include "racetick/concepts/keypoint_model.hpp"
 #include "racetick/concepts/logger.hpp"
 #include "racetick/concepts/pose_solver.hpp"
+#include "racetick/concepts/state_estimator.hpp"
 #include "racetick/concepts/target_selector.hpp"
 #include "racetick/core/camera.hpp"
 #include "racetick/core/command_guard.hpp"
+#include "racetick/core/drone_state.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/image_view.hpp"
 #include "racetick/core/telemetry.hpp"
 #include "racetick/core/tick_record.hpp"
 #include "racetick/core/track_map.hpp"
+#include "racetick/estimation/pass_through_estimator.hpp"
 #include "racetick/perception/target_selector.hpp"
 #include "racetick/runtime/budget_monitor.hpp"
 #include "racetick/state/race_state_machine.hpp"
@@ -36,7 +40,7 @@ namespace racetick {
 
 /// How RaceTick uses a track map prior (with a MapSeededFuser): gate 0 is seeded from the start
 /// pose; after a pass the next gate is seeded at the map's (next - passed) offset from where the
-/// passed gate was, or from the telemetry position when the host has one, so the selector knows
+/// passed gate was, or from the drone state's position when it has one, so the selector knows
 /// where to look and the pilot turns towards a gate that is not in view yet.
 struct MapPriorConfig {
   /// Position error of a seeded gate: map survey error plus where in the opening the drone passed.
@@ -45,7 +49,7 @@ struct MapPriorConfig {
   double heading_sigma_rad = 0.05;
   /// Seed gate 0 on the first tick from the map's start pose (or the telemetry position).
   bool seed_first_gate = true;
-  /// When the target is lost (SEEK) and the host knows its position, seed the gate the race needs
+  /// When the target is lost (SEEK) and the drone state has a position, seed the gate the race needs
   /// next again from the map. Without it, SEEK takes whichever gate comes into view first, and a
   /// wrong one passed desynchronises the gate count for the rest of the race.
   bool reseed_on_seek = true;
@@ -66,11 +70,13 @@ struct RaceTickConfig {
   RaceStateConfig state;
   StateBehaviourConfig behaviours;
   CommandLimits limits;
-  /// Gate poses in the world NED frame of the telemetry's q_wb (and position, when present). Used
-  /// as a prior for each new target when the Fuser models MapSeededFuser; empty: vision only.
+  /// Gate poses in the world NED frame of the drone state's q_wb (and position, when present).
+  /// Used as a prior for each new target when the Fuser models MapSeededFuser; empty: vision
+  /// only. A map-based StateEstimator takes its own copy at construction.
   std::optional<TrackMap> track_map;
   MapPriorConfig map_prior;
-  /// Noise of the telemetry velocity (when the host has one) fed to a VelocityAidedFuser; <= 0: unused.
+  /// Noise of the drone state's velocity (when it has one) fed to a VelocityAidedFuser; <= 0: unused.
+  /// An estimated velocity counts with the larger of this and its own sigma.
   double telemetry_velocity_sigma_mps = 0.2;
 };
 
@@ -86,7 +92,9 @@ void fields(V& v, RaceTickConfig& c) {
   v.field("telemetry_velocity_sigma_mps", c.telemetry_velocity_sigma_mps);
 }
 
-/// One frame's input. The IMU samples are those taken after the previous frame, up to this one.
+/// One frame's input. The IMU samples are those taken after the previous frame, up to this one
+/// (time order; the StateEstimator and the fuser propagate with each). Empty: the telemetry's
+/// own gyro and accelerometer stand in as one sample at the frame's time.
 struct TickInput {
   ImageView frame;
   Telemetry telemetry;
@@ -95,7 +103,7 @@ struct TickInput {
 
 template <class DetectorT, class KeypointModelT, class PoseSolverT, class FuserT, class ControllerT,
           class DepthRefinerT = NullDepthRefiner, class LoggerT = NullLogger,
-          class TargetSelectorT = ContinuitySelector>
+          class TargetSelectorT = ContinuitySelector, class EstimatorT = PassThroughEstimator>
 class RaceTick {
   // One readable line per missing piece, rather than a page of template noise.
   static_assert(
@@ -125,6 +133,10 @@ class RaceTick {
                 "racetick::RaceTick: the TargetSelector policy needs `std::optional<std::size_t> "
                 "select(const Detections&, const SelectionContext&) noexcept`, `on_gate_passed()` and "
                 "`reset()`, all noexcept");
+  static_assert(StateEstimator<EstimatorT>,
+                "racetick::RaceTick: the StateEstimator policy needs `propagate(const ImuSample&)`, "
+                "`telemetry_update(const Telemetry&)`, `gate_update(const GateFix&)`, `DroneState "
+                "state() const` and `reset()`, all noexcept");
 
  public:
   using clock = std::chrono::steady_clock;
@@ -133,7 +145,7 @@ class RaceTick {
                     KeypointModelT keypoints = KeypointModelT(), PoseSolverT solver = PoseSolverT(),
                     FuserT fuser = FuserT(), ControllerT controller = ControllerT(),
                     DepthRefinerT refiner = DepthRefinerT(), LoggerT logger = LoggerT(),
-                    TargetSelectorT selector = TargetSelectorT())
+                    TargetSelectorT selector = TargetSelectorT(), EstimatorT estimator = EstimatorT())
       : config_(std::move(config)),
         detector_(std::move(detector)),
         keypoints_(std::move(keypoints)),
@@ -143,6 +155,7 @@ class RaceTick {
         refiner_(std::move(refiner)),
         logger_(std::move(logger)),
         selector_(std::move(selector)),
+        estimator_(std::move(estimator)),
         state_machine_(config_.state),
         behaviours_(config_.behaviours),
         guard_(with_hover(config_.limits, config_.behaviours.hover_throttle)) {}
@@ -157,24 +170,28 @@ class RaceTick {
     const auto t_tick = clock::now();
     const Camera& camera = config_.camera;
 
-    // IGPP propagation with the IMU samples since the previous frame (or this frame's telemetry).
+    // State estimation and IGPP propagation with the IMU samples since the previous frame (or this
+    // frame's telemetry): the fuser gets each sample with the estimator's attitude at it.
     auto t0 = clock::now();
     if (in.imu_since_last_frame.empty()) {
-      fuser_.propagate(ImuSample{in.telemetry.t_s, in.telemetry.omega_frd_radps, in.telemetry.accel_frd_mps2,
-                                 in.telemetry.q_wb});
+      propagate(ImuSample{in.telemetry.t_s, in.telemetry.omega_frd_radps, in.telemetry.accel_frd_mps2,
+                          in.telemetry.q_wb});
     } else {
-      for (const ImuSample& s : in.imu_since_last_frame) fuser_.propagate(s);
+      for (const ImuSample& s : in.imu_since_last_frame) propagate(s);
     }
+    estimator_.telemetry_update(in.telemetry);
+    drone_ = estimator_.state();
     if constexpr (VelocityAidedFuser<FuserT>) {
-      // VQ1-style hosts know their velocity: it pins the fuser's closing rate and keeps a map
-      // prior's uncertainty from growing with an unobserved velocity.
-      if (config_.telemetry_velocity_sigma_mps > 0.0 && in.telemetry.v_world_ned_mps &&
-          in.telemetry.v_world_ned_mps->allFinite()) {
-        fuser_.velocity_update_world(*in.telemetry.v_world_ned_mps, config_.telemetry_velocity_sigma_mps);
+      // A known velocity (VQ1 telemetry, or the estimator's) pins the fuser's closing rate and keeps
+      // a map prior's uncertainty from growing with an unobserved velocity.
+      if (config_.telemetry_velocity_sigma_mps > 0.0 && drone_.velocity_valid &&
+          drone_.v_world_ned_mps.allFinite()) {
+        fuser_.velocity_update_world(drone_.v_world_ned_mps, std::max(config_.telemetry_velocity_sigma_mps,
+                                                                      drone_.velocity_sigma_mps));
       }
     }
     if constexpr (MapSeededFuser<FuserT>) {
-      if (rec.sequence == 0 && config_.map_prior.seed_first_gate) seed_first_gate(in.telemetry);
+      if (rec.sequence == 0 && config_.map_prior.seed_first_gate) seed_first_gate(in.telemetry.t_s);
     }
     double igpp_s = seconds_since(t0);
 
@@ -205,7 +222,7 @@ class RaceTick {
       GatePose pose = *rec.pnp_pose;
       t0 = clock::now();
       refiner_.observe(DepthObservation{*rec.corners, *rec.pnp_pose, camera, config_.gate, in.telemetry,
-                                        prior, in.telemetry.t_s});
+                                        drone_, prior, in.telemetry.t_s});
       if (refiner_.has_estimate()) {
         const Eigen::Vector3d refined = refiner_.estimate();
         if (refined.allFinite() && refined.z() > 0.0) {
@@ -226,6 +243,14 @@ class RaceTick {
     t0 = clock::now();
     rec.fused = fuser_.estimate(in.telemetry.t_s);
     rec.times.set(Stage::igpp, igpp_s + seconds_since(t0));
+    if (rec.pnp_pose) {
+      // The gate fix of the drone state (raw PnP: SAMD's range is fused with the state's velocity).
+      estimator_.gate_update(GateFix{*rec.pnp_pose, camera.T_body_cam, gate_to_fly_index(),
+                                     rec.detections[*rec.target_index].confidence, rec.fused,
+                                     in.telemetry.t_s});
+      drone_ = estimator_.state();
+    }
+    rec.drone = drone_;
     if (rec.fused.valid && std::isfinite(rec.fused.p_body_gate_m.y())) {
       behaviours_.set_last_bearing_sign(rec.fused.p_body_gate_m.y());
     }
@@ -237,14 +262,14 @@ class RaceTick {
     const bool detected = rec.target_index.has_value() || rec.map_prior;
     std::optional<double> distance;
     if (rec.fused.valid && std::isfinite(rec.fused.range_m())) distance = rec.fused.range_m();
-    rec.transition = state_machine_.step(StateInput{detected, distance, &in.telemetry});
+    rec.transition = state_machine_.step(StateInput{detected, distance, &in.telemetry, &drone_});
     rec.state = rec.transition.to;
-    if (rec.transition.gate_passed) on_gate_passed(rec.fused, in.telemetry);
+    if (rec.transition.gate_passed) on_gate_passed(rec.fused, in.telemetry.t_s);
     if (rec.transition.changed()) {
       controller_.reset();
       behaviours_.on_enter(rec.state, in.telemetry);
       if constexpr (MapSeededFuser<FuserT>) {
-        if (rec.state == RaceState::seek) reseed_lost_target(in.telemetry);
+        if (rec.state == RaceState::seek) reseed_lost_target(in.telemetry.t_s);
       }
     }
     rec.times.set(Stage::state, seconds_since(t0));
@@ -253,11 +278,11 @@ class RaceTick {
     t0 = clock::now();
     const double dt = guarded_dt(in.telemetry.t_s);
     if (rec.state == RaceState::approach || rec.state == RaceState::transit) {
-      rec.command_raw =
-          controller_.compute(ControlInput{in.telemetry, rec.fused, rec.corners, camera, last_command_,
-                                           rec.state, detected, rec.transition.gates_passed, dt});
+      rec.command_raw = controller_.compute(ControlInput{in.telemetry, drone_, rec.fused, rec.corners, camera,
+                                                         last_command_, rec.state, detected,
+                                                         rec.transition.gates_passed, dt});
     } else {
-      rec.command_raw = behaviours_.command(rec.state, in.telemetry);
+      rec.command_raw = behaviours_.command(rec.state, in.telemetry, drone_);
     }
     rec.command = guard_.apply(rec.command_raw, dt);
     last_command_ = rec.command;
@@ -292,6 +317,9 @@ class RaceTick {
   DepthRefinerT& depth_refiner() noexcept { return refiner_; }
   LoggerT& logger() noexcept { return logger_; }
   TargetSelectorT& selector() noexcept { return selector_; }
+  EstimatorT& estimator() noexcept { return estimator_; }
+  /// The drone state every consumer of the last tick read (after its gate fix, if any).
+  [[nodiscard]] const DroneState& drone_state() const noexcept { return drone_; }
 
  private:
   static double seconds_since(clock::time_point t0) noexcept {
@@ -302,6 +330,13 @@ class RaceTick {
     return limits;
   }
 
+  void propagate(ImuSample s) noexcept {
+    estimator_.propagate(s);
+    const DroneState d = estimator_.state();
+    if (d.attitude_valid) s.q_wb = d.q_wb;
+    fuser_.propagate(s);
+  }
+
   double guarded_dt(double t_s) const noexcept {
     if (!last_t_s_ || !std::isfinite(t_s)) return config_.limits.nominal_dt_s;
     const double dt = t_s - *last_t_s_;
@@ -309,30 +344,30 @@ class RaceTick {
     return std::min(dt, config_.limits.max_dt_s);
   }
 
-  void on_gate_passed(const FusedGate& passed, const Telemetry& tel) noexcept {
+  void on_gate_passed(const FusedGate& passed, double t_s) noexcept {
     prev_gate_id_ = target_gate_id_;
     target_gate_id_ = -1;
     fuser_.reset();
     refiner_.reset();
     selector_.on_gate_passed();
     previous_pose_.reset();
-    if constexpr (MapSeededFuser<FuserT>) seed_next_gate(passed, tel);
+    if constexpr (MapSeededFuser<FuserT>) seed_next_gate(passed, t_s);
   }
 
   // Map prior for the gate after the one just passed (see the header comment).
-  void seed_next_gate(const FusedGate& passed,
-                      const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
+  void seed_next_gate(const FusedGate& passed, double t_s) noexcept requires MapSeededFuser<FuserT> {
     const TrackGate* next_gate = gate_to_fly();
     if (next_gate == nullptr) return;
     const TrackGate& next = *next_gate;
     const auto& gates = config_.track_map->gates;
     const int n = static_cast<int>(gates.size());
     const TrackGate& prev = gates[static_cast<std::size_t>((state_machine_.gates_passed() + n - 1) % n)];
-    const Eigen::Matrix3d R_wb = tel.q_wb.normalized().toRotationMatrix();
+    const Eigen::Matrix3d R_wb = drone_.q_wb.normalized().toRotationMatrix();
     Eigen::Vector3d p_rel;
     Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
-    if (tel.p_world_ned_m && tel.p_world_ned_m->allFinite()) {
-      p_rel = next.p_world_ned_m - *tel.p_world_ned_m;
+    if (drone_.position_valid && drone_.p_world_ned_m.allFinite()) {
+      p_rel = next.p_world_ned_m - drone_.p_world_ned_m;
+      P = Eigen::Matrix3d::Identity() * (drone_.position_sigma_m * drone_.position_sigma_m);
     } else {
       // Where the passed gate was (its fused track, by now a short prediction) plus the map's
       // offset between the two gates.
@@ -340,37 +375,43 @@ class RaceTick {
       p_rel = R_wb * passed.p_body_gate_m + (next.p_world_ned_m - prev.p_world_ned_m);
       P = R_wb * passed.P_position_m2 * R_wb.transpose();
     }
-    seed(next, p_rel, P, tel.t_s);
+    seed(next, p_rel, P, t_s);
   }
 
   // SEEK with a map and a position: the gate still to fly is where the map puts it (see
   // MapPriorConfig::reseed_on_seek). The next tick sees it as a prior and leaves SEEK towards it.
-  void reseed_lost_target(const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
-    if (!config_.map_prior.reseed_on_seek || !tel.p_world_ned_m || !tel.p_world_ned_m->allFinite()) return;
+  void reseed_lost_target(double t_s) noexcept requires MapSeededFuser<FuserT> {
+    if (!config_.map_prior.reseed_on_seek || !drone_.position_valid || !drone_.p_world_ned_m.allFinite())
+      return;
     const TrackGate* gate = gate_to_fly();
     if (gate == nullptr) return;
     refiner_.reset();
     previous_pose_.reset();
-    seed(*gate, gate->p_world_ned_m - *tel.p_world_ned_m, Eigen::Matrix3d::Zero(), tel.t_s);
+    const double s = drone_.position_sigma_m;
+    seed(*gate, gate->p_world_ned_m - drone_.p_world_ned_m, Eigen::Matrix3d::Identity() * (s * s), t_s);
   }
 
   // The map's gate the race needs next (after gates_passed() passes, laps wrapping), or none (no map,
   // or the race's gate count reached).
   [[nodiscard]] const TrackGate* gate_to_fly() const noexcept {
-    if (!config_.track_map || config_.track_map->gates.empty()) return nullptr;
-    const auto& gates = config_.track_map->gates;
+    const int i = gate_to_fly_index();
+    return i < 0 ? nullptr : &config_.track_map->gates[static_cast<std::size_t>(i)];
+  }
+  [[nodiscard]] int gate_to_fly_index() const noexcept {
+    if (!config_.track_map || config_.track_map->gates.empty()) return -1;
+    const int n = static_cast<int>(config_.track_map->gates.size());
     const int passed_count = state_machine_.gates_passed();
-    if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return nullptr;
-    return &gates[static_cast<std::size_t>(passed_count % static_cast<int>(gates.size()))];
+    if (config_.state.gate_count > 0 && passed_count >= config_.state.gate_count) return -1;
+    return passed_count % n;
   }
 
-  void seed_first_gate(const Telemetry& tel) noexcept requires MapSeededFuser<FuserT> {
+  void seed_first_gate(double t_s) noexcept requires MapSeededFuser<FuserT> {
     if (!config_.track_map || config_.track_map->gates.empty()) return;
-    const Eigen::Vector3d p_drone = tel.p_world_ned_m && tel.p_world_ned_m->allFinite()
-                                        ? *tel.p_world_ned_m
+    const Eigen::Vector3d p_drone = drone_.position_valid && drone_.p_world_ned_m.allFinite()
+                                        ? drone_.p_world_ned_m
                                         : config_.track_map->start_p_world_ned_m;
     const TrackGate& first = config_.track_map->gates.front();
-    seed(first, first.p_world_ned_m - p_drone, Eigen::Matrix3d::Zero(), tel.t_s);
+    seed(first, first.p_world_ned_m - p_drone, Eigen::Matrix3d::Zero(), t_s);
   }
 
   void seed(const TrackGate& gate, const Eigen::Vector3d& p_rel, const Eigen::Matrix3d& P_extra,
@@ -391,6 +432,8 @@ class RaceTick {
   DepthRefinerT refiner_;
   LoggerT logger_;
   TargetSelectorT selector_;
+  EstimatorT estimator_;
+  DroneState drone_;
   RaceStateMachine state_machine_;
   StateBehaviours behaviours_;
   CommandGuard guard_;

@@ -28,6 +28,11 @@
 
 namespace racetick::sim {
 
+/// What the simulated host reports besides the camera. vq1: attitude (in every IMU sample and the
+/// telemetry), position, velocity and altitude; vq2 (the AI Grand Prix VQ2 host): the IMU's
+/// accelerometer and gyro only.
+enum class TelemetryProfile { vq1, vq2 };
+
 struct SimConfig {
   Camera camera = Camera::ai_grand_prix();
   GateModel gate{};
@@ -37,6 +42,10 @@ struct SimConfig {
   RenderConfig render{};
   ImuConfig imu{};  ///< noise model; its rate is imu_rate_hz below
   double imu_rate_hz = 120.0;
+  TelemetryProfile telemetry = TelemetryProfile::vq1;
+  /// Chance that a step delivers the previous frame again (same frame id and capture time, the
+  /// camera's image unchanged), as the VQ2 host's camera does; the host loop drops it.
+  double repeated_frame_probability = 0.0;
   double fc_rate_hz = 1000.0;      ///< inner loop; the camera period is split into whole FC ticks
   double command_latency_s = 0.0;  ///< a command acts this long after step() receives it
   std::uint64_t seed = 1;
@@ -55,9 +64,14 @@ struct SimConfig {
 struct SimStep {
   cv::Mat frame_bgr;
   std::int64_t frame_id = 0;
-  Telemetry telemetry;  ///< VQ1-style: position, velocity and altitude filled
+  Telemetry telemetry;  ///< as SimConfig::telemetry gives it (vq1: attitude, position, velocity, altitude)
   std::vector<ImuSample> imu_since_last_frame;
   FrameTruth truth;
+  /// Id and capture time of the image in frame_bgr: frame_id and t_s, or an earlier step's when
+  /// the camera repeated its frame (SimConfig::repeated_frame_probability).
+  std::int64_t image_frame_id = 0;
+  double image_t_s = 0.0;
+  bool repeated_frame = false;
   QuadState state;
   int next_gate_index = 0;  ///< index into Track::gates of the gate to fly next
   int gates_passed = 0;     ///< over all laps
@@ -77,8 +91,8 @@ struct SimStep {
     v.width_px = frame_bgr.cols;
     v.height_px = frame_bgr.rows;
     v.stride_bytes = frame_bgr.step[0];
-    v.frame_id = frame_id;
-    v.t_capture_s = t_s;
+    v.frame_id = image_frame_id;
+    v.t_capture_s = image_t_s;
     return v;
   }
 };
@@ -184,7 +198,8 @@ class Simulator {
     step_.gate_passed_this_step = false;
     step_.passed_gate_id = -1;
     step_.collided_this_step = false;
-    finish_step();
+    frame_rng_ = Rng(hash_words(config_.seed, 0x66726d72ull));
+    finish_step(false);
     return step_;
   }
 
@@ -227,7 +242,9 @@ class Simulator {
       }
     }
     ++step_.frame_id;
-    finish_step();
+    const bool repeat =
+        config_.repeated_frame_probability > 0.0 && frame_rng_.uniform() < config_.repeated_frame_probability;
+    finish_step(repeat);
     return step_;
   }
 
@@ -299,7 +316,7 @@ class Simulator {
     }
   }
 
-  void finish_step() {
+  void finish_step(bool repeat_frame) {
     const QuadState& s = quad_.state();
     step_.state = s;
     step_.t_s = t_s_;
@@ -315,6 +332,17 @@ class Simulator {
     tel.p_world_ned_m = s.p_world_ned_m;
     tel.v_world_ned_mps = s.v_world_ned_mps;
     tel.collision = step_.collided_this_step;
+    if (config_.telemetry == TelemetryProfile::vq2) {
+      tel.q_wb.reset();
+      tel.altitude_m.reset();
+      tel.p_world_ned_m.reset();
+      tel.v_world_ned_mps.reset();
+      for (ImuSample& m : step_.imu_since_last_frame) m.q_wb.reset();
+    }
+    step_.repeated_frame = repeat_frame;
+    if (repeat_frame) return;  // the camera's previous image, id and truth stay
+    step_.image_frame_id = step_.frame_id;
+    step_.image_t_s = t_s_;
     if (config_.render_frames) {
       step_.truth = renderer_.render(track_, s.T_world_body(), static_cast<std::uint64_t>(step_.frame_id),
                                      step_.frame_bgr, s.omega_frd_radps);
@@ -328,6 +356,7 @@ class Simulator {
   Quadrotor quad_;
   FlightController fc_;
   Imu imu_;
+  Rng frame_rng_{1};  ///< repeated frames; its own stream, so the other draws do not move
   Renderer renderer_;
   std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 4> bars_{};
   std::vector<Eigen::Isometry3d> T_gate_world_;

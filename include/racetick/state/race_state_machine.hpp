@@ -13,6 +13,7 @@
 #include <numbers>
 #include <optional>
 
+#include "racetick/core/drone_state.hpp"
 #include "racetick/core/race_state.hpp"
 #include "racetick/core/telemetry.hpp"
 
@@ -73,6 +74,8 @@ struct StateInput {
   bool target_detected = false;          ///< perception found the target gate in this frame
   std::optional<double> distance_m;      ///< fused range to the target gate, when it has an estimate
   const Telemetry* telemetry = nullptr;  ///< may be null (no crash checks then)
+  /// The StateEstimator's state: the tilt checks read its attitude. Null: the telemetry's attitude.
+  const DroneState* drone = nullptr;
 };
 
 /// Tilt of the body z axis from the world down axis, radians. A quaternion that is not unit length
@@ -83,6 +86,16 @@ inline double tilt_rad(const Eigen::Quaterniond& q_wb) noexcept {
   if (!std::isfinite(norm) || !(norm > 1e-9)) return std::numeric_limits<double>::quiet_NaN();
   const Eigen::Vector3d z_body_in_world = Eigen::Quaterniond(q_wb.coeffs() / norm) * Eigen::Vector3d::UnitZ();
   return std::acos(std::clamp(z_body_in_world.z(), -1.0, 1.0));
+}
+
+/// Tilt of the drone's attitude as a StateInput gives it (the DroneState's, else the telemetry's);
+/// NaN when neither has one (no crash by attitude; RECOVER does not end on it).
+inline double tilt_rad(const StateInput& in) noexcept {
+  if (in.drone != nullptr) {
+    return in.drone->attitude_valid ? tilt_rad(in.drone->q_wb) : std::numeric_limits<double>::quiet_NaN();
+  }
+  if (in.telemetry != nullptr && in.telemetry->q_wb) return tilt_rad(*in.telemetry->q_wb);
+  return std::numeric_limits<double>::quiet_NaN();
 }
 
 class RaceStateMachine {
@@ -109,7 +122,7 @@ class RaceStateMachine {
     update_airborne(in.telemetry);
 
     if (state_ != RaceState::idle && state_ != RaceState::done) {
-      const RecoverCause cause = crash_cause(in.telemetry);
+      const RecoverCause cause = crash_cause(in.telemetry, tilt_rad(in));
       if (cause != RecoverCause::none && (state_ != RaceState::recover || cause == RecoverCause::collision)) {
         recover_cause_ = cause;
         out.recover_cause = cause;
@@ -145,7 +158,7 @@ class RaceStateMachine {
         }
         break;
       case RaceState::recover:
-        if (frames_in_state_ >= config_.recover_min_frames && is_level(in.telemetry)) {
+        if (frames_in_state_ >= config_.recover_min_frames && is_level(in.telemetry, tilt_rad(in))) {
           if (in.target_detected) {
             enter(RaceState::approach);
           } else if (missed_frames_ >= config_.seek_after_missed_frames) {
@@ -200,12 +213,11 @@ class RaceStateMachine {
     }
   }
 
-  [[nodiscard]] RecoverCause crash_cause(const Telemetry* tel) const noexcept {
+  [[nodiscard]] RecoverCause crash_cause(const Telemetry* tel, double tilt) const noexcept {
     if (tel == nullptr) return RecoverCause::none;
     if (tel->collision) return RecoverCause::collision;
     const double a = tel->accel_frd_mps2.norm();
     if (std::isfinite(a) && a > config_.crash_accel_mps2) return RecoverCause::accel_spike;
-    const double tilt = tilt_rad(tel->q_wb);
     if (std::isfinite(tilt) && tilt > config_.crash_tilt_rad) return RecoverCause::attitude;
     if (tel->altitude_m && std::isfinite(*tel->altitude_m)) {
       const double alt = *tel->altitude_m;
@@ -216,10 +228,10 @@ class RaceStateMachine {
     return RecoverCause::none;
   }
 
-  [[nodiscard]] bool is_level(const Telemetry* tel) const noexcept {
+  [[nodiscard]] bool is_level(const Telemetry* tel, double tilt) const noexcept {
     if (tel == nullptr) return true;
-    const double tilt = tilt_rad(tel->q_wb);
     const double rate = tel->omega_frd_radps.norm();
+    // No attitude known (NaN tilt): not level, RECOVER holds.
     bool ok = std::isfinite(tilt) && tilt < config_.level_tilt_rad && std::isfinite(rate) &&
               rate < config_.level_rate_radps;
     if (tel->altitude_m && std::isfinite(*tel->altitude_m) && airborne_) {

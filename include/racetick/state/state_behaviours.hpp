@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "racetick/core/command.hpp"
+#include "racetick/core/drone_state.hpp"
 #include "racetick/core/race_state.hpp"
 #include "racetick/core/telemetry.hpp"
 #include "racetick/state/race_state_machine.hpp"
@@ -53,13 +55,17 @@ class StateBehaviours {
     (void)s;
   }
 
+  /// The fixed behaviour's command; the tilt correction reads the drone state's attitude.
   [[nodiscard]] Command command(RaceState s, const Telemetry& tel) noexcept {
+    return command(s, tel, DroneState::from_telemetry(tel));
+  }
+  [[nodiscard]] Command command(RaceState s, const Telemetry& tel, const DroneState& drone) noexcept {
     switch (s) {
       case RaceState::idle: return Command{0.0, 0.0, 0.0, 0.0, CommandMode::angle};
       case RaceState::seek:
-        return Command{level_throttle(tel), 0.0, config_.seek_pitch, sweep_sign_ * config_.seek_yaw,
+        return Command{level_throttle(tel, drone), 0.0, config_.seek_pitch, sweep_sign_ * config_.seek_yaw,
                        CommandMode::angle};
-      case RaceState::recover: return Command{level_throttle(tel), 0.0, 0.0, 0.0, CommandMode::angle};
+      case RaceState::recover: return Command{level_throttle(tel, drone), 0.0, 0.0, 0.0, CommandMode::angle};
       case RaceState::done: {
         // DONE entered on a non-finite clock reading: the descent time counts from the first finite one.
         if (!std::isfinite(entered_t_s_)) entered_t_s_ = tel.t_s;
@@ -77,8 +83,10 @@ class StateBehaviours {
  private:
   // Hover throttle corrected for the current tilt, holding the altitude the state was entered at.
   // An attitude or altitude that is not finite (or a zero quaternion) gives no correction.
-  [[nodiscard]] double level_throttle(const Telemetry& tel) const noexcept {
-    const double raw_tilt = tilt_rad(tel.q_wb);                                          // NaN: no attitude
+  [[nodiscard]] double level_throttle(const Telemetry& tel, const DroneState& drone) const noexcept {
+    const double raw_tilt = drone.attitude_valid
+                                ? tilt_rad(drone.q_wb)
+                                : std::numeric_limits<double>::quiet_NaN();              // NaN: no attitude
     const double tilt = std::isfinite(raw_tilt) ? std::clamp(raw_tilt, 0.0, 1.0) : 0.0;  // cap (~57 deg)
     double thr = config_.hover_throttle / std::cos(tilt);
     if (tel.altitude_m && hold_altitude_m_ && std::isfinite(*tel.altitude_m) &&

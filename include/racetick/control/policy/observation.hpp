@@ -96,7 +96,7 @@ class ObservationBuilder {
   /// Builds the observation of one tick. Never allocates, never throws.
   const obs::Vector& build(const ControlInput& in) noexcept {
     obs_.fill(0.0);
-    const Eigen::Quaterniond q = finite_unit(in.telemetry.q_wb);
+    const Eigen::Quaterniond q = finite_unit(in.drone.q_wb);
     const FusedGate& g = in.gate;
     if (g.valid && g.p_body_gate_m.allFinite()) {
       put(obs::gate_position, g.p_body_gate_m / obs::position_scale_m);

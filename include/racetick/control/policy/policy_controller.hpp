@@ -74,12 +74,12 @@ class PolicyController {
     const obs::Vector& o = builder_.build(in);
     if (!in.gate.valid) {
       ++fallbacks_;
-      return level_rate_command(in.telemetry.q_wb, config_);
+      return level_rate_command(in.drone.q_wb, config_);
     }
     std::array<double, MlpWeights::action_size> a{};
     if (!policy_.forward(o, a)) {
       ++non_finite_outputs_;
-      return level_rate_command(in.telemetry.q_wb, config_);
+      return level_rate_command(in.drone.q_wb, config_);
     }
     return Command{a[0], a[1], a[2], a[3], CommandMode::rate};
   }

@@ -1,0 +1,108 @@
+// The gate-fix measurement of the error-state filter and its data association. A square-PnP pose
+// of a gate in the camera frame, (p_cam_gate, R_cam_gate), is predicted from the body pose
+// (R_wb, p_wb), the camera mount T_body_cam and a map gate's world pose (R_wg, p_wg):
+//   p_cam = R_bc^T (R_wb^T (p_wg - p_wb) - t_bc),   R_cam = R_bc^T R_wb^T R_wg.
+// The residual is [p_meas - p_cam; log(R_cam^T R_meas)]; a square gate seen from behind is the same
+// gate turned half about its vertical (y) axis, so both are tried. Association: the map gate and
+// side of least Mahalanobis distance.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <limits>
+#include <numbers>
+#include <span>
+
+#include "racetick/core/gate.hpp"
+#include "racetick/core/track_map.hpp"
+#include "racetick/estimation/detail/eskf_update.hpp"
+#include "racetick/estimation/detail/so3.hpp"
+
+namespace racetick {
+
+/// Noise of a square-PnP gate fix, 1-sigma, growing linearly with the range (EskfConfig::fix).
+struct GateFixNoise {
+  double lateral_sigma_m = 0.03;       ///< camera x, y at zero range
+  double lateral_sigma_per_m = 0.004;  ///< growth with range
+  double depth_sigma_m = 0.05;         ///< camera z at zero range
+  double depth_sigma_per_m = 0.015;
+  double rotation_sigma_rad = 0.05;
+  double rotation_sigma_per_m = 0.006;
+};
+
+template <class V>
+void fields(V& v, GateFixNoise& c) {
+  v.field("lateral_sigma_m", c.lateral_sigma_m);
+  v.field("lateral_sigma_per_m", c.lateral_sigma_per_m);
+  v.field("depth_sigma_m", c.depth_sigma_m);
+  v.field("depth_sigma_per_m", c.depth_sigma_per_m);
+  v.field("rotation_sigma_rad", c.rotation_sigma_rad);
+  v.field("rotation_sigma_per_m", c.rotation_sigma_per_m);
+}
+
+}  // namespace racetick
+
+namespace racetick::detail {
+
+using GateResidual = Eigen::Matrix<double, 6, 1>;
+using GateJacobian = Eigen::Matrix<double, 6, eskf_dim>;
+using GateNoise = Eigen::Matrix<double, 6, 6>;
+
+struct GateFixCandidate {
+  int gate = -1;  ///< map index (-1: none)
+  double mahalanobis2 = std::numeric_limits<double>::infinity();
+  GateResidual r = GateResidual::Zero();
+  GateJacobian H = GateJacobian::Zero();
+  GateNoise Rn = GateNoise::Identity();
+};
+
+/// Residual, Jacobian (error state dtheta, dv, dp, ...) and noise of `meas` against one map gate pose.
+inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_wb,
+                          const Eigen::Isometry3d& T_bc, const Eigen::Matrix3d& R_wg,
+                          const Eigen::Vector3d& p_wg, const GatePose& meas, const GateFixNoise& noise,
+                          GateFixCandidate& out) noexcept {
+  const Eigen::Matrix3d R_bc = T_bc.linear();
+  const Eigen::Vector3d p_body = R_wb.transpose() * (p_wg - p_wb);
+  const Eigen::Vector3d p_cam = R_bc.transpose() * (p_body - T_bc.translation());
+  const Eigen::Matrix3d R_cam = R_bc.transpose() * R_wb.transpose() * R_wg;
+  out.r.head<3>() = meas.p_cam_gate_m - p_cam;
+  out.r.tail<3>() = log_so3(R_cam.transpose() * meas.R_cam_gate);
+  out.H.setZero();
+  out.H.block<3, 3>(0, 0) = R_bc.transpose() * skew(p_body);
+  out.H.block<3, 3>(0, 6) = -R_bc.transpose() * R_wb.transpose();
+  out.H.block<3, 3>(3, 0) = -R_wg.transpose() * R_wb;
+  const double range = std::max(meas.p_cam_gate_m.norm(), 0.0);
+  const double s_lat = noise.lateral_sigma_m + noise.lateral_sigma_per_m * range;
+  const double s_dep = noise.depth_sigma_m + noise.depth_sigma_per_m * range;
+  const double s_rot = noise.rotation_sigma_rad + noise.rotation_sigma_per_m * range;
+  out.Rn.setZero();
+  out.Rn.diagonal() << s_lat * s_lat, s_lat * s_lat, s_dep * s_dep, s_rot * s_rot, s_rot * s_rot,
+      s_rot * s_rot;
+}
+
+/// The map gate (and side) nearest the prediction in Mahalanobis distance; gate -1 when no gate is
+/// in front of the camera.
+inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
+                                       const Eigen::Vector3d& p_wb, const Eigen::Isometry3d& T_bc,
+                                       std::span<const TrackGate> gates, const GatePose& meas,
+                                       const GateFixNoise& noise) noexcept {
+  GateFixCandidate best;
+  GateFixCandidate c;
+  const Eigen::Matrix3d flip =
+      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (std::size_t i = 0; i < gates.size(); ++i) {
+    const Eigen::Matrix3d R_wg = gates[i].R_world_gate();
+    const Eigen::Vector3d& p_wg = gates[i].p_world_ned_m;
+    const Eigen::Vector3d p_cam = T_bc.inverse() * (R_wb.transpose() * (p_wg - p_wb));
+    if (!(p_cam.z() > 0.0)) continue;  // behind the camera: not what it saw
+    for (int side = 0; side < 2; ++side) {
+      gate_residual(R_wb, p_wb, T_bc, side == 0 ? R_wg : Eigen::Matrix3d(R_wg * flip), p_wg, meas, noise, c);
+      c.mahalanobis2 = mahalanobis2<6>(P, c.r, c.H, c.Rn);
+      c.gate = static_cast<int>(i);
+      if (c.mahalanobis2 < best.mahalanobis2) best = c;
+    }
+  }
+  return best;
+}
+
+}  // namespace racetick::detail

@@ -1,0 +1,340 @@
+// EskfEstimator: the StateEstimator of an IMU-only host (VQ2). An error-state Kalman filter over
+// attitude, velocity, position, gyro and accelerometer biases, propagated with every IMU sample
+// (trapezoidal), corrected per sample by a rotor-drag model of the horizontal specific force (so
+// tilt and velocity stay observable between gate fixes) and per frame by each gate fix: the
+// square-PnP gate pose against the map gate nearest the prediction (Mahalanobis-gated).
+// Starts at the map's start pose, tilt from the first accelerometer sample. docs/estimation.md.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "racetick/concepts/state_estimator.hpp"
+#include "racetick/core/drone_state.hpp"
+#include "racetick/core/telemetry.hpp"
+#include "racetick/core/track_map.hpp"
+#include "racetick/estimation/detail/eskf_update.hpp"
+#include "racetick/estimation/detail/gate_fix_model.hpp"
+#include "racetick/estimation/detail/so3.hpp"
+
+namespace racetick {
+
+struct EskfConfig {
+  // IMU noise per sample and bias random walks (the simulator's ImuConfig defaults, widened for
+  // the integration error of a ~55 Hz IMU).
+  double gyro_noise_radps = 0.02;
+  double accel_noise_mps2 = 0.25;
+  double gyro_bias_walk_radps_sqrt_s = 5e-4;
+  double accel_bias_walk_mps2_sqrt_s = 5e-3;
+  // Initial 1-sigma uncertainty.
+  double init_tilt_sigma_rad = 0.02;
+  double init_yaw_sigma_rad = 0.03;
+  double init_position_sigma_m = 0.2;
+  double init_velocity_sigma_mps = 0.1;
+  double init_gyro_bias_sigma_radps = 0.01;
+  double init_accel_bias_sigma_mps2 = 0.1;
+  /// Rotor drag: horizontal body specific force = -(drag_linear_per_s v + drag_cubic_s_per_m2 v^3)
+  /// per axis of the body velocity (the vehicle's drag over its mass); thrust acts along body z.
+  double drag_linear_per_s = 0.08 / 0.75;
+  double drag_cubic_s_per_m2 = 1.5e-3 / 0.75;
+  double drag_sigma_mps2 = 0.3;  ///< accelerometer noise + drag model error; <= 0: no drag update
+  /// Gate fixes: PnP noise model and the Mahalanobis gate (chi-square, 6 dof; 22.5 ~ 99.9 %).
+  GateFixNoise fix;
+  double fix_gate_chi2 = 22.5;
+  double min_fix_confidence = 0.3;  ///< detections below this confidence are not used
+  double max_imu_dt_s = 0.2;        ///< a longer gap between samples is propagated at this step
+};
+
+template <class V>
+void fields(V& v, EskfConfig& c) {
+  v.field("gyro_noise_radps", c.gyro_noise_radps);
+  v.field("accel_noise_mps2", c.accel_noise_mps2);
+  v.field("gyro_bias_walk_radps_sqrt_s", c.gyro_bias_walk_radps_sqrt_s);
+  v.field("accel_bias_walk_mps2_sqrt_s", c.accel_bias_walk_mps2_sqrt_s);
+  v.field("init_tilt_sigma_rad", c.init_tilt_sigma_rad);
+  v.field("init_yaw_sigma_rad", c.init_yaw_sigma_rad);
+  v.field("init_position_sigma_m", c.init_position_sigma_m);
+  v.field("init_velocity_sigma_mps", c.init_velocity_sigma_mps);
+  v.field("init_gyro_bias_sigma_radps", c.init_gyro_bias_sigma_radps);
+  v.field("init_accel_bias_sigma_mps2", c.init_accel_bias_sigma_mps2);
+  v.field("drag_linear_per_s", c.drag_linear_per_s);
+  v.field("drag_cubic_s_per_m2", c.drag_cubic_s_per_m2);
+  v.field("drag_sigma_mps2", c.drag_sigma_mps2);
+  v.group("fix", c.fix);
+  v.field("fix_gate_chi2", c.fix_gate_chi2);
+  v.field("min_fix_confidence", c.min_fix_confidence);
+  v.field("max_imu_dt_s", c.max_imu_dt_s);
+}
+
+/// What the last gate fix did (for tests and logs).
+struct GateFixInfo {
+  enum class Result { none, accepted, rejected, invalid };
+  Result result = Result::none;
+  int gate = -1;  ///< the associated map gate (also when rejected: the nearest)
+  double mahalanobis2 = 0.0;
+};
+
+class EskfEstimator {
+ public:
+  using Vec3 = Eigen::Vector3d;
+  using Mat3 = Eigen::Matrix3d;
+
+  /// `map`: the track (gate poses and start pose); without one the filter starts at the origin,
+  /// heading north, and takes no gate fixes (position then is not reported valid).
+  explicit EskfEstimator(EskfConfig config = {}, std::optional<TrackMap> map = std::nullopt)
+      : config_(config), map_(std::move(map)) {
+    reset();
+  }
+
+  [[nodiscard]] const EskfConfig& config() const noexcept { return config_; }
+  [[nodiscard]] const GateFixInfo& last_fix() const noexcept { return last_fix_; }
+  [[nodiscard]] const detail::EskfMatrix& covariance() const noexcept { return P_; }
+  [[nodiscard]] bool initialised() const noexcept { return initialised_; }
+
+  void reset() noexcept {
+    initialised_ = false;
+    q_wb_.setIdentity();
+    v_.setZero();
+    p_.setZero();
+    bg_.setZero();
+    ba_.setZero();
+    P_.setZero();
+    t_s_ = 0.0;
+    last_ = ImuSample{};
+    have_last_ = false;
+    last_fix_ = GateFixInfo{};
+    last_fix_gate_ = -1;
+    last_fix_t_s_ = -std::numeric_limits<double>::infinity();
+    accepted_ = 0;
+    rejected_ = 0;
+  }
+
+  /// Starts the filter at rest at `T_world_body` (tilt from `accel_frd_mps2`, the specific force at
+  /// rest: the heading of T_world_body is kept, its tilt replaced).
+  void initialise(double t_s, const Eigen::Isometry3d& T_world_body, const Vec3& accel_frd_mps2) noexcept {
+    const Mat3 R0 = T_world_body.linear();
+    const double yaw = std::atan2(R0(1, 0), R0(0, 0));
+    double roll = 0.0;
+    double pitch = 0.0;
+    if (accel_frd_mps2.allFinite() && accel_frd_mps2.norm() > 0.5 * gravity_mps2) {
+      const Vec3 down = -accel_frd_mps2.normalized();  // world down in the body frame
+      roll = std::atan2(down.y(), down.z());
+      pitch = std::atan2(-down.x(), std::hypot(down.y(), down.z()));
+    }
+    q_wb_ = Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch, Vec3::UnitY()) *
+            Eigen::AngleAxisd(roll, Vec3::UnitX());
+    p_ = T_world_body.translation();
+    v_.setZero();
+    bg_.setZero();
+    ba_.setZero();
+    P_.setZero();
+    const auto sq = [](double s) { return s * s; };
+    // Tilt about body x, y; yaw about world z (mapped into the body-frame error).
+    const Mat3 R = q_wb_.toRotationMatrix();
+    const Mat3 P_att_world = Eigen::Vector3d(sq(config_.init_tilt_sigma_rad), sq(config_.init_tilt_sigma_rad),
+                                             sq(config_.init_yaw_sigma_rad))
+                                 .asDiagonal();
+    P_.block<3, 3>(0, 0) = R.transpose() * P_att_world * R;
+    P_.block<3, 3>(3, 3) = Mat3::Identity() * sq(config_.init_velocity_sigma_mps);
+    P_.block<3, 3>(6, 6) = Mat3::Identity() * sq(config_.init_position_sigma_m);
+    P_.block<3, 3>(9, 9) = Mat3::Identity() * sq(config_.init_gyro_bias_sigma_radps);
+    P_.block<3, 3>(12, 12) = Mat3::Identity() * sq(config_.init_accel_bias_sigma_mps2);
+    t_s_ = t_s;
+    initialised_ = true;
+  }
+
+  /// Starts the filter at a known state (a host or a test that knows it), initial covariance as
+  /// initialise().
+  void initialise_at(double t_s, const Eigen::Quaterniond& q_wb, const Vec3& p_world_ned_m,
+                     const Vec3& v_world_ned_mps) noexcept {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = q_wb.normalized().toRotationMatrix();
+    T.translation() = p_world_ned_m;
+    initialise(t_s, T, Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));
+    q_wb_ = q_wb.normalized();  // the full attitude, not only its heading
+    v_ = v_world_ned_mps;
+    have_last_ = false;
+  }
+
+  void propagate(const ImuSample& s) noexcept {
+    if (!std::isfinite(s.t_s) || !s.omega_frd_radps.allFinite() || !s.accel_frd_mps2.allFinite()) return;
+    if (!initialised_) {
+      initialise(s.t_s, map_ ? map_->T_world_start() : Eigen::Isometry3d::Identity(), s.accel_frd_mps2);
+      last_ = s;
+      have_last_ = true;
+      return;
+    }
+    if (!have_last_) {  // started by initialise_at: this sample is the first of the interval
+      last_ = s;
+      have_last_ = true;
+    }
+    const double dt = s.t_s - t_s_;
+    if (!(dt > 0.0)) {
+      last_ = s;
+      return;
+    }
+    predict(std::min(dt, config_.max_imu_dt_s), last_, s);
+    t_s_ = s.t_s;
+    last_ = s;
+    drag_update(s);
+  }
+
+  /// The host's telemetry: brings the state to its time (the last IMU sample held).
+  void telemetry_update(const Telemetry& tel) noexcept {
+    if (!initialised_ || !std::isfinite(tel.t_s)) return;
+    advance_to(tel.t_s);
+  }
+
+  void gate_update(const GateFix& fix) noexcept {
+    last_fix_ = GateFixInfo{};
+    if (!initialised_ || !map_ || map_->gates.empty()) return;
+    if (!fix.pose_cam.p_cam_gate_m.allFinite() || !(fix.pose_cam.p_cam_gate_m.z() > 0.0) ||
+        !fix.pose_cam.R_cam_gate.allFinite() || !(fix.confidence >= config_.min_fix_confidence)) {
+      last_fix_.result = GateFixInfo::Result::invalid;
+      return;
+    }
+    advance_to(fix.t_s);
+    const Mat3 R_wb = q_wb_.toRotationMatrix();
+    const detail::GateFixCandidate c =
+        detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
+    last_fix_.gate = c.gate;
+    last_fix_.mahalanobis2 = c.mahalanobis2;
+    if (c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) {
+      last_fix_.result = GateFixInfo::Result::rejected;
+      ++rejected_;
+      return;
+    }
+    detail::EskfVector dx;
+    if (!detail::eskf_update<6>(P_, c.r, c.H, c.Rn, dx)) {
+      last_fix_.result = GateFixInfo::Result::invalid;
+      return;
+    }
+    inject(dx);
+    last_fix_.result = GateFixInfo::Result::accepted;
+    last_fix_gate_ = c.gate;
+    last_fix_t_s_ = fix.t_s;
+    ++accepted_;
+  }
+
+  [[nodiscard]] DroneState state() const noexcept {
+    DroneState s;
+    s.t_s = t_s_;
+    s.q_wb = q_wb_;
+    s.p_world_ned_m = p_;
+    s.v_world_ned_mps = v_;
+    s.gyro_bias_radps = bg_;
+    s.accel_bias_mps2 = ba_;
+    s.attitude_valid = initialised_;
+    s.velocity_valid = initialised_;
+    s.position_valid = initialised_ && map_.has_value();
+    s.estimated = true;
+    s.attitude_sigma_rad = std::sqrt(std::max(0.0, P_.block<3, 3>(0, 0).trace() / 3.0));
+    s.velocity_sigma_mps = std::sqrt(std::max(0.0, P_.block<3, 3>(3, 3).trace() / 3.0));
+    s.position_sigma_m = std::sqrt(std::max(0.0, P_.block<3, 3>(6, 6).trace() / 3.0));
+    s.last_fix_gate = last_fix_gate_;
+    s.last_fix_t_s = last_fix_t_s_;
+    s.fixes_accepted = accepted_;
+    s.fixes_rejected = rejected_;
+    return s;
+  }
+
+ private:
+  // Nominal-state integration over [t, t + dt] with the mean of the two samples, and the error
+  // covariance: P <- F P F^T + Q (docs/estimation.md, "Propagation").
+  void predict(double dt, const ImuSample& a, const ImuSample& b) noexcept {
+    const Vec3 w = 0.5 * (a.omega_frd_radps + b.omega_frd_radps) - bg_;
+    const Vec3 f = 0.5 * (a.accel_frd_mps2 + b.accel_frd_mps2) - ba_;
+    const Mat3 R0 = q_wb_.toRotationMatrix();
+    const Eigen::Quaterniond q1 = (q_wb_ * detail::exp_quat(w * dt)).normalized();
+    const Mat3 R1 = q1.toRotationMatrix();
+    const Vec3 a_world = 0.5 * (R0 + R1) * f + Vec3(0.0, 0.0, gravity_mps2);
+    p_ += v_ * dt + 0.5 * a_world * dt * dt;
+    v_ += a_world * dt;
+    q_wb_ = q1;
+
+    detail::EskfMatrix F = detail::EskfMatrix::Identity();
+    F.block<3, 3>(0, 0) = detail::exp_so3(-w * dt);
+    F.block<3, 3>(0, 9) = -Mat3::Identity() * dt;
+    F.block<3, 3>(3, 0) = -R0 * detail::skew(f) * dt;
+    F.block<3, 3>(3, 12) = -R0 * dt;
+    F.block<3, 3>(6, 3) = Mat3::Identity() * dt;
+    F.block<3, 3>(6, 0) = -0.5 * R0 * detail::skew(f) * dt * dt;
+    P_ = F * P_ * F.transpose();
+    const double gw = config_.gyro_noise_radps * dt;
+    const double aw = config_.accel_noise_mps2 * dt;
+    P_.block<3, 3>(0, 0).diagonal().array() += gw * gw;
+    P_.block<3, 3>(3, 3).diagonal().array() += aw * aw;
+    P_.block<3, 3>(6, 6).diagonal().array() += 0.25 * aw * aw * dt * dt;
+    P_.block<3, 3>(9, 9).diagonal().array() +=
+        config_.gyro_bias_walk_radps_sqrt_s * config_.gyro_bias_walk_radps_sqrt_s * dt;
+    P_.block<3, 3>(12, 12).diagonal().array() +=
+        config_.accel_bias_walk_mps2_sqrt_s * config_.accel_bias_walk_mps2_sqrt_s * dt;
+    P_ = 0.5 * (P_ + P_.transpose());
+  }
+
+  // Holds the last sample up to t (the frame's time lies between IMU samples).
+  void advance_to(double t_s) noexcept {
+    const double dt = t_s - t_s_;
+    if (!(dt > 0.0) || !have_last_) return;
+    predict(std::min(dt, config_.max_imu_dt_s), last_, last_);
+    t_s_ = t_s;
+  }
+
+  // Rotor drag: the horizontal specific force is -k(v_b) v_b (docs/estimation.md, "Drag update").
+  void drag_update(const ImuSample& s) noexcept {
+    if (!(config_.drag_sigma_mps2 > 0.0)) return;
+    const Mat3 R = q_wb_.toRotationMatrix();
+    const Vec3 v_b = R.transpose() * v_;
+    Eigen::Matrix<double, 2, 1> r;
+    Eigen::Matrix<double, 2, detail::eskf_dim> H = Eigen::Matrix<double, 2, detail::eskf_dim>::Zero();
+    const Mat3 dvb_dtheta = detail::skew(v_b);
+    const Mat3 dvb_dv = R.transpose();
+    for (int i = 0; i < 2; ++i) {
+      const double v = v_b[i];
+      const double h = -(config_.drag_linear_per_s * v + config_.drag_cubic_s_per_m2 * v * v * v) + ba_[i];
+      const double k = config_.drag_linear_per_s + 3.0 * config_.drag_cubic_s_per_m2 * v * v;
+      r[i] = s.accel_frd_mps2[i] - h;
+      H.block<1, 3>(i, 0) = -k * dvb_dtheta.row(i);
+      H.block<1, 3>(i, 3) = -k * dvb_dv.row(i);
+      H(i, 12 + i) = 1.0;
+    }
+    const Eigen::Matrix2d Rn =
+        Eigen::Matrix2d::Identity() * (config_.drag_sigma_mps2 * config_.drag_sigma_mps2);
+    detail::EskfVector dx;
+    if (detail::eskf_update<2>(P_, r, H, Rn, dx)) inject(dx);
+  }
+
+  void inject(const detail::EskfVector& dx) noexcept {
+    q_wb_ = (q_wb_ * detail::exp_quat(dx.segment<3>(0))).normalized();
+    v_ += dx.segment<3>(3);
+    p_ += dx.segment<3>(6);
+    bg_ += dx.segment<3>(9);
+    ba_ += dx.segment<3>(12);
+  }
+
+  EskfConfig config_;
+  std::optional<TrackMap> map_;
+  bool initialised_ = false;
+  Eigen::Quaterniond q_wb_ = Eigen::Quaterniond::Identity();
+  Vec3 v_ = Vec3::Zero();
+  Vec3 p_ = Vec3::Zero();
+  Vec3 bg_ = Vec3::Zero();
+  Vec3 ba_ = Vec3::Zero();
+  detail::EskfMatrix P_ = detail::EskfMatrix::Zero();
+  double t_s_ = 0.0;
+  ImuSample last_{};
+  bool have_last_ = false;
+  GateFixInfo last_fix_{};
+  int last_fix_gate_ = -1;
+  double last_fix_t_s_ = -std::numeric_limits<double>::infinity();
+  std::uint64_t accepted_ = 0;
+  std::uint64_t rejected_ = 0;
+};
+
+static_assert(StateEstimator<EskfEstimator>);
+
+}  // namespace racetick

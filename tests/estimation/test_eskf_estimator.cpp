@@ -1,0 +1,250 @@
+// EskfEstimator against ground truth: IMU propagation along an analytic flight, gate fixes that
+// pull a wrong pose back, the Mahalanobis association (a far gate seen through a near one), bias
+// estimation, and the start from the map with tilt from the accelerometer.
+#include <Eigen/Geometry>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "gate_scenario.hpp"
+#include "racetick/core/camera.hpp"
+#include "racetick/core/track_map.hpp"
+#include "racetick/estimation/eskf_estimator.hpp"
+#include "support/catch.hpp"
+
+using namespace racetick;
+using racetick::test::deg;
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+double angle_error(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  return a.normalized().angularDistance(b.normalized());
+}
+
+TrackGate gate_at(int id, const Eigen::Vector3d& p, double yaw) {
+  TrackGate g;
+  g.id = id;
+  g.p_world_ned_m = p;
+  g.yaw_rad = yaw;
+  return g;
+}
+
+/// The square-PnP pose an exact camera would measure of `g` from the body pose (q_wb, p).
+GatePose seen(const Camera& cam, const TrackGate& g, const Eigen::Quaterniond& q_wb,
+              const Eigen::Vector3d& p) {
+  const Eigen::Isometry3d T_wc = Eigen::Translation3d(p) * q_wb * cam.T_body_cam;
+  const Eigen::Isometry3d T_cg = T_wc.inverse() * g.T_world_gate();
+  GatePose pose;
+  pose.p_cam_gate_m = T_cg.translation();
+  pose.R_cam_gate = T_cg.linear();
+  return pose;
+}
+
+/// Exact IMU reading at rest with attitude q and the given biases.
+ImuSample at_rest(double t, const Eigen::Quaterniond& q, const Eigen::Vector3d& bg,
+                  const Eigen::Vector3d& ba) {
+  ImuSample s;
+  s.t_s = t;
+  s.omega_frd_radps = bg;
+  s.accel_frd_mps2 = q.conjugate() * Eigen::Vector3d(0.0, 0.0, -gravity_mps2) + ba;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("ESKF: exact IMU along an analytic flight is integrated to centimetres") {
+  const test::Flight flight;
+  EskfConfig cfg;
+  cfg.drag_sigma_mps2 = 0.0;  // the analytic flight does not follow the drag model
+  EskfEstimator est(cfg);
+  est.initialise_at(0.0, flight.attitude(0.0), flight.position(0.0), flight.velocity(0.0));
+  const double rate_hz = 200.0;
+  for (int k = 0; k <= static_cast<int>(2.0 * rate_hz); ++k) {
+    const double t = k / rate_hz;
+    ImuSample s;
+    s.t_s = t;
+    s.omega_frd_radps = flight.omega_body(t);
+    s.accel_frd_mps2 = flight.specific_force_body(t);
+    est.propagate(s);
+  }
+  const DroneState st = est.state();
+  CHECK(st.t_s == Approx(2.0));
+  CHECK(st.estimated);
+  CHECK((st.p_world_ned_m - flight.position(2.0)).norm() < 0.03);  // 20 m flown
+  CHECK((st.v_world_ned_mps - flight.velocity(2.0)).norm() < 0.03);
+  CHECK(angle_error(st.q_wb, flight.attitude(2.0)) < deg(0.1));
+  // The covariance grew from the initial one: nothing corrected it.
+  CHECK(st.position_sigma_m > est.config().init_position_sigma_m);
+}
+
+TEST_CASE("ESKF: gate fixes pull a wrong position and heading back to the truth") {
+  const Camera cam = Camera::ai_grand_prix();
+  TrackMap map;
+  map.gates = {gate_at(0, {12.0, 0.0, -2.0}, 0.0)};
+  EskfEstimator est(EskfConfig{}, map);
+  const Eigen::Quaterniond q_true(Eigen::AngleAxisd(0.0, Eigen::Vector3d::UnitZ()));
+  const Eigen::Vector3d p_true(0.0, 0.0, -2.0);
+  // Start 0.4 m off to the side and 0.2 m high, heading 2 degrees off.
+  est.initialise_at(0.0, Eigen::Quaterniond(Eigen::AngleAxisd(deg(2.0), Eigen::Vector3d::UnitZ())),
+                    p_true + Eigen::Vector3d(0.0, 0.4, -0.2), Eigen::Vector3d::Zero());
+  const double err0 = (est.state().p_world_ned_m - p_true).norm();
+  const double sigma0 = est.state().position_sigma_m;
+  const GatePose meas = seen(cam, map.gates[0], q_true, p_true);
+  for (int k = 1; k <= 30; ++k) {
+    const double t = k / 30.0;
+    est.propagate(at_rest(t, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+    est.gate_update(GateFix{meas, cam.T_body_cam, 0, 0.9, FusedGate{}, t});
+    REQUIRE(est.last_fix().result == GateFixInfo::Result::accepted);
+    CHECK(est.last_fix().gate == 0);
+  }
+  const DroneState st = est.state();
+  CHECK(err0 == Approx(std::hypot(0.4, 0.2)));
+  // From one gate 12 m ahead a sideways offset and a heading error look alike (0.4 m is 1.9 deg);
+  // the fix's rotation (sigma ~7 deg at 12 m) separates them slowly: 30 fixes cut the error 3x.
+  const double err = (st.p_world_ned_m - p_true).norm();
+  CHECK(err < err0 / 2.5);
+  CHECK(err < 3.0 * std::sqrt(3.0) * st.position_sigma_m);  // consistent with the filter's own sigma
+  CHECK(angle_error(st.q_wb, q_true) < deg(1.0));
+  CHECK(st.position_sigma_m < 0.7 * sigma0);
+  CHECK(st.fixes_accepted == 30);
+  CHECK(st.last_fix_gate == 0);
+}
+
+TEST_CASE("ESKF: a far gate seen through a near one is associated with the far gate, or rejected") {
+  const Camera cam = Camera::ai_grand_prix();
+  const Eigen::Quaterniond q(Eigen::Quaterniond::Identity());
+  const Eigen::Vector3d p(0.0, 0.0, -2.0);
+  const TrackGate near_gate = gate_at(0, {8.0, 0.0, -2.0}, 0.0);
+  const TrackGate far_gate = gate_at(1, {28.0, 0.3, -2.0}, 0.0);  // in line, behind the near one
+  const GatePose far_seen = seen(cam, far_gate, q, p);
+
+  SECTION("both in the map: the far one is taken") {
+    TrackMap map;
+    map.gates = {near_gate, far_gate};
+    EskfEstimator est(EskfConfig{}, map);
+    est.initialise_at(0.0, q, p, Eigen::Vector3d::Zero());
+    est.gate_update(GateFix{far_seen, cam.T_body_cam, 0, 0.9, FusedGate{}, 0.0});
+    CHECK(est.last_fix().result == GateFixInfo::Result::accepted);
+    CHECK(est.last_fix().gate == 1);  // although the race expects gate 0
+    CHECK(est.last_fix().mahalanobis2 < 1e-6);
+  }
+  SECTION("only the near one in the map: the fix is rejected and the state unchanged") {
+    TrackMap map;
+    map.gates = {near_gate};
+    EskfEstimator est(EskfConfig{}, map);
+    est.initialise_at(0.0, q, p, Eigen::Vector3d::Zero());
+    est.gate_update(GateFix{far_seen, cam.T_body_cam, 0, 0.9, FusedGate{}, 0.0});
+    CHECK(est.last_fix().result == GateFixInfo::Result::rejected);
+    CHECK(est.last_fix().gate == 0);
+    CHECK(est.last_fix().mahalanobis2 > 100.0);
+    CHECK((est.state().p_world_ned_m - p).norm() == 0.0);
+    CHECK(est.state().fixes_rejected == 1);
+  }
+}
+
+TEST_CASE("ESKF: gyro and accelerometer biases converge at rest with gate fixes") {
+  const Camera cam = Camera::ai_grand_prix();
+  TrackMap map;
+  map.gates = {gate_at(0, {8.0, 0.0, -2.0}, 0.0)};
+  map.start_p_world_ned_m = {0.0, 0.0, -2.0};
+  EskfEstimator est(EskfConfig{}, map);
+  // Hovering level (a hovering quadrotor's thrust is vertical), heading 20 degrees.
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(deg(20.0), Eigen::Vector3d::UnitZ()));
+  const Eigen::Vector3d p = map.start_p_world_ned_m;
+  const Eigen::Vector3d bg(0.008, -0.006, 0.004);
+  const Eigen::Vector3d ba(0.12, -0.08, 0.0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const GatePose meas = seen(cam, map.gates[0], q, p);
+  const double rate_hz = 55.0;
+  for (int k = 0; k <= static_cast<int>(30.0 * rate_hz); ++k) {
+    const double t = k / rate_hz;
+    ImuSample s = at_rest(t, q, bg, ba);
+    s.omega_frd_radps += 0.01 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    s.accel_frd_mps2 += 0.08 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    est.propagate(s);
+    if (k % 2 == 0) est.gate_update(GateFix{meas, cam.T_body_cam, 0, 0.9, FusedGate{}, t});
+  }
+  const DroneState st = est.state();
+  CHECK((st.gyro_bias_radps - bg).norm() < 0.0015);
+  CHECK(std::abs(st.accel_bias_mps2.x() - ba.x()) < 0.03);
+  CHECK(std::abs(st.accel_bias_mps2.y() - ba.y()) < 0.03);
+  CHECK(angle_error(st.q_wb, q) < deg(0.3));
+  CHECK((st.p_world_ned_m - p).norm() < 0.05);
+  CHECK(st.v_world_ned_mps.norm() < 0.05);
+}
+
+TEST_CASE("ESKF: starts at the map's start pose with the tilt of the first accelerometer sample") {
+  TrackMap map;
+  map.gates = {gate_at(0, {8.0, 0.0, -2.0}, 0.0)};
+  map.start_p_world_ned_m = {1.0, 2.0, -0.5};
+  map.start_yaw_rad = 0.5 * pi;  // east
+  EskfEstimator est(EskfConfig{}, map);
+  CHECK_FALSE(est.state().attitude_valid);
+  CHECK_FALSE(est.state().position_valid);
+  // Pitched 10 degrees nose up, rolled 5 degrees right, facing east.
+  const Eigen::Quaterniond q_true(Eigen::AngleAxisd(0.5 * pi, Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(deg(10.0), Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(deg(5.0), Eigen::Vector3d::UnitX()));
+  est.propagate(at_rest(0.0, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+  const DroneState st = est.state();
+  CHECK(st.attitude_valid);
+  CHECK(st.position_valid);
+  CHECK(st.velocity_valid);
+  CHECK(angle_error(st.q_wb, q_true) < 1e-9);
+  CHECK((st.p_world_ned_m - map.start_p_world_ned_m).norm() == 0.0);
+  CHECK(st.v_world_ned_mps.norm() == 0.0);
+
+  // Without a map: attitude and velocity, but no position to report.
+  EskfEstimator no_map;
+  no_map.propagate(at_rest(0.0, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+  CHECK(no_map.state().attitude_valid);
+  CHECK_FALSE(no_map.state().position_valid);
+}
+
+TEST_CASE("ESKF: rotor drag holds the velocity and corrects a tilt error between fixes") {
+  // Level flight at a steady 8 m/s north: the thrust's forward tilt balances the drag, so the
+  // specific force is that of rest, -R^T g, and its body x is the drag of the body velocity.
+  EskfConfig cfg;
+  const double v = 8.0;
+  const auto drag = [&](double vb) {
+    return -(cfg.drag_linear_per_s * vb + cfg.drag_cubic_s_per_m2 * vb * vb * vb);
+  };
+  double pitch = 0.0;
+  for (int i = 0; i < 50; ++i) pitch = std::asin(drag(std::cos(pitch) * v) / gravity_mps2);
+  REQUIRE(pitch < deg(-10.0));  // nose down
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+  const Eigen::Vector3d v_world(v, 0.0, 0.0);
+  const Eigen::Vector3d f = -(q.conjugate() * Eigen::Vector3d(0.0, 0.0, gravity_mps2));
+  REQUIRE(f.x() == Approx(drag((q.conjugate() * v_world).x())));
+
+  // Started with the right velocity but 2 degrees of pitch and 0.5 m/s of speed wrong.
+  EskfEstimator est(cfg);
+  est.initialise_at(0.0, Eigen::Quaterniond(Eigen::AngleAxisd(pitch + deg(2.0), Eigen::Vector3d::UnitY())),
+                    Eigen::Vector3d::Zero(), v_world + Eigen::Vector3d(0.5, 0.0, 0.0));
+  for (int k = 0; k <= 55 * 10; ++k) {
+    ImuSample s;
+    s.t_s = k / 55.0;
+    s.accel_frd_mps2 = f;
+    est.propagate(s);
+  }
+  const DroneState st = est.state();
+  CHECK((st.v_world_ned_mps - v_world).norm() < 0.45);
+  CHECK(angle_error(st.q_wb, q) < deg(1.0));
+
+  // Without the drag update the same start drifts: 2 degrees of tilt is 0.34 m/s^2 for 10 s.
+  EskfConfig no_drag = cfg;
+  no_drag.drag_sigma_mps2 = 0.0;
+  EskfEstimator blind(no_drag);
+  blind.initialise_at(0.0, Eigen::Quaterniond(Eigen::AngleAxisd(pitch + deg(2.0), Eigen::Vector3d::UnitY())),
+                      Eigen::Vector3d::Zero(), v_world + Eigen::Vector3d(0.5, 0.0, 0.0));
+  for (int k = 0; k <= 55 * 10; ++k) {
+    ImuSample s;
+    s.t_s = k / 55.0;
+    s.accel_frd_mps2 = f;
+    blind.propagate(s);
+  }
+  CHECK((blind.state().v_world_ned_mps - v_world).norm() > 2.0);
+}
