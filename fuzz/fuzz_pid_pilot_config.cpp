@@ -29,14 +29,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // A pilot built from it computes (a non-finite command is the guard's to replace, never a crash).
   racetick::PidPilot pilot(c);
   const racetick::Telemetry tel;
+  const racetick::DroneState drone = racetick::DroneState::from_telemetry(tel);
   racetick::FusedGate gate;
   gate.valid = true;
   gate.p_body_gate_m = Eigen::Vector3d(6.0, 0.5, -0.3);
   const std::optional<racetick::GateCorners> corners;
   const racetick::Camera camera;
   const racetick::Command last{};
-  const racetick::ControlInput in{tel,  gate, corners,   camera, last, racetick::RaceState::approach,
-                                  true, 0,    1.0 / 30.0};
+  const racetick::ControlInput in{
+      tel, drone, gate, corners, camera, last, racetick::RaceState::approach, true, 0, 1.0 / 30.0};
   for (int i = 0; i < 3; ++i) (void)pilot.compute(in);
   return 0;
 }
