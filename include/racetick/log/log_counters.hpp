@@ -17,7 +17,7 @@ struct LogCounters {
   std::uint64_t ticks_dropped = 0;          ///< queue full: no line, covered by a dropout record
   std::uint64_t ticks_rejected_closed = 0;  ///< submitted after shutdown (nothing to write them to)
   std::uint64_t lines_written = 0;          ///< tick lines (dropout records not included)
-  std::uint64_t line_write_errors = 0;  ///< tick lines not written (disk full): a "write_failed" dropout
+  std::uint64_t line_write_errors = 0;      ///< tick lines not written (disk full): a "write_failed" dropout
   std::uint64_t dropout_records = 0;
   std::uint64_t frames_submitted = 0;  ///< accepted ticks that came with a frame
   std::uint64_t frames_png = 0;        ///< written as PNG by the encoders

@@ -20,18 +20,26 @@
 
 namespace racetick {
 
+namespace detail {
+/// `f()`, or `fallback` when it throws (counted in `exceptions`).
+template <class R, class F>
+R call_or(std::uint64_t& exceptions, R fallback, F&& f) noexcept {
+  try {
+    return f();
+  } catch (...) {
+    ++exceptions;
+    return fallback;
+  }
+}
+}  // namespace detail
+
 /// A Detector over `Inner::detect`, which may throw: an exception gives no detections this frame.
 template <class Inner>
 class CatchingDetector {
  public:
   explicit CatchingDetector(Inner inner = Inner()) : inner_(std::move(inner)) {}
   Detections detect(const ImageView& frame) noexcept {
-    try {
-      return inner_.detect(frame);
-    } catch (...) {
-      ++exceptions_;
-      return {};
-    }
+    return detail::call_or(exceptions_, Detections{}, [&] { return inner_.detect(frame); });
   }
   [[nodiscard]] std::uint64_t exceptions() const noexcept { return exceptions_; }
   Inner& inner() noexcept { return inner_; }
@@ -47,12 +55,8 @@ class CatchingKeypoints {
  public:
   explicit CatchingKeypoints(Inner inner = Inner()) : inner_(std::move(inner)) {}
   std::optional<GateCorners> locate(const ImageView& frame, const Detection& target) noexcept {
-    try {
-      return inner_.locate(frame, target);
-    } catch (...) {
-      ++exceptions_;
-      return std::nullopt;
-    }
+    return detail::call_or(exceptions_, std::optional<GateCorners>{},
+                           [&] { return inner_.locate(frame, target); });
   }
   [[nodiscard]] std::uint64_t exceptions() const noexcept { return exceptions_; }
   Inner& inner() noexcept { return inner_; }
