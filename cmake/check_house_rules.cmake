@@ -16,7 +16,8 @@ set(layer_geometry 2)    # square PnP
 set(layer_state 2)       # race state machine and fixed behaviours
 set(layer_perception 3)  # detector, corner model, target selector, DNN adapters
 set(layer_estimation 3)  # SAMD, IGPP
-set(layer_control 3)     # PID pilot, policy controller
+set(layer_control 3)     # PID pilot, policy controller, trajectory pilot
+set(layer_planning 2)    # point-mass minimum-time trajectories through gate openings
 set(layer_runtime 4)     # RaceTick, budgets, failsafe, async runtime
 set(layer_log 5)         # run log, replay (re-runs RaceTick), reader
 set(layer_sim 6)         # the simulator (dynamics, renderer, tracks, IMU)

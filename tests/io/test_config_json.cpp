@@ -4,6 +4,7 @@
 #include <string>
 
 #include "racetick/control/pid_pilot.hpp"
+#include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/log/run_files.hpp"
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/sim/quadrotor.hpp"
@@ -119,6 +120,8 @@ TEST_CASE("config tables name every member of their struct") {
   CHECK(table_count<RaceTickConfig>() == member_count<RaceTickConfig>() - 2);
   CHECK(table_count<PidGains>() == member_count<PidGains>());
   CHECK(table_count<PidPilotConfig>() == member_count<PidPilotConfig>());
+  CHECK(table_count<TrajectoryPilotConfig>() == member_count<TrajectoryPilotConfig>());
+  CHECK(table_count<TrajectoryVehicle>() == member_count<TrajectoryVehicle>());
   CHECK(table_count<sim::QuadConfig>() == member_count<sim::QuadConfig>());
   CHECK(member_count<MapPriorConfig>() == 4);  // the counter itself counts
 }

@@ -38,7 +38,10 @@ int main(int argc, char** argv) {
     const std::string track_file = track_path(o.track);
     const sim::Track track = racetick::load_track_map(track_file);
     Controllers controllers{PidPilotConfig::from_json(o.pilot_config), std::nullopt};
-    if (o.controller != "pid") {
+    if (o.controller == "trajectory")
+      controllers.trajectory = TrajectoryPilotConfig::from_json(o.trajectory_config);
+    if (!o.vehicle.empty()) controllers.vehicle = sim::VehiclePreset::from_json(vehicle_path(o.vehicle));
+    if (o.controller == "policy" || o.controller == "ppo") {
       controllers.policy.emplace(MlpPolicy::from_json(o.weights));
       // `ppo` promises a reinforcement-learned policy: refuse weights that say they are something else.
       const std::string training = controllers.policy->weights().training();
@@ -80,7 +83,7 @@ int main(int argc, char** argv) {
         lap_times.push_back(r.lap_time_s);
       }
     }
-    if (o.seeds > 1) print_seeds_summary(o, track, successes, lap_times);
+    if (o.seeds > 1) print_seeds_summary(o, track, successes, lap_times, controllers.vehicle.quad);
     return log_incomplete ? 4 : 0;
   } catch (const std::exception& e) {
     std::cerr << "race_sim: " << e.what() << "\n";

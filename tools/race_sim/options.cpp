@@ -13,10 +13,12 @@ namespace {
 [[noreturn]] void usage(const std::string& why) {
   std::cerr
       << "race_sim: " << why << "\n"
-      << "usage: race_sim [--track NAME|PATH] [--controller pid|policy|ppo] [--look vq1|vq2] [--seed S]\n"
+      << "usage: race_sim [--track NAME|PATH] [--controller pid|policy|ppo|trajectory] [--look vq1|vq2] "
+         "[--seed S]\n"
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
       << "                [--quiet] [--no-map] [--telemetry vq1|vq2] [--imu-rate HZ] [--repeated-frames P]\n"
+      << "                [--trajectory-config PATH] [--vehicle NAME|PATH]\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -35,8 +37,9 @@ Options parse_options(int argc, char** argv) {
       o.track = value();
     } else if (a == "--controller") {
       o.controller = value();
-      if (o.controller != "pid" && o.controller != "policy" && o.controller != "ppo")
-        usage("--controller must be pid, policy or ppo");
+      if (o.controller != "pid" && o.controller != "policy" && o.controller != "ppo" &&
+          o.controller != "trajectory")
+        usage("--controller must be pid, policy, ppo or trajectory");
     } else if (a == "--look") {
       o.look = value();
       if (o.look != "vq1" && o.look != "vq2") usage("--look must be vq1 or vq2");
@@ -56,6 +59,10 @@ Options parse_options(int argc, char** argv) {
       o.weights = value();
     } else if (a == "--pilot-config") {
       o.pilot_config = value();
+    } else if (a == "--trajectory-config") {
+      o.trajectory_config = value();
+    } else if (a == "--vehicle") {
+      o.vehicle = value();
     } else if (a == "--no-map") {
       o.map = false;
     } else if (a == "--no-frames") {
@@ -93,6 +100,13 @@ std::string track_path(const std::string& t) {
   const std::string p = std::string(RACETICK_DATA_DIR) + "/tracks/" + t + ".json";
   if (std::filesystem::exists(p)) return p;
   throw std::runtime_error("race_sim: no track '" + t + "' (neither a file nor data/tracks/" + t + ".json)");
+}
+
+std::string vehicle_path(const std::string& v) {
+  if (std::filesystem::exists(v)) return v;
+  const std::string p = std::string(RACETICK_DATA_DIR) + "/quad/" + v + ".json";
+  if (std::filesystem::exists(p)) return p;
+  throw std::runtime_error("race_sim: no vehicle '" + v + "' (neither a file nor data/quad/" + v + ".json)");
 }
 
 }  // namespace racetick::race_sim

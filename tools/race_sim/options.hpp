@@ -22,6 +22,8 @@ struct Options {
   std::string out;
   std::string weights = std::string(RACETICK_DATA_DIR) + "/weights/vq2_policy.json";
   std::string pilot_config = std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json";
+  std::string trajectory_config = std::string(RACETICK_DATA_DIR) + "/config/trajectory_pilot.json";
+  std::string vehicle;  ///< a vehicle preset (data/quad/NAME.json or a file); empty: the simulator's default
   bool frames = true;
   bool log = true;
   bool quiet = false;
@@ -38,5 +40,7 @@ Options parse_options(int argc, char** argv);
 
 /// A track name (data/tracks/NAME.json) or a file; throws when it is neither.
 std::string track_path(const std::string& track);
+/// A vehicle name (data/quad/NAME.json) or a file; throws when it is neither.
+std::string vehicle_path(const std::string& vehicle);
 
 }  // namespace racetick::race_sim

@@ -39,6 +39,18 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"frames", o.frames}};
 }
 
+/// What only some races record (so that the others' meta.json stays as it was).
+json host_facts(const Options& o, const std::string& track_file, std::uint64_t seed, double pilot_hover,
+                const Controllers& controllers) {
+  json j = host_facts(o, track_file, seed, pilot_hover);
+  if (o.controller == "trajectory") {
+    j["trajectory_config"] = o.trajectory_config;
+    j["trajectory_pilot"] = controllers.trajectory.to_json();
+  }
+  if (!o.vehicle.empty()) j["vehicle"] = o.vehicle;
+  return j;
+}
+
 template <class Tick>
 harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick, LogReport& report) {
   constexpr bool logging =
@@ -80,9 +92,11 @@ harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick,
 template <class Controller>
 harness::RaceResult fly_with(const Options& o, const sim::Track& track, const std::string& track_file,
                              std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
-                             const std::string& out_dir, LogReport& report) {
+                             const std::string& out_dir, LogReport& report, const Controllers& controllers) {
   sim::SimConfig sc;
   sc.seed = seed;
+  sc.quad = controllers.vehicle.quad;
+  sc.limits = controllers.vehicle.limits;
   sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
   sc.render_frames = o.pipeline == "vision" || (write_log && o.frames);
   const bool imu_only = o.telemetry_or_look() == "vq2";
@@ -102,7 +116,8 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const st
     return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, fly_tick);
   report.dir = fs::absolute(out_dir).string();
   AsyncLoggerConfig log_config = harness::sim_logger_config(
-      out_dir, harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover)));
+      out_dir,
+      harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover, controllers)));
   // A re-used run directory must not keep a previous run's lines or frames (ticks.jsonl is appended to).
   log_config.existing_run = ExistingRun::overwrite;
   return with_race_tick(o.pipeline, cfg, &truth, std::move(controller),
@@ -115,16 +130,32 @@ harness::RaceResult fly_race(const Options& o, const sim::Track& track, const st
                              std::uint64_t seed, const Controllers& controllers, bool write_log,
                              const std::string& out_dir, LogReport& report) {
   // Hover throttle comes from the simulated vehicle, not from the config's default.
-  const double hover = sim::QuadConfig{}.hover_throttle();
-  if (o.controller == "pid") {
-    PidPilotConfig c = controllers.pilot;
-    c.hover_throttle = hover;
-    return fly_with(o, track, track_file, seed, PidPilot(c), hover, write_log, out_dir, report);
+  const double hover = controllers.vehicle.quad.hover_throttle();
+  PidPilotConfig c = controllers.pilot;
+  c.hover_throttle = hover;
+  if (o.controller == "pid")
+    return fly_with(o, track, track_file, seed, PidPilot(c), hover, write_log, out_dir, report, controllers);
+  if (o.controller == "trajectory") {
+    TrajectoryPilotConfig tc = controllers.trajectory;
+    tc.vehicle = trajectory_vehicle(controllers.vehicle.quad);
+    return fly_with(o, track, track_file, seed,
+                    TrajectoryPilot(tc, o.map ? std::optional<sim::Track>(track) : std::nullopt,
+                                    controllers.vehicle.limits, PidPilot(c)),
+                    hover, write_log, out_dir, report, controllers);
   }
   PolicyControllerConfig pc;
   pc.hover_throttle = hover;
   return fly_with(o, track, track_file, seed, PolicyController(*controllers.policy, pc), hover, write_log,
-                  out_dir, report);
+                  out_dir, report, controllers);
+}
+
+TrajectoryVehicle trajectory_vehicle(const sim::QuadConfig& quad) {
+  TrajectoryVehicle v;
+  v.thrust_accel_max_mps2 = quad.max_thrust_n() / quad.mass_kg;
+  v.mass_kg = quad.mass_kg;
+  v.drag_linear = quad.drag_linear;
+  v.drag_cubic = quad.drag_cubic;
+  return v;
 }
 
 }  // namespace racetick::race_sim

@@ -9,22 +9,30 @@
 
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/control/policy/mlp_policy.hpp"
+#include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
 #include "racetick/sim/point_mass_bound.hpp"
 #include "racetick/sim/track.hpp"
+#include "racetick/sim/vehicle_preset.hpp"
 
 namespace racetick::race_sim {
 
 struct Options;
 struct LogReport;
 
-/// The controller the race flies: `pilot` for --controller pid, `policy` for --controller policy|ppo
-/// (the weights, loaded already).
+/// The controller the race flies: `pilot` for --controller pid (and the trajectory pilot's
+/// fallback), `policy` for --controller policy|ppo (the weights, loaded already), `trajectory` for
+/// --controller trajectory; `vehicle`: the simulated airframe and its command limits.
 struct Controllers {
   PidPilotConfig pilot;
   std::optional<MlpPolicy> policy;
+  TrajectoryPilotConfig trajectory{};
+  sim::VehiclePreset vehicle{};
 };
+
+/// The trajectory pilot's vehicle model of a simulated airframe.
+TrajectoryVehicle trajectory_vehicle(const sim::QuadConfig& quad);
 
 /// `write_log`: log into `out_dir` (a previous run's log there is replaced) and fill `report`.
 harness::RaceResult fly_race(const Options& o, const sim::Track& track, const std::string& track_file,

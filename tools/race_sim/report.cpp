@@ -5,6 +5,8 @@
 #include <numbers>
 
 #include "options.hpp"
+#include "racetick/planning/min_time_reference.hpp"
+#include "racetick/sim/point_mass_limits.hpp"
 
 namespace racetick::race_sim {
 
@@ -80,10 +82,10 @@ bool print_log_report(const LogReport& r) {
 }
 
 void print_seeds_summary(const Options& o, const sim::Track& track, int successes,
-                         std::vector<double> lap_times_s) {
+                         std::vector<double> lap_times_s, const sim::QuadConfig& quad) {
   std::sort(lap_times_s.begin(), lap_times_s.end());
   const double median = lap_times_s.empty() ? -1.0 : lap_times_s[lap_times_s.size() / 2];
-  const sim::PointMassBound b = sim::point_mass_bound(track, sim::QuadConfig{});
+  const sim::PointMassBound b = sim::point_mass_bound(track, quad);
   const double bound_lap = b.t_min_s / std::max(1, track.laps);
   std::printf(
       "track %s, controller %s, look %s, telemetry %s, pipeline %s%s: success %d/%d, median lap %.2f s, "
@@ -93,6 +95,10 @@ void print_seeds_summary(const Options& o, const sim::Track& track, int successe
       o.pipeline.c_str(), o.map ? " + map prior" : "", successes, o.seeds, median, bound_lap,
       b.path_length_m / std::max(1, track.laps), b.v_max_mps, b.a_max_mps2,
       median > 0.0 ? median / bound_lap : -1.0);
+  const planning::MinTimeReference ref = planning::min_time_reference(track, sim::point_mass_limits(quad));
+  std::printf("  time-optimal point-mass reference %.2f s/lap (through the openings, %s), ratio %.2f\n",
+              ref.lap_time_s, ref.complete ? "every gate" : "truncated",
+              median > 0.0 ? median / ref.lap_time_s : -1.0);
 }
 
 }  // namespace racetick::race_sim

@@ -36,7 +36,9 @@ void print_latency(const harness::RaceResult& r);
 /// Returns whether the log is complete (every tick a line, every frame written).
 bool print_log_report(const LogReport& r);
 /// `lap_times_s`: of the successful races.
+/// Also prints, on a line of its own, the time-optimal point-mass reference of the track for `quad`
+/// (planning/min_time_reference.hpp) and the median lap's ratio to it.
 void print_seeds_summary(const Options& o, const sim::Track& track, int successes,
-                         std::vector<double> lap_times_s);
+                         std::vector<double> lap_times_s, const sim::QuadConfig& quad = {});
 
 }  // namespace racetick::race_sim
