@@ -2,7 +2,10 @@
 // a downscaled frame, finds the square frame's inner opening as a hole of the ring (contours with
 // hierarchy), keeps quadrilateral holes with a gate-like ring around them and returns the opening's
 // normalised YOLO-style box with a confidence from the shape fit. Openings cut by the image border,
-// and openings split in two by a pole seen through them, are still found.
+// and openings split in two by a pole seen through them, are still found. After the first frame of
+// a size, a frame allocates nothing and runs on the calling thread (detail/contour_tracing,
+// contour_hull and a fused 2x2-mean colour mask replace findContours, convexHull and resize, result
+// for result).
 #pragma once
 
 #include <algorithm>
@@ -10,12 +13,15 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "racetick/concepts/detector.hpp"
+#include "racetick/perception/detail/contour_hull.hpp"
+#include "racetick/perception/detail/contour_tracing.hpp"
 #include "racetick/perception/detail/gate_candidates.hpp"
 #include "racetick/perception/detail/opening_box.hpp"
 #include "racetick/perception/detail/polygon_border.hpp"
@@ -89,16 +95,11 @@ struct ColorGateDetectorConfig {
 
 class ColorGateDetector {
  public:
-  explicit ColorGateDetector(ColorGateDetectorConfig config = {}) : config_(config) {
-    contours_.reserve(1024);
-    hierarchy_.reserve(1024);
-    poly_.reserve(64);
-    hull_.reserve(1024);
-    merged_.reserve(2048);
-  }
+  explicit ColorGateDetector(ColorGateDetectorConfig config = {}) : config_(config) { poly_.reserve(64); }
 
   [[nodiscard]] const ColorGateDetectorConfig& config() const noexcept { return config_; }
-  /// Frames on which OpenCV threw (the frame then yields no detections).
+  /// Frames on which OpenCV threw or the mask had more borders than the tracer holds (the frame then
+  /// yields no detections).
   [[nodiscard]] std::size_t failure_count() const noexcept { return failures_; }
   /// Holes examined on the last frame (diagnostics).
   [[nodiscard]] std::size_t last_hole_count() const noexcept { return last_holes_; }
@@ -119,6 +120,24 @@ class ColorGateDetector {
 
  private:
   using Candidate = detail::GateCandidate;
+  using Points = std::span<const cv::Point>;
+
+  // A header over points the tracer or the hull owns, for OpenCV's geometry functions (no copy).
+  static cv::Mat points_mat(Points pts) noexcept {
+    return cv::Mat(static_cast<int>(pts.size()), 1, CV_32SC2,
+                   const_cast<cv::Point*>(pts.data()));  // NOLINT: read-only use
+  }
+
+  // Sizes the tracer and the hull for a mask of w x h (the first frame of a size allocates).
+  void reserve_for(int w, int h) {
+    if (w <= reserved_w_ && h <= reserved_h_) return;
+    tracer_.reserve(w, h);
+    const std::size_t max_points = 4 * static_cast<std::size_t>(w + 2) * static_cast<std::size_t>(h + 2);
+    hull_.reserve(max_points);
+    merged_.resize(max_points);
+    reserved_w_ = w;
+    reserved_h_ = h;
+  }
 
   // A polygon side along the painted image frame. The hole's trace runs one pixel inside the painted
   // frame, and the polygon fitted to its hull leaves the frame's corners diagonally, a pixel or two
@@ -129,44 +148,55 @@ class ColorGateDetector {
   void run(const ImageView& frame, Detections& out) {
     const cv::Mat src = as_mat(frame);
     const double scale = std::clamp(config_.scale, 0.05, 1.0);
-    const cv::Mat* work = &src;
+    int w = frame.width_px;
+    int h = frame.height_px;
     if (scale < 1.0) {
-      const cv::Size small(std::max(8, static_cast<int>(std::lround(frame.width_px * scale))),
-                           std::max(8, static_cast<int>(std::lround(frame.height_px * scale))));
-      cv::resize(src, small_, small, 0.0, 0.0, cv::INTER_AREA);
-      work = &small_;
+      w = std::max(8, static_cast<int>(std::lround(frame.width_px * scale)));
+      h = std::max(8, static_cast<int>(std::lround(frame.height_px * scale)));
     }
-    const int w = work->cols;
-    const int h = work->rows;
     const double sx = static_cast<double>(frame.width_px) / w;  // full px per detection px
     const double sy = static_cast<double>(frame.height_px) / h;
     mask_.create(h, w, CV_8UC1);
-    gate_color_mask(*work, mask_, config_.color);
+    if (w == frame.width_px && h == frame.height_px) {
+      gate_color_mask(src, mask_, config_.color);
+    } else if (2 * w == frame.width_px && 2 * h == frame.height_px) {
+      gate_color_mask_halved(src, mask_, config_.color);  // the default: one pass
+    } else {  // other scales: OpenCV's area resize (it allocates and may use OpenCV's threads)
+      cv::resize(src, small_, cv::Size(w, h), 0.0, 0.0, cv::INTER_AREA);
+      gate_color_mask(small_, mask_, config_.color);
+    }
     // A one-pixel gate-coloured frame around the mask: an opening cut by the image border then
     // stays a hole of the ring (closed by the frame) instead of leaking into the background.
-    mask_.row(0).setTo(255);
-    mask_.row(h - 1).setTo(255);
-    mask_.col(0).setTo(255);
-    mask_.col(w - 1).setTo(255);
-
-    cv::findContours(mask_, contours_, hierarchy_, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
+    for (int y = 0; y < h; ++y) {
+      std::uint8_t* row = mask_.ptr<std::uint8_t>(y);
+      if (y == 0 || y == h - 1) {
+        std::fill(row, row + w, std::uint8_t{255});
+      } else {
+        row[0] = row[w - 1] = 255;
+      }
+    }
+    reserve_for(w, h);
+    if (!tracer_.trace(mask_)) {  // more borders than the pools hold: a degraded frame
+      ++failures_;
+      return;
+    }
 
     std::size_t n = 0;
     n_holes_ = 0;
     last_holes_ = 0;
     const double min_side = config_.min_opening_px / std::max(sx, sy);
-    for (std::size_t i = 0; i < contours_.size(); ++i) {
-      const int parent = hierarchy_[i][3];
+    for (std::size_t i = 0; i < tracer_.size(); ++i) {
+      const int parent = tracer_.hierarchy(i)[3];
       if (parent < 0) continue;  // an outer boundary, not a hole
       if (++last_holes_ > config_.max_holes) break;
-      const std::vector<cv::Point>& hole = contours_[i];
-      const cv::Rect r = cv::boundingRect(hole);
+      const Points hole = tracer_.contour(i);
+      const cv::Rect r = cv::boundingRect(points_mat(hole));
       if (std::max(r.width, r.height) - 1 < min_side || std::min(r.width, r.height) < 5) continue;
       if (n_holes_ < holes_.size())
         holes_[n_holes_++] = detail::HoleRef{static_cast<int>(i), parent, r, false};
       Candidate c;
       c.hole = static_cast<int>(i);
-      if (!evaluate(hole, cv::contourArea(hole), static_cast<int>(i), r, w, h, c)) continue;
+      if (!evaluate(hole, cv::contourArea(points_mat(hole)), static_cast<int>(i), r, w, h, c)) continue;
       add_candidate(c, r, frame, w, h, n);
     }
     if (config_.merge_split_openings) n = merge_split_openings(frame, w, h, n);
@@ -209,16 +239,18 @@ class ColorGateDetector {
         if (overlap > 0.5 * std::min(ha.rect.area(), hb.rect.area())) continue;
         const double rect_sum = static_cast<double>(ha.rect.area() + hb.rect.area());
         if (static_cast<double>(u.area()) > config_.merge_max_rect_growth * rect_sum) continue;
-        const std::vector<cv::Point>& ca = contours_[static_cast<std::size_t>(ha.contour)];
-        const std::vector<cv::Point>& cb = contours_[static_cast<std::size_t>(hb.contour)];
-        merged_.assign(ca.begin(), ca.end());
-        merged_.insert(merged_.end(), cb.begin(), cb.end());
-        const double area = cv::contourArea(ca) + cv::contourArea(cb);
+        const Points ca = tracer_.contour(static_cast<std::size_t>(ha.contour));
+        const Points cb = tracer_.contour(static_cast<std::size_t>(hb.contour));
+        if (ca.size() + cb.size() > merged_.size()) continue;
+        std::copy(ca.begin(), ca.end(), merged_.begin());
+        std::copy(cb.begin(), cb.end(), merged_.begin() + static_cast<std::ptrdiff_t>(ca.size()));
+        const Points both(merged_.data(), ca.size() + cb.size());
+        const double area = cv::contourArea(points_mat(ca)) + cv::contourArea(points_mat(cb));
         Candidate c;
         c.hole = ha.contour;
         c.hole2 = hb.contour;
         // evaluate() measures solidity against the union's hull: the bar must be thin.
-        if (!evaluate(merged_, area, -1, u, w, h, c) || c.solidity < config_.merge_min_fill) continue;
+        if (!evaluate(both, area, -1, u, w, h, c) || c.solidity < config_.merge_min_fill) continue;
         std::size_t kept = 0;  // the halves' own candidates give way to the union
         for (std::size_t k = 0; k < n; ++k) {
           const int hk = candidates_[k].hole;
@@ -235,27 +267,28 @@ class ColorGateDetector {
   // Shape tests on hole contour `i`. Fills the confidence; false when it is not a gate opening.
   // `hole`: its points (a contour, or two merged); `i`: its contour index, -1 when merged (the ring
   // around it is then not tested).
-  bool evaluate(const std::vector<cv::Point>& hole, double hole_area, int i, const cv::Rect& r, int w, int h,
-                Candidate& c) {
+  bool evaluate(Points hole, double hole_area, int i, const cv::Rect& r, int w, int h, Candidate& c) {
     const bool on_border = r.x <= 0 || r.y <= 0 || r.x + r.width >= w || r.y + r.height >= h;
     if (hole_area < 4.0) return false;
     // The polygon is fitted to the hole's convex hull: a gate further away, seen through this
     // opening and touching its edge, notches the hole, but the opening itself is convex. The
     // hull must be a good quadrilateral (a round hole is not); the notch costs confidence.
-    cv::convexHull(hole, hull_);
-    const double hull_area = cv::contourArea(hull_);
+    const Points hull = hull_.compute(hole);
+    if (hull.size() < 3) return false;
+    const cv::Mat hull_mat = points_mat(hull);
+    const double hull_area = cv::contourArea(hull_mat);
     if (hull_area < 4.0) return false;
     const double solidity = hole_area / hull_area;
     if (solidity < config_.min_solidity) return false;
     c.solidity = solidity;
-    const double hull_perimeter = cv::arcLength(hull_, true);
+    const double hull_perimeter = cv::arcLength(hull_mat, true);
     if (on_border) {
-      cv::approxPolyDP(hull_, poly_, std::max(0.8, config_.approx_epsilon * hull_perimeter), true);
+      cv::approxPolyDP(hull_mat, poly_, std::max(0.8, config_.approx_epsilon * hull_perimeter), true);
     } else {
       // The smallest tolerance that leaves a quadrilateral: on small holes a fixed one may cut
       // away a whole corner.
       for (const double f : {0.015, 0.025, 0.035, 0.045, 0.06, 0.08}) {
-        cv::approxPolyDP(hull_, poly_, std::max(0.5, f * hull_perimeter), true);
+        cv::approxPolyDP(hull_mat, poly_, std::max(0.5, f * hull_perimeter), true);
         if (poly_.size() <= 4) break;
       }
     }
@@ -282,12 +315,12 @@ class ColorGateDetector {
     // pole between them is part of the ring, no ratio test.
     double ring_score = 0.75;  // unknown (ring merged with the border or another gate)
     if (i >= 0) {
-      const int parent = hierarchy_[static_cast<std::size_t>(i)][3];
-      const std::vector<cv::Point>& outer = contours_[static_cast<std::size_t>(parent)];
+      const int parent = tracer_.hierarchy(static_cast<std::size_t>(i))[3];
+      const cv::Mat outer = points_mat(tracer_.contour(static_cast<std::size_t>(parent)));
       const cv::Rect pr = cv::boundingRect(outer);
       const bool parent_whole = pr.x > 0 && pr.y > 0 && pr.x + pr.width < w && pr.y + pr.height < h;
-      const bool single_hole = hierarchy_[static_cast<std::size_t>(parent)][2] == i &&
-                               hierarchy_[static_cast<std::size_t>(i)][0] < 0;
+      const bool single_hole = tracer_.hierarchy(static_cast<std::size_t>(parent))[2] == i &&
+                               tracer_.hierarchy(static_cast<std::size_t>(i))[0] < 0;
       if (parent_whole && single_hole) {
         const double ratio = cv::contourArea(outer) / hole_area;
         const double ratio_max = std::min(config_.ring_ratio_max, config_.ring_ratio_max_square * elongation);
@@ -367,7 +400,8 @@ class ColorGateDetector {
         if (ring_px > o.hole_extent) continue;
         const cv::Point2f qf(static_cast<float>(q.x), static_cast<float>(q.y));
         for (const int hole : {o.hole, o.hole2}) {
-          if (hole >= 0 && cv::pointPolygonTest(contours_[static_cast<std::size_t>(hole)], qf, false) >= 0.0)
+          if (hole >= 0 && cv::pointPolygonTest(points_mat(tracer_.contour(static_cast<std::size_t>(hole))),
+                                                qf, false) >= 0.0)
             return true;
         }
       }
@@ -376,17 +410,17 @@ class ColorGateDetector {
   }
 
   ColorGateDetectorConfig config_;
-  cv::Mat small_;  // downscaled frame, reused
-  cv::Mat mask_;   // gate-colour mask at detection scale, reused
-  std::vector<std::vector<cv::Point>> contours_;
-  std::vector<cv::Vec4i> hierarchy_;
+  cv::Mat small_;                 // downscaled frame at scales other than 0.5 and 1, reused
+  cv::Mat mask_;                  // gate-colour mask at detection scale, reused
+  detail::ContourTracer tracer_;  // the mask's borders (holes are the openings), reused
+  detail::ContourHull hull_;      // a hole's convex hull, reused
+  int reserved_w_ = 0, reserved_h_ = 0;
   std::vector<cv::Point> poly_;
-  std::vector<cv::Point> hull_;
   detail::GateCandidates candidates_{};
   std::array<detail::HoleRef, detail::max_tracked_holes>
       holes_{};  // holes of the last frame that passed the size filter
   std::size_t n_holes_ = 0;
-  std::vector<cv::Point> merged_;  // two split holes' points
+  std::vector<cv::Point> merged_;  // two split holes' points (sized once per mask size)
   std::size_t failures_ = 0;
   std::size_t last_holes_ = 0;
 };

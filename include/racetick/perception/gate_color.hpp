@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/hal/intrin.hpp>
 
 #include "racetick/core/image_view.hpp"
 
@@ -75,6 +76,85 @@ inline void gate_color_mask(const cv::Mat& bgr, cv::Mat& mask, const GateColor& 
     for (int x = 0; x < mask.cols; ++x) {
       const std::uint8_t* q = src + step * x;
       dst[x] = test(q[0], q[1], q[2]) ? std::uint8_t{255} : std::uint8_t{0};
+    }
+  }
+}
+
+namespace detail {
+
+/// The rounded 2x2 mean of output pixel x from source rows a and b (BGR), channel c.
+inline int mean_2x2(const std::uint8_t* a, const std::uint8_t* b, int x, int c) noexcept {
+  const int i = 6 * x + c;
+  return (a[i] + a[i + 3] + b[i] + b[i + 3] + 2) >> 2;
+}
+
+#if CV_SIMD128
+/// ColorTest on 8 lanes (values 0..255): 0xFFFF where the pixel passes. Valid when the test's
+/// constants keep every product inside 16 bits (simd_safe()).
+inline cv::v_uint16x8 color_test_8(const cv::v_uint16x8& b, const cv::v_uint16x8& g, const cv::v_uint16x8& r,
+                                   const ColorTest& t) noexcept {
+  using namespace cv;
+  const v_uint16x8 mn = v_min(g, b);
+  const v_uint16x8 chroma = r - mn;  // wraps where r < mn: those lanes fail r >= g, b below
+  v_uint16x8 ok = (r >= v_setall_u16(static_cast<ushort>(t.value_min))) & (r >= g) & (r >= b) &
+                  (chroma > v_setzero_u16());
+  ok &= (chroma << 8) >= v_mul_wrap(v_setall_u16(static_cast<ushort>(t.sat_q8)), r);
+  const v_int16x8 c16 = v_reinterpret_as_s16(chroma);
+  const v_int16x8 h60 = v_mul_wrap(v_reinterpret_as_s16(g) - v_reinterpret_as_s16(b), v_setall_s16(60));
+  const v_int16x8 in_hue = (h60 >= v_mul_wrap(v_setall_s16(static_cast<short>(t.hue_lo_x60)), c16)) &
+                           (h60 <= v_mul_wrap(v_setall_s16(static_cast<short>(t.hue_hi_x60)), c16));
+  return ok & v_reinterpret_as_u16(in_hue);
+}
+
+/// 8 rounded 2x2 means from 16 source pixels of one channel in rows a and b: each u16 lane holds
+/// a horizontal pair (low byte the even pixel).
+inline cv::v_uint16x8 mean_2x2_8(const cv::v_uint8x16& a, const cv::v_uint8x16& b) noexcept {
+  using namespace cv;
+  const v_uint16x8 aw = v_reinterpret_as_u16(a), bw = v_reinterpret_as_u16(b);
+  const v_uint16x8 low = v_setall_u16(0xff);
+  return ((aw & low) + (aw >> 8) + (bw & low) + (bw >> 8) + v_setall_u16(2)) >> 2;
+}
+#endif
+
+/// True when ColorTest's products fit the 16-bit lanes of color_test_8.
+inline bool simd_safe(const ColorTest& t) noexcept {
+  return t.sat_q8 >= 0 && t.sat_q8 <= 256 && t.value_min >= 0 && t.value_min <= 255 && t.hue_lo_x60 >= -128 &&
+         t.hue_lo_x60 <= 128 && t.hue_hi_x60 >= -128 && t.hue_hi_x60 <= 128;
+}
+
+}  // namespace detail
+
+/// gate_color_mask of the frame halved by 2x2 means (cv::resize INTER_AREA to half size: each mean
+/// rounded, (a + b + c + d + 2) / 4) in one pass without the halved frame, 16 output pixels at a
+/// time with OpenCV's universal intrinsics (SSE2, NEON) where they exist. `mask` is exactly half of
+/// `bgr` (CV_8UC3) in both directions.
+inline void gate_color_mask_halved(const cv::Mat& bgr, cv::Mat& mask, const GateColor& color) noexcept {
+  const detail::ColorTest test(color);
+  for (int y = 0; y < mask.rows; ++y) {
+    const std::uint8_t* a = bgr.ptr<std::uint8_t>(2 * y);
+    const std::uint8_t* b = bgr.ptr<std::uint8_t>(2 * y + 1);
+    std::uint8_t* dst = mask.ptr<std::uint8_t>(y);
+    int x = 0;
+#if CV_SIMD128
+    if (detail::simd_safe(test)) {
+      for (; x + 16 <= mask.cols; x += 16) {
+        cv::v_uint8x16 b0, g0, r0, b1, g1, r1, b2, g2, r2, b3, g3, r3;
+        cv::v_load_deinterleave(a + 6 * x, b0, g0, r0);  // row a, source pixels 2x .. 2x + 15
+        cv::v_load_deinterleave(a + 6 * x + 48, b1, g1, r1);
+        cv::v_load_deinterleave(b + 6 * x, b2, g2, r2);  // row b
+        cv::v_load_deinterleave(b + 6 * x + 48, b3, g3, r3);
+        const cv::v_uint16x8 lo = detail::color_test_8(detail::mean_2x2_8(b0, b2), detail::mean_2x2_8(g0, g2),
+                                                       detail::mean_2x2_8(r0, r2), test);
+        const cv::v_uint16x8 hi = detail::color_test_8(detail::mean_2x2_8(b1, b3), detail::mean_2x2_8(g1, g3),
+                                                       detail::mean_2x2_8(r1, r3), test);
+        cv::v_store(dst + x, cv::v_pack(lo, hi));
+      }
+    }
+#endif
+    for (; x < mask.cols; ++x) {
+      const bool pass =
+          test(detail::mean_2x2(a, b, x, 0), detail::mean_2x2(a, b, x, 1), detail::mean_2x2(a, b, x, 2));
+      dst[x] = pass ? std::uint8_t{255} : std::uint8_t{0};
     }
   }
 }
