@@ -47,7 +47,14 @@ list(SORT area_dirs)
 set(racetick_test_areas "")
 foreach(dir IN LISTS area_dirs)
   get_filename_component(area ${dir} NAME)
+  # realtime/ interposes malloc to count allocations: the sanitizers own malloc, so it is not built
+  # under them.
+  set(racetick_sanitized OFF)
+  if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+    set(racetick_sanitized ON)
+  endif()
   if(IS_DIRECTORY ${dir} AND NOT area STREQUAL "support"
+     AND NOT (area STREQUAL "realtime" AND racetick_sanitized)
      AND (NOT RACETICK_TEST_AREAS OR area IN_LIST RACETICK_TEST_AREAS))
     racetick_add_area_tests(${area})
     list(APPEND racetick_test_areas ${area})
