@@ -7,3 +7,4 @@ racetick_add_executable(race_sim
   race_sim/trace_csv.cpp)
 racetick_add_executable(train_policy train_policy/main.cpp)
 racetick_add_executable(racetick_log racetick_log.cpp)
+racetick_add_executable(gate_dataset gate_dataset/main.cpp)

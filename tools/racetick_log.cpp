@@ -6,9 +6,11 @@
 //                                                 command traces (matplotlib, tools/plot_run.py)
 //   racetick_log replay <run> [--csv <file>]      replay the decision layer and diff the commands
 //   racetick_log convert <run>                    turn spooled .ppm frames into .png (after a crash)
+//   racetick_log export-dataset <run> --out <dir>  frames + labels in the Ultralytics YOLO pose layout
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -22,6 +24,7 @@
 
 #include "racetick/log/log_reader.hpp"
 #include "racetick/log/replay.hpp"
+#include "racetick/sim/gate_dataset.hpp"
 
 namespace {
 
@@ -52,6 +55,15 @@ usage:
       (A full-pipeline replay is a library call: racetick::replay(run_dir, race_tick).)
   racetick_log convert <run>
       Convert spooled raw frames (frames/*.ppm, left by a crash or an interrupted shutdown) to PNG.
+  racetick_log export-dataset <run> --out <dir> [--split NAME] [--from truth|detections] [--every N]
+      Write the run's frames as a labelled dataset in the Ultralytics YOLO pose layout (the layout of
+      tools/gate_dataset and tools/train_gate_net): <dir>/images/<split>/<frame>.png,
+      <dir>/labels/<split>/<frame>.txt (`0 cx cy w h` + TL TR BR BL `x y v`, normalised), data.yaml.
+      --from truth (default): the simulator's truth on the line ("truth.gate": the gate to fly next,
+      the only one the sim logs; corners in image order, v = 2 in the image, 0 outside, 1 when the
+      gate is not fully visible). --from detections: every logged detection with corners (a host's
+      own log; labels for a person to correct). Frames without a label are written with an empty
+      label file only with --keep-empty. --every N: every Nth frame (default 1).
   racetick_log --help
 )";
 
@@ -64,6 +76,9 @@ struct Args {
   std::vector<std::string> positional;
   std::string out, python = "/usr/bin/python3", script, csv;
   int png_every = 10;
+  int every = 1;
+  std::string split = "train", from = "truth";
+  bool keep_empty = false;
   double fps = 0.0;
   double tolerance = 1e-9;
   bool decode = false;
@@ -98,6 +113,19 @@ bool parse(int argc, char** argv, Args& a, std::string& error) {
     } else if (s == "--tolerance") {
       if (!value(v)) return false;
       a.tolerance = std::atof(v.c_str());
+    } else if (s == "--split") {
+      if (!value(a.split)) return false;
+    } else if (s == "--from") {
+      if (!value(a.from)) return false;
+      if (a.from != "truth" && a.from != "detections") {
+        error = "--from must be truth or detections";
+        return false;
+      }
+    } else if (s == "--every") {
+      if (!value(v)) return false;
+      a.every = std::max(1, std::atoi(v.c_str()));
+    } else if (s == "--keep-empty") {
+      a.keep_empty = true;
     } else if (s == "--decode") {
       a.decode = true;
     } else if (!s.empty() && s[0] == '-') {
@@ -389,6 +417,93 @@ int cmd_convert(const Args& a) {
 
 }  // namespace
 
+// ---- export-dataset ------------------------------------------------------------------------
+
+// One label line from a normalised box and four corners (pixels) with visibilities.
+std::string label_line(const nlohmann::json& box, const std::array<Eigen::Vector2d, 4>& px,
+                       const std::array<int, 4>& v, double w, double h) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "0 %.6f %.6f %.6f %.6f", box[0].get<double>(), box[1].get<double>(),
+                box[2].get<double>(), box[3].get<double>());
+  std::string line = buf;
+  for (std::size_t k = 0; k < 4; ++k) {
+    std::snprintf(buf, sizeof buf, " %.6f %.6f %d", px[k].x() / w, px[k].y() / h, v[k]);
+    line += buf;
+  }
+  return line;
+}
+
+bool is_box(const nlohmann::json& b) {
+  return b.is_array() && b.size() == 4 && b[0].is_number() && b[1].is_number() && b[2].is_number() &&
+         b[3].is_number();
+}
+
+// The labels of one tick line (see the usage text).
+std::vector<std::string> labels_of(const nlohmann::json& j, const Args& a, double w, double h) {
+  std::vector<std::string> out;
+  if (a.from == "truth") {
+    if (!j.contains("truth") || !j["truth"].is_object() || !j["truth"].contains("gate")) return out;
+    const auto& g = j["truth"]["gate"];
+    const auto& kp = g["kp_px"];
+    if (!is_box(g["bbox"]) || !kp.is_array() || kp.size() != 8) return out;
+    std::array<Eigen::Vector2d, 4> px;
+    for (std::size_t k = 0; k < 4; ++k)
+      px[k] = Eigen::Vector2d(kp[2 * k].get<double>(), kp[2 * k + 1].get<double>());
+    // The sim logs the gate frame's corners; the labels are the image's (mirrored from the back).
+    if (!racetick::sim::clockwise_on_screen(px)) px = {px[1], px[0], px[3], px[2]};
+    const bool full = g.value("fully_visible", false);
+    std::array<int, 4> v{};
+    for (std::size_t k = 0; k < 4; ++k) {
+      const bool in = px[k].x() >= 0 && px[k].y() >= 0 && px[k].x() < w && px[k].y() < h;
+      v[k] = in ? (full ? 2 : 1) : 0;
+    }
+    out.push_back(label_line(g["bbox"], px, v, w, h));
+    return out;
+  }
+  if (!j.contains("detections") || !j["detections"].is_array()) return out;
+  for (const auto& d : j["detections"]) {
+    const auto& kp = d["kp"];
+    if (!is_box(d["bbox"]) || !kp.is_array() || kp.size() != 8) continue;
+    std::array<Eigen::Vector2d, 4> px;
+    for (std::size_t k = 0; k < 4; ++k)
+      px[k] = Eigen::Vector2d(kp[2 * k].get<double>() * w, kp[2 * k + 1].get<double>() * h);
+    out.push_back(label_line(d["bbox"], px, {2, 2, 2, 2}, w, h));
+  }
+  return out;
+}
+
+int cmd_export_dataset(const Args& a) {
+  if (a.out.empty()) return fail("export-dataset needs --out <dir>");
+  const RunLog log = racetick::read_run(a.positional.at(0), racetick::ReadOptions{true, false});
+  const fs::path out(a.out);
+  fs::create_directories(out / "images" / a.split);
+  fs::create_directories(out / "labels" / a.split);
+  std::ofstream(out / "data.yaml")
+      << "# exported by racetick_log export-dataset from " << fs::absolute(log.run_dir).string()
+      << "\npath: " << fs::absolute(out).string()
+      << "\ntrain: images/train\nval: images/val\ntest: images/test\n"
+      << "kpt_shape: [4, 3]  # inner corners TL TR BR BL as the image shows them\n"
+      << "flip_idx: [1, 0, 3, 2]\nnames:\n  0: gate\n";
+  int frames = 0, labels = 0, k = 0;
+  for (const TickLine& t : log.ticks) {
+    if (t.frame.empty() || k++ % a.every != 0) continue;
+    const fs::path src = log.frame_path(t);
+    const cv::Mat img = cv::imread(src.string(), cv::IMREAD_COLOR);
+    if (img.empty()) continue;
+    const std::vector<std::string> lines = labels_of(t.json, a, img.cols, img.rows);
+    if (lines.empty() && !a.keep_empty) continue;
+    const std::string stem = src.stem().string();
+    fs::copy_file(src, out / "images" / a.split / src.filename(), fs::copy_options::overwrite_existing);
+    std::ofstream lab(out / "labels" / a.split / (stem + ".txt"));
+    for (const std::string& l : lines) lab << l << "\n";
+    ++frames;
+    labels += static_cast<int>(lines.size());
+  }
+  std::printf("export-dataset: %d frames, %d labels (from %s) -> %s\n", frames, labels, a.from.c_str(),
+              fs::absolute(out).string().c_str());
+  return frames > 0 ? 0 : 1;
+}
+
 int main(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h" ||
       std::string(argv[1]) == "help") {
@@ -406,6 +521,7 @@ int main(int argc, char** argv) {
     if (sub == "plots") return cmd_plots(a);
     if (sub == "replay") return cmd_replay(a);
     if (sub == "convert") return cmd_convert(a);
+    if (sub == "export-dataset") return cmd_export_dataset(a);
   } catch (const std::exception& e) {
     std::cerr << "racetick_log " << sub << ": " << e.what() << "\n";
     return 1;

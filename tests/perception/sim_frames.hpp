@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "racetick/core/image_view.hpp"
+#include "racetick/sim/gate_dataset.hpp"
 #include "racetick/sim/random.hpp"
 #include "racetick/sim/renderer.hpp"
 #include "racetick/sim/track.hpp"
@@ -26,34 +27,10 @@ inline std::vector<std::string> shipped_tracks() {
   return {dir + "circuit.json", dir + "height_turns.json", dir + "split_s.json"};
 }
 
-/// A body pose on the way to gate `next` of `track`: a point on the segment from the previous gate
-/// (or the start) to it, the nose on the gate (camera up-tilt compensated by pitching down) plus
-/// random offsets: +-1.2 m across, +-0.6 m vertically, +-12 deg heading, +-8 deg pitch, +-15 deg roll.
-inline Eigen::Isometry3d pose_towards_gate(const sim::Track& track, std::size_t next, sim::Rng& rng,
-                                           double up_tilt_rad = 20.0 * std::numbers::pi / 180.0) {
-  const Eigen::Vector3d to = track.gates[next].p_world_ned_m;
-  const Eigen::Vector3d from = next == 0 ? track.start_p_world_ned_m : track.gates[next - 1].p_world_ned_m;
-  const double u = rng.uniform(0.05, 0.85);
-  Eigen::Vector3d p = from + u * (to - from);
-  Eigen::Vector3d dir = (to - from).normalized();
-  Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(dir);
-  if (across.norm() < 1e-6) across = Eigen::Vector3d::UnitY();
-  across.normalize();
-  p += rng.uniform(-1.2, 1.2) * across + Eigen::Vector3d(0, 0, rng.uniform(-0.6, 0.6));
-  if (p.z() > -0.4) p.z() = -0.4;  // stay above the ground
-  const Eigen::Vector3d d = to - p;
-  const double yaw = std::atan2(d.y(), d.x()) + rng.uniform(-0.21, 0.21);
-  const double elevation = std::atan2(-d.z(), std::hypot(d.x(), d.y()));
-  const double pitch = elevation - up_tilt_rad + rng.uniform(-0.14, 0.14);
-  const double roll = rng.uniform(-0.26, 0.26);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() =
-      (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-       Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-          .toRotationMatrix();
-  T.translation() = p;
-  return T;
-}
+/// A body pose on the way to gate `next` of `track` (the library's, sim/gate_dataset.hpp): on the segment
+/// from the previous gate (or the start) to it, nose on the gate, +-1.2 m across, +-0.6 m vertically,
+/// +-12 deg heading, +-8 deg pitch, +-15 deg roll.
+using sim::pose_towards_gate;
 
 struct SimFrame {
   cv::Mat bgr;

@@ -19,6 +19,7 @@ namespace {
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
       << "                [--quiet] [--no-map] [--telemetry vq1|vq2] [--imu-rate HZ] [--repeated-frames P]\n"
       << "                [--trajectory-config PATH] [--vehicle NAME|PATH]\n"
+      << "                [--detector color|learned] [--model ONNX]   (learned: GateNet ONNX)\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -49,6 +50,11 @@ Options parse_options(int argc, char** argv) {
     } else if (a == "--pipeline") {
       o.pipeline = value();
       if (o.pipeline != "vision" && o.pipeline != "truth") usage("--pipeline must be vision or truth");
+    } else if (a == "--detector") {
+      o.detector = value();
+      if (o.detector != "color" && o.detector != "learned") usage("--detector must be color or learned");
+    } else if (a == "--model") {
+      o.model = value();
     } else if (a == "--seed") {
       o.seed = std::stoull(value());
     } else if (a == "--seeds") {

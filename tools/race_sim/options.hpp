@@ -16,6 +16,8 @@ struct Options {
   double imu_rate_hz = 55.0;  ///< vq2: the IMU's rate (vq1 keeps the simulator's 120 Hz)
   double repeated_frames = 0.05;  ///< vq2: chance that the camera delivers a frame twice
   std::string pipeline = "vision";
+  std::string detector;  ///< color or learned (GateNet, --model); empty: as the look
+  std::string model = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx";
   bool map = true;
   std::uint64_t seed = 1;
   int seeds = 1;
@@ -32,6 +34,11 @@ struct Options {
   std::string replay;  ///< a run directory to replay instead of flying
   std::string csv;     ///< --replay: per-tick diffs
 
+  /// The vision pipeline's detector: --detector, or as the look (color until a model ships).
+  [[nodiscard]] std::string detector_or_look() const {
+    if (!detector.empty()) return detector;
+    return "color";
+  }
   /// The telemetry the race loop gets: --telemetry, or as the look.
   [[nodiscard]] const std::string& telemetry_or_look() const { return telemetry.empty() ? look : telemetry; }
 };

@@ -30,6 +30,8 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"look", o.look},
               {"telemetry", o.telemetry_or_look()},
               {"pipeline", o.pipeline},
+              {"detector", o.detector_or_look()},
+              {"model", o.detector_or_look() == "learned" ? o.model : std::string()},
               {"use_track_map", o.map},
               {"seed", seed},
               {"pilot_config", o.pilot_config},
@@ -112,8 +114,10 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const st
   std::optional<EskfEstimator> eskf;
   if (imu_only) eskf.emplace(harness::eskf_config_for(simulator), cfg.track_map);
   auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
+  const PerceptionChoice perception{o.detector_or_look(), o.model};
   if (!write_log)
-    return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, fly_tick);
+    return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, perception,
+                          fly_tick);
   report.dir = fs::absolute(out_dir).string();
   AsyncLoggerConfig log_config = harness::sim_logger_config(
       out_dir,
@@ -121,7 +125,8 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const st
   // A re-used run directory must not keep a previous run's lines or frames (ticks.jsonl is appended to).
   log_config.existing_run = ExistingRun::overwrite;
   return with_race_tick(o.pipeline, cfg, &truth, std::move(controller),
-                        harness::SimRaceLogger(std::move(log_config), &simulator, o.frames), eskf, fly_tick);
+                        harness::SimRaceLogger(std::move(log_config), &simulator, o.frames), eskf, perception,
+                        fly_tick);
 }
 
 }  // namespace

@@ -1,9 +1,10 @@
 // The race loop race_sim flies, built in one place for every case: the vision pipeline (colour
-// detector, corner model, square PnP, SAMD, IGPP) or the truth-fed one (the simulator's truth for
-// perception and fusion, PnP on the exact corners), with any controller and logger. The RaceTick
-// lives on the stack for the call of `fly(tick)`, whose result is returned.
+// detector and corner model, or the learned GateNet, then square PnP, SAMD, IGPP) or the truth-fed one
+// (the simulator's truth for perception and fusion, PnP on the exact corners), with any controller and
+// logger. The RaceTick lives on the stack for the call of `fly(tick)`, whose result is returned.
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <utility>
@@ -15,14 +16,31 @@
 
 namespace racetick::race_sim {
 
+/// The vision pipeline's perception: "color" (colour detector + corner model) or "learned" (GateNet
+/// from `model`, OpenCV dnn on one thread).
+struct PerceptionChoice {
+  std::string detector = "color";
+  std::string model;
+};
+
 /// `pipeline` is "vision" or "truth"; `truth` is read only by the truth-fed stages. With `eskf` the
 /// drone state is estimated by it (IMU-only telemetry), else the telemetry passes through.
 template <class Controller, class Logger, class Fly>
 decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig& config,
                               const harness::TruthSource* truth, Controller controller, Logger logger,
-                              const std::optional<EskfEstimator>& eskf, Fly&& fly) {
+                              const std::optional<EskfEstimator>& eskf, const PerceptionChoice& perception,
+                              Fly&& fly) {
   auto with_estimator = [&](auto estimator) -> decltype(auto) {
     using Estimator = decltype(estimator);
+    if (pipeline == "vision" && perception.detector == "learned") {
+      cv::setNumThreads(1);  // the network's forward pass on the calling thread (one core)
+      auto [detector, keypoints] = dnn::make_gate_net(dnn::GateNetConfig{.model_path = perception.model});
+      harness::LearnedRaceTick<Controller, Logger, Estimator> tick(
+          config, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
+          std::move(controller), SamdDepthRefiner(), std::move(logger), ContinuitySelector(),
+          std::move(estimator));
+      return fly(tick);
+    }
     if (pipeline == "vision") {
       harness::VisionRaceTick<Controller, Logger, Estimator> tick(
           config, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),

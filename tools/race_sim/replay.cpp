@@ -33,9 +33,12 @@ int replay_run(const Options& o) {
   }
   const RaceTickConfig cfg = race_config_from_meta(log.meta);
   const double hover = c.value("pilot_hover_throttle", sim::QuadConfig{}.hover_throttle());
+  // Runs logged before the learned detector existed have no "detector": the colour pipeline.
+  const PerceptionChoice perception{c.value("detector", std::string("color")),
+                                    c.value("model", std::string())};
   auto run = [&](auto controller) {
     return with_race_tick("vision", cfg, nullptr, std::move(controller), NullLogger(), std::nullopt,
-                          [&](auto& tick) { return replay(log, tick); });
+                          perception, [&](auto& tick) { return replay(log, tick); });
   };
   ReplayResult r;
   if (c.value("controller", "") == "pid") {
@@ -49,8 +52,9 @@ int replay_run(const Options& o) {
     r = run(PolicyController(policy, pc));
   }
   std::printf(
-      "pipeline: full (colour detector, corner model, square PnP, SAMD, IGPP, state machine, %s) on "
+      "pipeline: full (%s, square PnP, SAMD, IGPP, state machine, %s) on "
       "the logged frames, telemetry and IMU samples\n%s\n",
+      perception.detector == "learned" ? "GateNet boxes and corners" : "colour detector, corner model",
       c.value("controller", "?").c_str(), r.summary().c_str());
   if (!o.csv.empty()) {
     std::ofstream csv(o.csv);

@@ -10,6 +10,7 @@
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/harness/truth_stages.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
+#include "racetick/perception/dnn/gate_net.hpp"
 #include "racetick/perception/gate_corner_model.hpp"
 #include "racetick/runtime/race_tick.hpp"
 #include "racetick/sim/simulator.hpp"
@@ -49,6 +50,12 @@ inline EskfConfig eskf_config_for(const sim::Simulator& sim) {
 template <class ControllerT, class LoggerT = NullLogger, class EstimatorT = PassThroughEstimator>
 using VisionRaceTick = RaceTick<ColorGateDetector, GateCornerModel, SquarePnpSolver, IgppFuser, ControllerT,
                                 SamdDepthRefiner, LoggerT, ContinuitySelector, EstimatorT>;
+
+/// The same loop with the learned perception: GateNet boxes and corners (one forward pass per frame,
+/// perception/dnn/gate_net.hpp) instead of the colour detector and corner model.
+template <class ControllerT, class LoggerT = NullLogger, class EstimatorT = PassThroughEstimator>
+using LearnedRaceTick = RaceTick<dnn::GateNetDetector, dnn::GateNetKeypoints, SquarePnpSolver, IgppFuser,
+                                 ControllerT, SamdDepthRefiner, LoggerT, ContinuitySelector, EstimatorT>;
 
 /// Truth-fed RaceTick: perfect detections and corners and a fuser that reads the simulator's state
 /// (the PnP still runs on the exact corners), with the given controller. For tuning and tests of

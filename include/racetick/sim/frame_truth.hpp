@@ -21,6 +21,8 @@ struct GateTruth {
       Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   std::array<bool, corner_count> corner_in_image{false, false, false,
                                                  false};  ///< in front and inside the image
+  /// In front, inside the image and not occluded by a nearer object (the keypoint visibility).
+  std::array<bool, corner_count> corner_visible{false, false, false, false};
   bool in_front = false;        ///< all four inner corners in front of the near plane
   bool fully_visible = false;   ///< all 4 inner corners in image, in front, not occluded by a nearer object
   BBoxNorm bbox;                ///< YOLO box of the (near-clipped) inner opening, clipped to the image

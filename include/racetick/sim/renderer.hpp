@@ -2,6 +2,8 @@
 // Camera (intrinsics, distortion, mount), plus exact per-frame ground truth (gate ids, inner corners,
 // boxes, visibility, gate pose in the camera frame). A polygon painter over precomputed colours:
 // background, ground tiles, gate bars and distractors far to near, then blur and sensor noise.
+// RenderConfig::randomise (sim/domain_randomisation.hpp) varies the paint, scene, light and sensor per
+// frame for training data; off, the frames are the look's.
 #pragma once
 
 #include <Eigen/Core>
@@ -15,6 +17,7 @@
 
 #include "racetick/core/camera.hpp"
 #include "racetick/core/gate.hpp"
+#include "racetick/sim/detail/frame_style.hpp"
 #include "racetick/sim/detail/ground_truth.hpp"
 #include "racetick/sim/detail/polygon_painter.hpp"
 #include "racetick/sim/detail/scene_background.hpp"
@@ -22,6 +25,7 @@
 #include "racetick/sim/detail/scene_lighting.hpp"
 #include "racetick/sim/detail/sensor_effects.hpp"
 #include "racetick/sim/distractors.hpp"
+#include "racetick/sim/domain_randomisation.hpp"
 #include "racetick/sim/frame_truth.hpp"
 #include "racetick/sim/random.hpp"
 #include "racetick/sim/track.hpp"
@@ -43,8 +47,9 @@ struct RenderConfig {
   double lighting_period_s = 6.0;  ///< period of those changes (frame time = frame_index / camera rate)
   bool ground_texture = true;      ///< checker tiles on the ground (motion cues; not a flat colour)
   double ground_tile_m = 4.0;
-  double ground_range_m = 70.0;  ///< tiles drawn up to this horizontal distance
-  double near_plane_m = 0.05;    ///< polygons are clipped at z = near_plane_m in the camera frame
+  double ground_range_m = 70.0;   ///< tiles drawn up to this horizontal distance
+  double near_plane_m = 0.05;     ///< polygons are clipped at z = near_plane_m in the camera frame
+  DomainRandomisation randomise;  ///< off by default (training data; not for races)
 };
 
 class Renderer {
@@ -82,19 +87,22 @@ class Renderer {
     out_bgr.create(height_, width_, CV_8UC3);
     const Eigen::Isometry3d T_world_cam = T_world_body * camera_.T_body_cam;
     const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
-    const double gain = detail::frame_gain(
-        {options_.lighting_variation, options_.lighting_period_s, options_.exposure_jitter, camera_.rate_hz},
-        seed_, frame_index);
     const bool vq1 = options_.look == Look::vq1;
-    const detail::Palette pal = detail::palette(vq1);
+    const detail::FrameStyle style = detail::frame_style(options_.randomise, vq1, seed_, frame_index);
+    const double gain =
+        style.gain * detail::frame_gain({options_.lighting_variation, options_.lighting_period_s,
+                                         options_.exposure_jitter, camera_.rate_hz},
+                                        seed_, frame_index);
+    const detail::Palette& pal = style.pal;
 
     detail::draw_background(out_bgr, painter_, T_cam_world, pal, gain);
-    if (options_.ground_texture) {
+    const bool ground = style.randomised ? style.ground_texture : options_.ground_texture;
+    if (ground) {
+      const double tile_m = style.randomised ? style.ground_tile_m : options_.ground_tile_m;
       detail::draw_ground_tiles(out_bgr, painter_, T_cam_world, T_world_cam.translation(),
-                                {options_.ground_tile_m, options_.ground_range_m, options_.near_plane_m}, pal,
-                                gain, seed_);
+                                {tile_m, options_.ground_range_m, options_.near_plane_m}, pal, gain, seed_);
     }
-    faces_.collect(track, gate_, bars_, distractors_, T_cam_world, vq1, gain);
+    faces_.collect(track, gate_, bars_, distractors_, T_cam_world, style.gate, gain, style.sun_world);
     for (std::size_t k : faces_.painter_order()) {
       detail::Face& f = faces_[k];
       painter_.clip_and_normalise(f.v.data(), static_cast<int>(f.v.size()), f.poly_norm);
@@ -113,6 +121,9 @@ class Renderer {
 
     if (options_.motion_blur)
       detail::apply_motion_blur(out_bgr, camera_, omega_frd_radps, options_.exposure_time_s);
+    if (style.randomised && !style.omega_frd_radps.isZero())
+      detail::apply_motion_blur(out_bgr, camera_, style.omega_frd_radps, options_.exposure_time_s);
+    if (style.randomised) detail::apply_style_effects(out_bgr, style, seed_, frame_index);
     noise_.apply(out_bgr, frame_index);
     return truth;
   }
@@ -131,11 +142,19 @@ class Renderer {
 
   // Places distractors once per track (deterministic from the seed and the track's gates).
   void ensure_distractors(const Track& track) {
-    const std::uint64_t fp = distractor_fingerprint(track, seed_, options_.distractors);
+    std::uint64_t fp = distractor_fingerprint(track, seed_, options_.distractors);
+    if (options_.randomise.enabled)
+      fp =
+          hash_words(fp, 0x72616e64ull, static_cast<std::uint64_t>(options_.randomise.gate_like_distractors));
     if (fp == track_fingerprint_ && track_fingerprint_valid_) return;
     track_fingerprint_ = fp;
     track_fingerprint_valid_ = true;
     distractors_ = place_distractors(track, seed_, options_.distractors);
+    if (options_.randomise.enabled) {
+      const auto more = place_gate_like_distractors(track, seed_, options_.randomise.gate_like_distractors,
+                                                    detail::look_gate_paint(options_.look == Look::vq1).base);
+      distractors_.insert(distractors_.end(), more.begin(), more.end());
+    }
   }
 
   Camera camera_;

@@ -86,12 +86,12 @@ inline bool gate_truth(const Track& track, std::size_t i, const Eigen::Isometry3
   }
   bool all_in = g.in_front;
   for (bool b : g.corner_in_image) all_in = all_in && b;
-  g.fully_visible = all_in;
-  if (all_in) {
-    for (std::size_t k = 0; k < c_cam.size() && g.fully_visible; ++k) {
-      if (occluded(faces, c_cam[k], static_cast<int>(i))) g.fully_visible = false;
-    }
+  bool all_visible = true;
+  for (std::size_t k = 0; k < c_cam.size(); ++k) {
+    g.corner_visible[k] = g.corner_in_image[k] && !occluded(faces, c_cam[k], static_cast<int>(i));
+    all_visible = all_visible && g.corner_visible[k];
   }
+  g.fully_visible = all_in && all_visible;
   return true;
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "racetick/core/gate.hpp"
+#include "racetick/sim/detail/frame_style.hpp"
 #include "racetick/sim/detail/scene_lighting.hpp"
 #include "racetick/sim/distractors.hpp"
 #include "racetick/sim/track.hpp"
@@ -73,13 +74,14 @@ class FaceList {
   }
 
   /// The front faces of a box at (R_cam_obj, t_cam_obj). Emissive faces glow (front and back
-  /// brightest); the others are lit by the sun. Colours are lit by `gain`.
+  /// brightest); the others are lit by the sun. Colours are lit by `gain`. `pattern` (a gate's bar,
+  /// `top_bar` for the banner) paints checker blocks or a banner just in front of the faces.
   void add_box(const Box& box, const Eigen::Matrix3d& R_cam_obj, const Eigen::Vector3d& t_cam_obj, int owner,
-               const cv::Vec3d& base, bool emissive, const Eigen::Matrix3d& R_world_cam, double gain) {
+               const cv::Vec3d& base, bool emissive, const Eigen::Matrix3d& R_world_cam, double gain,
+               const Eigen::Vector3d& sun_world = default_sun_world(), const GatePaint* pattern = nullptr,
+               bool top_bar = false) {
     static constexpr std::array<std::array<int, 3>, box_face_count> axes{
         {{0, 1, 2}, {0, 1, 2}, {1, 2, 0}, {1, 2, 0}, {2, 0, 1}, {2, 0, 1}}};
-    // Sun direction (world, pointing from the sun): high, from the south-west.
-    const Eigen::Vector3d sun_world = Eigen::Vector3d(0.4, 0.3, 0.87).normalized();
     for (std::size_t f = 0; f < box_face_count; ++f) {
       const int a = axes[f][0];  // normal axis
       const int b = axes[f][1];
@@ -111,23 +113,33 @@ class FaceList {
         shade = 0.45 + 0.65 * lambert;
       }
       face.bgr = lit(base, gain, shade);
+      if (pattern != nullptr && pattern->pattern != GatePattern::solid) {
+        const FaceFrame ff{a, b, c, sign, nrm_cam, face.depth, owner};
+        add_decals(box, ff, R_cam_obj, t_cam_obj, *pattern, top_bar, lit(pattern->second, gain, shade));
+      }
     }
   }
 
-  /// Every gate's bars (and in the vq1 look its glow ring) and every distractor, seen from T_cam_world.
+  /// Every gate's bars painted with `paint` (emissive: with a glow ring, the vq1 look) and every
+  /// distractor, seen from T_cam_world, lit by `sun_world`.
   void collect(const Track& track, const GateModel& gate, const std::array<Box, gate_bar_count>& bars,
-               const std::vector<Distractor>& distractors, const Eigen::Isometry3d& T_cam_world, bool vq1,
-               double gain) {
+               const std::vector<Distractor>& distractors, const Eigen::Isometry3d& T_cam_world,
+               const GatePaint& paint, double gain, const Eigen::Vector3d& sun_world = default_sun_world()) {
     clear();
     const Eigen::Matrix3d R_world_cam = T_cam_world.linear().transpose();
-    const cv::Vec3d gate_bgr = vq1 ? cv::Vec3d(0, 140, 255) : cv::Vec3d(118, 118, 122);
+    const cv::Vec3d gate_bgr = paint.base;
+    const bool vq1 = paint.emissive;
+    const GatePaint* pattern = paint.pattern == GatePattern::solid ? nullptr : &paint;
     for (std::size_t i = 0; i < track.gates.size(); ++i) {
       const Eigen::Isometry3d T_cam_gate = T_cam_world * track.T_world_gate(i);
       const Eigen::Vector3d t = T_cam_gate.translation();
       if (t.norm() > draw_distance_m) continue;
       const Eigen::Matrix3d R = T_cam_gate.linear();
       const std::size_t first_bar_face = count_;
-      for (const Box& b : bars) add_box(b, R, t, static_cast<int>(i), gate_bgr, vq1, R_world_cam, gain);
+      for (std::size_t k = 0; k < bars.size(); ++k) {
+        add_box(bars[k], R, t, static_cast<int>(i), gate_bgr, vq1, R_world_cam, gain, sun_world, pattern,
+                k == 0);
+      }
       // The painter's key of the farthest bar face: the glow is painted just before it, so it stays
       // behind all of its own gate's bars also in oblique views (where a far bar's face can lie
       // more than a metre behind the gate's centre).
@@ -143,8 +155,14 @@ class FaceList {
       const Eigen::Matrix3d R = T_cam_world.linear() * R_world_obj;
       const Eigen::Vector3d t = T_cam_world * d.centre_world_ned_m;
       if (t.norm() > draw_distance_m) continue;
+      if (d.kind == DistractorKind::frame) {
+        for (const Box& b : frame_distractor_bars(d))
+          if (b.half.x() > 0.0)
+            add_box(b, R, t, distractor_owner(k), d.bgr, false, R_world_cam, gain, sun_world);
+        continue;
+      }
       add_box(Box{Eigen::Vector3d::Zero(), d.half_size_m}, R, t, distractor_owner(k), d.bgr, false,
-              R_world_cam, gain);
+              R_world_cam, gain, sun_world);
     }
   }
 
@@ -160,6 +178,69 @@ class FaceList {
   }
 
  private:
+  // A face being painted: its normal axis a and in-face axes b, c of the box, the side, the camera
+  // normal, its painter's depth and owner.
+  struct FaceFrame {
+    int a, b, c;
+    double sign;
+    Eigen::Vector3d normal_cam;
+    double depth;
+    int owner;
+  };
+
+  // A frame distractor's bars in its own frame (top, bottom, left, right; half.x() = 0: no bar).
+  static std::array<Box, gate_bar_count> frame_distractor_bars(const Distractor& d) {
+    const double iw = d.opening_half_m.x(), ih = d.opening_half_m.y(), bw = d.bar_m, hd = 0.5 * d.bar_depth_m;
+    std::array<Box, gate_bar_count> out{
+        Box{Eigen::Vector3d(0, 0, -(ih + 0.5 * bw)), Eigen::Vector3d(iw + bw, hd, 0.5 * bw)},
+        Box{Eigen::Vector3d(0, 0, ih + 0.5 * bw), Eigen::Vector3d(iw + bw, hd, 0.5 * bw)},
+        Box{Eigen::Vector3d(-(iw + 0.5 * bw), 0, 0), Eigen::Vector3d(0.5 * bw, hd, ih)},
+        Box{Eigen::Vector3d(iw + 0.5 * bw, 0, 0), Eigen::Vector3d(0.5 * bw, hd, ih)}};
+    const std::array<unsigned, gate_bar_count> bit{frame_bar_top, frame_bar_bottom, frame_bar_left,
+                                                   frame_bar_right};
+    for (std::size_t k = 0; k < out.size(); ++k)
+      if ((d.frame_bars & bit[k]) == 0) out[k].half.x() = 0.0;
+    return out;
+  }
+
+  // Checker blocks (along the bar's long axis; two rows on its front and back) or a banner (the middle
+  // half of the top bar's front and back) 1 mm in front of face `ff`, painted right after it.
+  void add_decals(const Box& box, const FaceFrame& ff, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                  const GatePaint& paint, bool top_bar, const cv::Scalar& colour) {
+    const int L = box.half[ff.b] >= box.half[ff.c] ? ff.b : ff.c;
+    const int O = L == ff.b ? ff.c : ff.b;
+    const bool front = ff.a == 2;
+    auto quad = [&](double u0, double u1, double w0, double w1) {
+      Face& d = next();
+      const std::array<std::array<double, 2>, quad_vertex_count> uv{{{u0, w0}, {u1, w0}, {u1, w1}, {u0, w1}}};
+      for (std::size_t k = 0; k < quad_vertex_count; ++k) {
+        Eigen::Vector3d p = box.centre;
+        p[ff.a] += ff.sign * (box.half[ff.a] + 1e-3);
+        p[L] += uv[k][0] * box.half[L];
+        p[O] += uv[k][1] * box.half[O];
+        d.v[k] = R * p + t;
+      }
+      d.normal_cam = ff.normal_cam;
+      d.depth = ff.depth - 1e-6;
+      d.owner = ff.owner;
+      d.occludes = false;
+      d.bgr = colour;
+    };
+    if (paint.pattern == GatePattern::banner) {
+      if (top_bar && front) quad(-0.5, 0.5, -0.8, 0.8);
+      return;
+    }
+    const int n = std::max(2, paint.segments), rows = front ? 2 : 1;
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < rows; ++j) {
+        if (((i + j) & 1) == 0) continue;
+        const double u0 = -1.0 + 2.0 * i / n, u1 = -1.0 + 2.0 * (i + 1) / n;
+        const double w0 = -1.0 + 2.0 * j / rows, w1 = -1.0 + 2.0 * (j + 1) / rows;
+        quad(u0, u1, w0, w1);
+      }
+    }
+  }
+
   // The glow: a flat, slightly larger light ring in the gate plane at painter's depth `depth`.
   void add_glow(const GateModel& gate, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, int gate_index,
                 double depth, double gain) {

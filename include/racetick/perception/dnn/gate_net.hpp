@@ -1,0 +1,219 @@
+// GateNet: racetick's learned gate perception (tools/train_gate_net, data/models/gate_net.onnx): ONE
+// ONNX network whose output has the Ultralytics YOLOv8 pose layout [1, 5 + 4*3, N] (cx, cy, w, h,
+// score, then x, y, visibility of the inner corners TL TR BR BL, letterboxed input pixels). One forward
+// pass per frame serves both stages: GateNetDetector runs it (confidence filter, NMS, boxes) and keeps
+// each kept candidate's corners; GateNetKeypoints, handed the same frame, returns the corners of the
+// candidate matching the target box (it runs the net itself for a frame the detector did not see).
+// OpenCV dnn runs on the calling thread's OpenCV pool: call cv::setNumThreads(1) for one core.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/dnn.hpp>
+
+#include "racetick/concepts/detector.hpp"
+#include "racetick/concepts/keypoint_model.hpp"
+#include "racetick/perception/dnn/yolo_common.hpp"
+
+namespace racetick::dnn {
+
+struct GateNetConfig {
+  std::string model_path;
+  int input_width = 320;  ///< the export's input size (the shipped model: 320 x 192)
+  int input_height = 192;
+  float confidence_threshold = 0.4f;
+  float nms_iou_threshold = 0.45f;
+  float keypoint_visibility_threshold = 0.5f;
+  double min_box_iou = 0.3;  ///< keypoints: the candidate's box against the target's
+};
+
+/// The network and the candidates of the last frame it ran on (shared by the two stages).
+class GateNet {
+ public:
+  static constexpr int keypoints = 4;
+  static constexpr int channels = 5 + 3 * keypoints;
+
+  explicit GateNet(GateNetConfig config)
+      : config_(std::move(config)),
+        net_(config_.model_path, config_.input_width, config_.input_height, channels,
+             "GateNet / YOLOv8 pose (4 keypoints TL TR BR BL)") {
+    const auto n = static_cast<std::size_t>(net_.anchors());
+    boxes_.reserve(n);
+    scores_.reserve(n);
+    index_.reserve(n);
+    keep_.reserve(n);
+  }
+
+  [[nodiscard]] const GateNetConfig& config() const noexcept { return config_; }
+  [[nodiscard]] std::size_t failure_count() const noexcept { return failures_; }
+  [[nodiscard]] std::size_t forward_count() const noexcept { return forwards_; }
+
+  /// Runs the net on `frame` unless `reuse` and it is the frame of the last run (same data pointer,
+  /// frame_id and capture time); false when OpenCV failed.
+  bool run(const ImageView& frame, bool reuse) noexcept {
+    if (reuse && has_frame_ && frame.data == frame_data_ && frame.frame_id == frame_id_ &&
+        frame.t_capture_s == frame_t_s_)
+      return true;
+    has_frame_ = false;
+    count_ = 0;
+    try {
+      decode(frame, net_.run(frame));
+      ++forwards_;
+    } catch (...) {
+      ++failures_;
+      count_ = 0;
+      return false;
+    }
+    has_frame_ = true;
+    frame_data_ = frame.data;
+    frame_id_ = frame.frame_id;
+    frame_t_s_ = frame.t_capture_s;
+    return true;
+  }
+
+  /// The last run's candidates, most confident first (at most Detections::capacity).
+  [[nodiscard]] Detections detections() const noexcept {
+    Detections out;
+    for (std::size_t k = 0; k < count_; ++k) out.push_back(candidates_[k].detection);
+    return out;
+  }
+
+  /// Corners of the last run's candidate overlapping `target` best (IoU >= min_box_iou).
+  [[nodiscard]] std::optional<GateCorners> corners_for(const Detection& target) const noexcept {
+    int best = -1;
+    double best_iou = config_.min_box_iou;
+    for (std::size_t k = 0; k < count_; ++k) {
+      const double u = box_iou(candidates_[k].detection.bbox, target.bbox);
+      if (u > best_iou) best_iou = u, best = static_cast<int>(k);
+    }
+    if (best < 0) return std::nullopt;
+    const GateCorners& c = candidates_[static_cast<std::size_t>(best)].corners;
+    int visible = 0;
+    for (bool v : c.visible) visible += v ? 1 : 0;
+    if (visible < 3) return std::nullopt;
+    return c;
+  }
+
+  static double box_iou(const BBoxNorm& a, const BBoxNorm& b) noexcept {
+    const double ix =
+        std::min(a.cx + 0.5 * a.w, b.cx + 0.5 * b.w) - std::max(a.cx - 0.5 * a.w, b.cx - 0.5 * b.w);
+    const double iy =
+        std::min(a.cy + 0.5 * a.h, b.cy + 0.5 * b.h) - std::max(a.cy - 0.5 * a.h, b.cy - 0.5 * b.h);
+    if (ix <= 0.0 || iy <= 0.0) return 0.0;
+    return ix * iy / (a.w * a.h + b.w * b.h - ix * iy);
+  }
+
+ private:
+  struct Candidate {
+    Detection detection;
+    GateCorners corners;
+  };
+
+  void decode(const ImageView& frame, const Letterbox& lb) {
+    const cv::Mat& o = net_.output();
+    const auto n = static_cast<std::size_t>(o.size[2]);
+    const float* p = o.ptr<float>();
+    const auto at = [&](std::size_t row, std::size_t i) { return static_cast<double>(p[row * n + i]); };
+    boxes_.clear();
+    scores_.clear();
+    index_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const float s = p[4 * n + i];
+      if (!(s >= config_.confidence_threshold)) continue;
+      const double cx = lb.to_image_x(at(0, i)), cy = lb.to_image_y(at(1, i));
+      const double w = at(2, i) / lb.scale, h = at(3, i) / lb.scale;
+      boxes_.emplace_back(cx - 0.5 * w, cy - 0.5 * h, w, h);
+      scores_.push_back(s);
+      index_.push_back(i);
+    }
+    cv::dnn::NMSBoxes(boxes_, scores_, config_.confidence_threshold, config_.nms_iou_threshold, keep_);
+    const double W = frame.width_px, H = frame.height_px;
+    for (int k : keep_) {
+      if (count_ == candidates_.size()) break;
+      const auto kk = static_cast<std::size_t>(k);
+      const cv::Rect2d& b = boxes_[kk];
+      const double x0 = std::clamp(b.x, 0.0, W), x1 = std::clamp(b.x + b.width, 0.0, W);
+      const double y0 = std::clamp(b.y, 0.0, H), y1 = std::clamp(b.y + b.height, 0.0, H);
+      if (x1 <= x0 || y1 <= y0) continue;
+      Candidate& c = candidates_[count_];
+      c.detection = Detection{};
+      c.detection.bbox = BBoxNorm{0.5 * (x0 + x1) / W, 0.5 * (y0 + y1) / H, (x1 - x0) / W, (y1 - y0) / H};
+      c.detection.confidence = scores_[kk];
+      const std::size_t i = index_[kk];
+      int visible = 0;
+      for (std::size_t q = 0; q < static_cast<std::size_t>(keypoints); ++q) {
+        c.corners.px[q] = Eigen::Vector2d(lb.to_image_x(at(5 + 3 * q, i)), lb.to_image_y(at(6 + 3 * q, i)));
+        const bool in_image = c.corners.px[q].x() >= 0.0 && c.corners.px[q].y() >= 0.0 &&
+                              c.corners.px[q].x() < W && c.corners.px[q].y() < H;
+        c.corners.visible[q] = at(7 + 3 * q, i) >= config_.keypoint_visibility_threshold && in_image;
+        visible += c.corners.visible[q] ? 1 : 0;
+      }
+      c.corners.confidence =
+          std::clamp(static_cast<double>(scores_[kk]), 0.0, 1.0) * (visible == 4 ? 1.0 : 0.6);
+      ++count_;
+    }
+  }
+
+  GateNetConfig config_;
+  YoloNet net_;
+  std::vector<cv::Rect2d> boxes_;
+  std::vector<float> scores_;
+  std::vector<std::size_t> index_;
+  std::vector<int> keep_;
+  std::array<Candidate, Detections::capacity> candidates_{};
+  std::size_t count_ = 0;
+  bool has_frame_ = false;
+  const std::uint8_t* frame_data_ = nullptr;
+  std::int64_t frame_id_ = -1;
+  double frame_t_s_ = 0.0;
+  std::size_t failures_ = 0;
+  std::size_t forwards_ = 0;
+};
+
+/// racetick::Detector: the GateNet's boxes (a forward pass on every call: each call is a new frame).
+class GateNetDetector {
+ public:
+  explicit GateNetDetector(std::shared_ptr<GateNet> net) : net_(std::move(net)) {}
+  Detections detect(const ImageView& frame) noexcept {
+    if (frame.empty() || !net_->run(frame, false)) return {};
+    return net_->detections();
+  }
+  [[nodiscard]] const GateNet& net() const noexcept { return *net_; }
+
+ private:
+  std::shared_ptr<GateNet> net_;
+};
+
+/// racetick::KeypointModel: the GateNet's corners of the target, from the detector's forward pass when
+/// it ran on this frame (same data pointer, frame_id and capture time), else from its own.
+class GateNetKeypoints {
+ public:
+  explicit GateNetKeypoints(std::shared_ptr<GateNet> net) : net_(std::move(net)) {}
+  std::optional<GateCorners> locate(const ImageView& frame, const Detection& target) noexcept {
+    if (frame.empty() || !net_->run(frame, true)) return std::nullopt;
+    return net_->corners_for(target);
+  }
+  [[nodiscard]] const GateNet& net() const noexcept { return *net_; }
+
+ private:
+  std::shared_ptr<GateNet> net_;
+};
+
+/// The two stages over one loaded network (throws like YoloNet when the file is not a GateNet).
+inline std::pair<GateNetDetector, GateNetKeypoints> make_gate_net(GateNetConfig config) {
+  auto net = std::make_shared<GateNet>(std::move(config));
+  return {GateNetDetector(net), GateNetKeypoints(net)};
+}
+
+static_assert(Detector<GateNetDetector>);
+static_assert(KeypointModel<GateNetKeypoints>);
+
+}  // namespace racetick::dnn

@@ -1,0 +1,136 @@
+// Domain randomisation (sim/domain_randomisation.hpp) and the dataset labels (sim/gate_dataset.hpp):
+// randomised frames are deterministic per (seed, frame), vary from frame to frame, keep the exact
+// geometric truth of the unrandomised renderer, and the label line follows the YOLO pose layout in the
+// image's corner order (mirrored for a gate seen from its back).
+#include <Eigen/Geometry>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "racetick/sim/gate_dataset.hpp"
+#include "racetick/sim/renderer.hpp"
+#include "support/catch.hpp"
+
+using namespace racetick;
+using namespace racetick::sim;
+
+namespace {
+
+Track dr_track() {
+  Track t;
+  t.name = "dr";
+  t.gates.push_back(GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
+  t.gates.push_back(GateSpec{1, Eigen::Vector3d(22.0, 3.0, -2.5), 0.3, 0.0, 0.0});
+  return t;
+}
+
+Eigen::Isometry3d dr_pose(double north, double east, double yaw) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(-20.0 * std::numbers::pi / 180.0, Eigen::Vector3d::UnitY()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(north, east, -2.0);
+  return T;
+}
+
+RenderConfig dr_config(bool randomise) {
+  RenderConfig c;
+  c.look = Look::vq2;
+  c.randomise.enabled = randomise;
+  return c;
+}
+
+std::vector<double> split_numbers(const std::string& line) {
+  std::istringstream ss(line);
+  std::vector<double> v;
+  for (double x; ss >> x;) v.push_back(x);
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("domain randomisation: deterministic per frame, different from frame to frame") {
+  Renderer a(Camera::ai_grand_prix(), GateModel{}, dr_config(true), 5);
+  Renderer b(Camera::ai_grand_prix(), GateModel{}, dr_config(true), 5);
+  const Track t = dr_track();
+  cv::Mat fa, fb, fc;
+  a.render(t, dr_pose(0, 0, 0), 3, fa);
+  b.render(t, dr_pose(0, 0, 0), 3, fb);
+  CHECK(cv::norm(fa, fb, cv::NORM_INF) == 0.0);
+  b.render(t, dr_pose(0, 0, 0), 4, fc);  // another frame index: another style
+  CHECK(cv::norm(fa, fc, cv::NORM_L1) / static_cast<double>(fa.total()) > 5.0);
+  // The gate-like distractors are placed beside the look's own.
+  CHECK(a.distractors().size() > static_cast<std::size_t>(Renderer::vq2_distractors));
+}
+
+TEST_CASE("domain randomisation: the gates' geometric truth is the unrandomised renderer's") {
+  Renderer plain(Camera::ai_grand_prix(), GateModel{}, dr_config(false), 9);
+  Renderer dr(Camera::ai_grand_prix(), GateModel{}, dr_config(true), 9);
+  const Track t = dr_track();
+  cv::Mat f0, f1;
+  int compared = 0;
+  for (std::uint64_t k = 0; k < 12; ++k) {
+    const Eigen::Isometry3d T = dr_pose(-2.0 + 0.5 * static_cast<double>(k), 0.3 * static_cast<double>(k % 3),
+                                        0.02 * static_cast<double>(k));
+    const FrameTruth a = plain.render(t, T, k, f0);
+    const FrameTruth b = dr.render(t, T, k, f1);
+    REQUIRE(a.gates.size() == b.gates.size());
+    for (std::size_t i = 0; i < a.gates.size(); ++i) {
+      CHECK(a.gates[i].gate_id == b.gates[i].gate_id);
+      for (std::size_t c = 0; c < 4; ++c)
+        CHECK((a.gates[i].inner_corners_px[c] - b.gates[i].inner_corners_px[c]).norm() == 0.0);
+      CHECK(a.gates[i].bbox.cx == b.gates[i].bbox.cx);
+      CHECK(a.gates[i].bbox.w == b.gates[i].bbox.w);
+      ++compared;
+    }
+  }
+  CHECK(compared >= 12);
+}
+
+TEST_CASE("domain randomisation: per-corner visibility, fully visible = all four visible") {
+  Renderer r(Camera::ai_grand_prix(), GateModel{}, dr_config(false), 2);
+  cv::Mat f;
+  const FrameTruth truth = r.render(dr_track(), dr_pose(0, 0, 0), 0, f);
+  REQUIRE_FALSE(truth.gates.empty());
+  for (const GateTruth& g : truth.gates) {
+    bool all = g.in_front;
+    for (std::size_t c = 0; c < 4; ++c) {
+      CHECK((!g.corner_visible[c] || g.corner_in_image[c]));
+      all = all && g.corner_visible[c];
+    }
+    CHECK(all == g.fully_visible);
+  }
+}
+
+TEST_CASE("dataset labels: YOLO pose line, TL TR BR BL as the image shows them, mirrored from the back") {
+  GateTruth g;
+  g.in_front = true;
+  g.bbox = BBoxNorm{0.5, 0.5, 0.25, 0.5};
+  g.inner_corners_px = {Eigen::Vector2d(240, 90), Eigen::Vector2d(400, 90), Eigen::Vector2d(400, 270),
+                        Eigen::Vector2d(240, 270)};
+  g.corner_in_image = {true, true, true, true};
+  g.corner_visible = {true, true, false, true};
+  g.p_cam_gate_m = Eigen::Vector3d(0, 0, 5);  // camera on the gate's -z side: its front
+  const auto v = split_numbers(yolo_pose_label(g, 640, 360));
+  REQUIRE(v.size() == 17);
+  CHECK(v[0] == 0);
+  CHECK(v[3] == Approx(0.25));
+  CHECK(v[5] == Approx(240.0 / 640));  // TL x
+  CHECK(v[7] == 2);                    // TL visible
+  CHECK(v[13] == 1);                   // BR in the image, occluded
+  CHECK(clockwise_on_screen(g.inner_corners_px));
+  // From the back (the gate turned around): the gate frame's TR is the image's TL.
+  g.R_cam_gate = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  g.inner_corners_px = {Eigen::Vector2d(400, 90), Eigen::Vector2d(240, 90), Eigen::Vector2d(240, 270),
+                        Eigen::Vector2d(400, 270)};
+  CHECK_FALSE(clockwise_on_screen(g.inner_corners_px));
+  const auto m = split_numbers(yolo_pose_label(g, 640, 360));
+  CHECK(m[5] == Approx(240.0 / 640));   // image TL = the gate frame's TR
+  CHECK(m[11] == Approx(400.0 / 640));  // image BR = the gate frame's BL
+  CHECK(m[13] == 2);
+  CHECK(m[16] == 1);  // the occluded gate-frame BR is the image's BL
+}
