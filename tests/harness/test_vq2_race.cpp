@@ -2,8 +2,10 @@
 // a host that gives accelerometer and gyro only (55 Hz, no attitude, position, velocity or altitude;
 // 5 % of frames delivered twice) -> EskfEstimator -> state machine -> PID pilot. One track, one seed:
 // every gate in order, no collision, and the estimator's error against the simulator's truth
-// within the issue's targets (attitude p95 <= 2 deg, position p95 <= 0.5 m, velocity p95 <= 0.5 m/s).
+// within the issue's targets (attitude p95 <= 2 deg, position p95 <= 0.5 m, velocity p95 <= 0.5 m/s);
+// and through a 1.5 s camera outage (no frames, IMU only) the position error grows by less than 1 m.
 // Heavy (rendering): named vision_race: like the other rendered races (skipped under the sanitizers).
+#include <algorithm>
 #include <numbers>
 #include <string>
 
@@ -18,15 +20,23 @@ using namespace racetick;
 using racetick::test::describe;
 using racetick::test::track_file;
 
-TEST_CASE("vision_race: VQ2 telemetry (IMU only) - PID pilot flies circuit on the estimated state, seed 1") {
+namespace {
+
+sim::SimConfig vq2_host_config(std::uint64_t seed) {
   sim::SimConfig sc;
-  sc.seed = 1;
+  sc.seed = seed;
   sc.render_frames = true;
   sc.render.look = sim::Look::vq1;
   sc.telemetry = sim::TelemetryProfile::vq2;
   sc.imu_rate_hz = 55.0;
   sc.repeated_frame_probability = 0.05;
-  sim::Simulator simulator(sc, racetick::load_track_map(track_file("circuit")));
+  return sc;
+}
+
+}  // namespace
+
+TEST_CASE("vision_race: VQ2 telemetry (IMU only) - PID pilot flies circuit on the estimated state, seed 1") {
+  sim::Simulator simulator(vq2_host_config(1), racetick::load_track_map(track_file("circuit")));
   PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
   pilot.hover_throttle = simulator.hover_throttle();
   const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
@@ -53,4 +63,44 @@ TEST_CASE("vision_race: VQ2 telemetry (IMU only) - PID pilot flies circuit on th
   CHECK(e.velocity_mps.p95 <= 0.5);
   // The estimator took gate fixes through the race (not dead reckoning on a lucky start).
   CHECK(tick.drone_state().fixes_accepted > 100);
+}
+
+TEST_CASE("vision_race: VQ2 telemetry - through a 1.5 s camera outage the position error grows by < 1 m") {
+  // Circuit, seed 2: the camera gives nothing from 12.0 s to 13.5 s (mid-leg, the drone flying at
+  // speed); the estimator propagates on the IMU alone until the next gate fix.
+  sim::Simulator simulator(vq2_host_config(2), racetick::load_track_map(track_file("circuit")));
+  PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  pilot.hover_throttle = simulator.hover_throttle();
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
+  harness::VisionRaceTick<PidPilot, NullLogger, EskfEstimator> tick(
+      cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), PidPilot(pilot),
+      SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
+      EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map));
+  constexpr double outage_start_s = 12.0, outage_end_s = 13.5;
+  double error_at_start_m = -1.0, worst_in_outage_m = 0.0, speed_at_start_mps = 0.0;
+  int blind_ticks = 0;
+  harness::RaceRunOptions opt;
+  opt.vq1_telemetry = false;
+  opt.blind = [&](std::int64_t, const sim::SimStep& step) {
+    return step.t_s >= outage_start_s && step.t_s < outage_end_s;
+  };
+  opt.on_tick = [&](const sim::SimStep& step, const TickRecord& rec) {
+    const double e = harness::estimate_error(rec.drone, step.state).position_m;
+    if (step.t_s < outage_start_s) {
+      error_at_start_m = e;  // the last tick before the outage
+      speed_at_start_mps = step.state.v_world_ned_mps.norm();
+    } else if (step.t_s < outage_end_s) {
+      worst_in_outage_m = std::max(worst_in_outage_m, e);
+      ++blind_ticks;
+    }
+  };
+  const harness::RaceResult r = harness::run_race(simulator, tick, opt);
+  INFO(describe(r));
+  INFO("position error " << error_at_start_m << " m at the outage's start (speed " << speed_at_start_mps
+                         << " m/s), worst " << worst_in_outage_m << " m over " << blind_ticks << " blind ticks");
+  REQUIRE(error_at_start_m >= 0.0);
+  CHECK(blind_ticks >= 40);          // 1.5 s at 30 Hz, repeated frames dropped
+  CHECK(speed_at_start_mps > 2.0);   // it was flying, not hovering
+  CHECK(worst_in_outage_m - error_at_start_m < 1.0);
+  CHECK(r.collisions == 0);
 }
