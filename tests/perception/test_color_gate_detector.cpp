@@ -140,6 +140,30 @@ TEST_CASE("frames without gates give no detections, empty views are safe") {
   CHECK(det.failure_count() == 0);
 }
 
+TEST_CASE("a frame too big for the buffers, or too busy for them, is dropped and counted, not overrun") {
+  // Gate-coloured speckle on every other pixel: tens of thousands of borders, far beyond the ~15
+  // of a race frame and beyond the half border per pixel the detector reserves room for.
+  cv::Mat busy(360, 640, CV_8UC3, cv::Scalar(40, 60, 40));
+  for (int y = 0; y < busy.rows; y += 4)
+    for (int x = (y / 4) % 2 * 2; x < busy.cols; x += 4)
+      busy(cv::Rect(x, y, 2, 2)).setTo(cv::Scalar(0, 110, 255));
+  ColorGateDetector det;
+  CHECK(det.detect(view(busy)).empty());
+  CHECK(det.failure_count() == 1);
+  // After a dropped frame the next one is searched as usual.
+  Scene s(8);
+  s.gate(test::gate_pose(0.0, 0.0, 6.0));
+  ColorGateDetector synth(synthetic_config());
+  CHECK(synth.detect(view(busy)).empty());
+  CHECK(synth.detect(view(s.img)).size() == 1);
+  // A frame whose mask is larger than max_mask_pixels is not searched.
+  ColorGateDetectorConfig small_cfg = synthetic_config();
+  small_cfg.max_mask_pixels = 320.0 * 180.0 - 1.0;
+  ColorGateDetector small(small_cfg);
+  CHECK(small.detect(view(s.img)).empty());
+  CHECK(small.failure_count() == 1);
+}
+
 TEST_CASE("full resolution and half scale agree on the box") {
   Scene s(7);
   const SynthGateTruth t = s.gate(test::gate_pose(-1.0, 0.4, 7.0, 0.4, 0.1));

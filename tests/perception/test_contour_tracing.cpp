@@ -84,7 +84,8 @@ void check_same_as_find_contours(ContourTracer& tracer, const cv::Mat& mask, con
 TEST_CASE("contour_tracing: the tracer gives cv::findContours's contours, order and hierarchy (RETR_CCOMP)") {
   std::mt19937 rng(20261218);
   ContourTracer tracer;
-  tracer.reserve(320, 180);
+  tracer.reserve(320, 180, ContourTracer::worst_case_points(320, 180),
+                 ContourTracer::worst_case_contours(320, 180));
   for (int it = 0; it < 240; ++it) {
     const int w = 8 + static_cast<int>(rng() % 313);
     const int h = 8 + static_cast<int>(rng() % 173);
@@ -101,7 +102,8 @@ TEST_CASE("contour_tracing: the tracer gives cv::findContours's contours, order 
 
 TEST_CASE("contour_tracing: edge cases (empty, full, one pixel, lines, nested rings, the reserved size)") {
   ContourTracer tracer;
-  tracer.reserve(64, 48);
+  tracer.reserve(64, 48, ContourTracer::worst_case_points(64, 48),
+                 ContourTracer::worst_case_contours(64, 48));
   cv::Mat black(48, 64, CV_8UC1, cv::Scalar(0));
   check_same_as_find_contours(tracer, black, "all black");
   CHECK(tracer.size() == 0);
@@ -121,6 +123,18 @@ TEST_CASE("contour_tracing: edge cases (empty, full, one pixel, lines, nested ri
   check_same_as_find_contours(tracer, nested, "rings in rings");
   cv::Mat row(1, 64, CV_8UC1, cv::Scalar(255));
   check_same_as_find_contours(tracer, row, "one row");
+  // More borders or points than reserved: refused whole, not truncated or overrun.
+  {
+    ContourTracer small;
+    small.reserve(64, 48, 200, 10);
+    cv::Mat dots = black.clone();
+    for (int y = 2; y < 46; y += 3)
+      for (int x = 2; x < 62; x += 3) dots.at<std::uint8_t>(y, x) = 255;  // 300 one-pixel borders
+    CHECK_FALSE(small.trace(dots));
+    CHECK(small.size() == 0);
+    CHECK(small.trace(nested));  // a mask that fits is traced again
+    CHECK(small.size() > 0);
+  }
   // Larger than reserved, or not 8-bit single channel: refused, not overrun.
   CHECK_FALSE(tracer.trace(cv::Mat(49, 64, CV_8UC1, cv::Scalar(0))));
   CHECK_FALSE(tracer.trace(cv::Mat(10, 10, CV_8UC3, cv::Scalar(0))));
@@ -130,7 +144,8 @@ TEST_CASE("contour_tracing: edge cases (empty, full, one pixel, lines, nested ri
 TEST_CASE("contour_tracing: the contour hull gives cv::convexHull's vertices in its order") {
   std::mt19937 rng(7);
   ContourTracer tracer;
-  tracer.reserve(320, 180);
+  tracer.reserve(320, 180, ContourTracer::worst_case_points(320, 180),
+                 ContourTracer::worst_case_contours(320, 180));
   ContourHull hull;
   hull.reserve(4 * 322 * 182);
   std::size_t hulls = 0;

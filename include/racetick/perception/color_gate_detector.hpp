@@ -91,6 +91,9 @@ struct ColorGateDetectorConfig {
   double min_confidence = 0.2;
   /// Bounds the work on pathological frames (thousands of speckles): holes beyond it are ignored.
   std::size_t max_holes = 512;
+  /// Largest mask (detection-scale pixels) the detector sizes its buffers for, ~25 bytes each: a 4K
+  /// frame at scale 0.5 fits. A larger frame is not searched (counted in failure_count()).
+  double max_mask_pixels = 1920.0 * 1080.0;
 };
 
 class ColorGateDetector {
@@ -128,11 +131,14 @@ class ColorGateDetector {
                    const_cast<cv::Point*>(pts.data()));  // NOLINT: read-only use
   }
 
-  // Sizes the tracer and the hull for a mask of w x h (the first frame of a size allocates).
+  // Sizes the tracer and the hull for a mask of w x h (the first frame of a size allocates): room
+  // for half a corner point and a sixteenth of a border per pixel, ~25 bytes per mask pixel (a
+  // frame of the races has ~15 borders and ~600 points at 320 x 180; more is a degraded frame).
   void reserve_for(int w, int h) {
     if (w <= reserved_w_ && h <= reserved_h_) return;
-    tracer_.reserve(w, h);
-    const std::size_t max_points = 4 * static_cast<std::size_t>(w + 2) * static_cast<std::size_t>(h + 2);
+    const std::size_t pixels = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    const std::size_t max_points = pixels / 2 + 4096;
+    tracer_.reserve(w, h, max_points, pixels / 16 + 256);
     hull_.reserve(max_points);
     merged_.resize(max_points);
     reserved_w_ = w;
@@ -156,6 +162,10 @@ class ColorGateDetector {
     }
     const double sx = static_cast<double>(frame.width_px) / w;  // full px per detection px
     const double sy = static_cast<double>(frame.height_px) / h;
+    if (static_cast<double>(w) * h > config_.max_mask_pixels) {  // beyond what the buffers are sized for
+      ++failures_;
+      return;
+    }
     mask_.create(h, w, CV_8UC1);
     if (w == frame.width_px && h == frame.height_px) {
       gate_color_mask(src, mask_, config_.color);

@@ -29,20 +29,30 @@ struct TracedContour {
 
 class ContourTracer {
  public:
-  /// Sizes every buffer for masks of up to width x height pixels. The only allocating call.
-  void reserve(int width, int height) {
+  /// Sizes every buffer for masks of up to width x height pixels holding at most max_points corner
+  /// points and max_contours borders in all. The only allocating call. Any mask fits 4 x (w+2) x (h+2)
+  /// points and (w+2) x (h+2) / 2 borders (every pixel a border, a one-pixel line walked on both
+  /// sides); a camera frame's mask has a few dozen borders, so callers reserve far less.
+  void reserve(int width, int height, std::size_t max_points, std::size_t max_contours) {
     const auto w = static_cast<std::size_t>(std::max(1, width) + 2);
     const auto h = static_cast<std::size_t>(std::max(1, height) + 2);
     labels_.assign(w * h, 0);
-    // A border step visits a pixel at most four times (a one-pixel line is walked on both sides);
-    // corners are a subset of the steps. Every contour starts at its own pixel.
-    points_.resize(4 * w * h);
-    contours_.resize(w * h / 2 + 2);
+    points_.resize(std::max<std::size_t>(1, max_points));
+    contours_.resize(std::max<std::size_t>(1, max_contours));
     order_.resize(contours_.size());
     output_index_.resize(contours_.size());
     capacity_w_ = static_cast<int>(w) - 2;
     capacity_h_ = static_cast<int>(h) - 2;
   }
+
+  /// The capacity any width x height mask fits in (reserve's worst case).
+  static std::size_t worst_case_points(int width, int height) noexcept {
+    return 4 * static_cast<std::size_t>(width + 2) * static_cast<std::size_t>(height + 2);
+  }
+  static std::size_t worst_case_contours(int width, int height) noexcept {
+    return static_cast<std::size_t>(width + 2) * static_cast<std::size_t>(height + 2) / 2 + 2;
+  }
+  [[nodiscard]] std::size_t point_capacity() const noexcept { return points_.size(); }
 
   /// Traces every border of `mask` (CV_8UC1, non-zero = foreground; its outermost pixels are
   /// treated as if a zero border surrounded them). False when the mask is larger than reserved or
