@@ -1,6 +1,7 @@
 // bench_estimation: per-call latency (p50 / p99 / max, microseconds) of the estimation stages at
 // 640x360 — square PnP (IPPE_SQUARE vs ITERATIVE vs SQPNP), SAMD observe+estimate, IGPP propagate
-// and vision update — and heap allocations per call (operator new is counted).
+// and vision update, the VQ2 state estimator (EskfEstimator: IMU propagation with the drag update,
+// gate fix) — and heap allocations per call (operator new is counted).
 //   build/default/benchmarks/bench_estimation [calls]
 // Run on an idle machine (taskset -c 1 helps); timings are not asserted anywhere.
 // Counting operator new/delete: GCC 12 mistakes the replaced pair for a mismatch when it inlines
@@ -20,7 +21,9 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/estimation/igpp.hpp"
+#include "racetick/io/track_map_json.hpp"
 #include "racetick/estimation/samd.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "support/percentiles.hpp"
@@ -231,6 +234,84 @@ int main(int argc, char** argv) {
     row("IGPP propagate (per IMU)", summarise(prop_us, prop_alloc), 20.0);
     row("IGPP vision_update", summarise(upd_us, upd_alloc), 20.0);
     row("IGPP estimate", summarise(est_us, 0), 20.0);
+  }
+  // --- EskfEstimator (VQ2: camera + IMU only): IMU at 55 Hz (propagation + drag update per sample),
+  // a gate fix per camera frame (30 Hz) from the true camera-to-gate pose with PnP-like noise; the
+  // drone flies at 8 m/s towards circuit's first gate, 15 m to 5 m away, weaving.
+  {
+    const TrackMap map = load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
+    const TrackGate& g0 = map.gates.front();
+    const Eigen::Matrix3d R_wg = g0.R_world_gate();
+    const Eigen::Vector3d through = R_wg.col(2);  // the gate's through-direction in the world
+    const Eigen::Matrix3d R_bc = cam.T_body_cam.linear();
+    std::vector<double> imu_us, fix_us;
+    long imu_alloc = 0, fix_alloc = 0;
+    int accepted = 0, fixes = 0;
+    std::normal_distribution<double> n(0.0, 1.0);
+    const double yaw = std::atan2(through.y(), through.x());
+    const Eigen::Quaterniond q_wb(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+    const double speed = 8.0;
+    const Eigen::Vector3d v_wb = speed * Eigen::Vector3d(through.x(), through.y(), 0.0).normalized();
+    EskfEstimator est(EskfConfig{}, map);
+    double t = 0.0;
+    Eigen::Vector3d p_wb = g0.p_world_ned_m - 15.0 * v_wb / speed;
+    est.initialise_at(t, q_wb, p_wb, v_wb);
+    const double imu_dt = 1.0 / 55.0;
+    double next_frame = 1.0 / 30.0;
+    for (int i = 0; (i < calls || fixes < calls / 2); ++i) {
+      t += imu_dt;
+      p_wb += imu_dt * v_wb;
+      if ((g0.p_world_ned_m - p_wb).dot(through) < 5.0) {  // start the approach again
+        p_wb = g0.p_world_ned_m - 15.0 * v_wb / speed;
+        est.initialise_at(t, q_wb, p_wb, v_wb);
+      }
+      ImuSample s;
+      s.t_s = t;
+      s.omega_frd_radps = Eigen::Vector3d(0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng));
+      // Level flight at constant speed: thrust holds the weight, drag is what the accelerometer
+      // sees horizontally.
+      const Eigen::Vector3d v_b = q_wb.conjugate() * v_wb;
+      const EskfConfig& c = est.config();
+      Eigen::Vector3d f = Eigen::Vector3d(0.0, 0.0, -gravity_mps2);
+      for (int k = 0; k < 2; ++k)
+        f[k] = -(c.drag_linear_per_s * v_b[k] + c.drag_cubic_s_per_m2 * v_b[k] * v_b[k] * v_b[k]);
+      s.accel_frd_mps2 = f + 0.2 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+      long a0 = g_allocations.load();
+      auto t0 = clock_type::now();
+      est.propagate(s);
+      double dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
+      if (i >= 100 && imu_us.size() < static_cast<std::size_t>(calls)) {
+        imu_us.push_back(dt_us);
+        imu_alloc += g_allocations.load() - a0;
+      }
+      if (t < next_frame) continue;
+      next_frame += 1.0 / 30.0;
+      GateFix fix;
+      const Eigen::Matrix3d R_wb = q_wb.toRotationMatrix();
+      const Eigen::Vector3d p_body = R_wb.transpose() * (g0.p_world_ned_m - p_wb);
+      fix.pose_cam.p_cam_gate_m = R_bc.transpose() * (p_body - cam.T_body_cam.translation()) +
+                                  0.05 * Eigen::Vector3d(n(rng), n(rng), 2.0 * n(rng));
+      fix.pose_cam.R_cam_gate = R_bc.transpose() * R_wb.transpose() * R_wg;
+      fix.T_body_cam = cam.T_body_cam;
+      fix.expected_gate = 0;
+      fix.confidence = 0.9;
+      fix.t_s = t;
+      a0 = g_allocations.load();
+      t0 = clock_type::now();
+      est.gate_update(fix);
+      dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
+      if (i >= 100 && fix_us.size() < static_cast<std::size_t>(calls / 2)) {
+        fix_us.push_back(dt_us);
+        fix_alloc += g_allocations.load() - a0;
+        ++fixes;
+        accepted += est.last_fix().result == GateFixInfo::Result::accepted ? 1 : 0;
+      }
+    }
+    char note[96];
+    std::snprintf(note, sizeof note, "%d%% of %d fixes accepted (map gate 0, 5-15 m)",
+                  fixes > 0 ? 100 * accepted / fixes : 0, fixes);
+    row("ESKF propagate+drag (per IMU)", summarise(imu_us, imu_alloc), 20.0);
+    row("ESKF gate fix", summarise(fix_us, fix_alloc), 20.0, note);
   }
   std::printf(
       "\nbudget = the estimation target (a tenth of the seed design's stage budget or better; "
