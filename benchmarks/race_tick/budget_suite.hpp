@@ -29,6 +29,9 @@ struct VariantResult {
   std::string differs;  ///< the stage this variant changes (for the ratio table)
   BudgetMonitor all;
   std::map<std::string, BudgetMonitor> scenes;
+  /// By look ("vq1", "vq2"): the headline keeps them apart, because the colour detector finds no
+  /// gate in the vq2 look and its ticks skip every stage after detection (cheap, and not the race).
+  std::map<std::string, BudgetMonitor> looks;
   LatencyHistogram cold_first_tick;  ///< the first tick of each fresh RaceTick (warm-up; not in `all`)
   std::map<std::string, int> ticks, detected, posed, refined, controller_ran;
   std::map<std::string, std::map<std::string, int>> states;
@@ -58,6 +61,7 @@ void run_scene(const Scene& s, TickT& tick, VariantResult& r) {
   }
   r.all.merge(tick.budget_monitor());
   r.scenes[s.name].merge(tick.budget_monitor());
+  r.looks[s.look == sim::Look::vq1 ? "vq1" : "vq2"].merge(tick.budget_monitor());
 }
 
 /// What every pipeline variant is built from: the vision race's configuration, PID gains, policy.

@@ -25,6 +25,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "alternatives.hpp"
@@ -216,9 +217,20 @@ int main(int argc, char** argv) {
                 load_start.c_str(), load_end.c_str());
     std::printf("pipeline (reference): %s\n\n", variants[0].name.c_str());
     print_scene_table(scenes, ref);
-    std::printf(
-        "\nPer stage, all scenes (RaceTick's BudgetMonitor; a stage counts the ticks it ran in; "
-        "target = budget/10, total 1 ms):\n");
+    // The headline, by look: in the vq2 look the colour detector finds no gate, so those ticks run
+    // the detector and the prediction only; mixed in, they would hide what the vq1 race costs.
+    for (const auto& [look, what] :
+         {std::pair<std::string, const char*>{"vq1", "highlighted gates: the whole chain runs"},
+          {"vq2", "plain gates: the colour detector finds none, so detection + prediction only"}}) {
+      const auto it = ref.looks.find(look);
+      if (it == ref.looks.end()) continue;
+      std::printf(
+          "\nPer stage, %s scenes (%s; RaceTick's BudgetMonitor; a stage counts the ticks it ran in; "
+          "target = budget/10, total 1 ms):\n",
+          look.c_str(), what);
+      print_stage_table(it->second);
+    }
+    std::printf("\nPer stage, all scenes together (the budget check below):\n");
     print_stage_table(ref.all);
     std::printf("cold first tick (warm-up, %llu runs): p50 %.1f us, max %.1f us\n",
                 static_cast<unsigned long long>(ref.cold_first_tick.count()), us(ref.cold_first_tick.p50()),
@@ -262,6 +274,9 @@ int main(int argc, char** argv) {
           {"race_track", opt.race_track},
           {"reps", opt.reps},
           {"reference", budget_monitor_json(ref.all)},
+          {"reference_by_look",
+           {{"vq1", ref.looks.count("vq1") ? budget_monitor_json(ref.looks.at("vq1")) : json()},
+            {"vq2", ref.looks.count("vq2") ? budget_monitor_json(ref.looks.at("vq2")) : json()}}},
           {"variants", j_variants},
           {"alternatives",
            {{"detector", alternatives_json(det)},
