@@ -49,9 +49,9 @@ void fields(V& v, TrajectoryVehicle& c) {
 /// them equal); docs/racing.md explains how to tune them.
 struct TrajectoryPilotConfig {
   // The plan: what share of the vehicle it may use.
-  double thrust_fraction = 0.65;   ///< of the thrust acceleration, for the plan (the rest: drag, feedback)
-  double speed_max_mps = 16.0;     ///< per-axis speed cap of the plan (below the drag-limited top speed)
-  double plan_max_tilt_rad = 1.3;  ///< tilt cap of the plan's thrust axis
+  double thrust_fraction = 0.55;   ///< of the thrust acceleration, for the plan (the rest: drag, feedback)
+  double speed_max_mps = 10.0;     ///< per-axis speed cap of the plan (below the drag-limited top speed)
+  double plan_max_tilt_rad = 1.1;  ///< tilt cap of the plan's thrust axis
   int horizon_gates = 3;           ///< gates planned ahead (<= 6)
   double gate_margin_m = 0.5;      ///< passing point inside the opening's edge by this much
   double opening_half_m = 0.75;    ///< half the opening (GateModel::inner_size_m / 2)
@@ -69,12 +69,12 @@ struct TrajectoryPilotConfig {
   double feedback_limit_mps2 = 15.0;    ///< |feedback acceleration| cap
   double reanchor_position_m = 1.0;     ///< replan from the estimate (not the reference) beyond this error
   double reanchor_velocity_mps = 2.5;
-  double lead_s = 0.1;            ///< the reference acceleration is taken this far ahead (attitude lag)
-  double yaw_lookahead_s = 0.4;   ///< the nose points at the plan's position this far ahead
-  double attitude_gain = 10.0;    ///< roll/pitch rate (rad/s) per rad of attitude error
-  double yaw_gain = 3.0;          ///< yaw rate (rad/s) per rad of heading error
-  double rate_feedforward = 1.0;  ///< scale of the reference's body-rate feed-forward
-  double max_tilt_rad = 1.4;      ///< commanded thrust axis tilt cap
+  double lead_s = 0.1;               ///< the reference acceleration is taken this far ahead (attitude lag)
+  double yaw_axis_distance_m = 3.0;  ///< nearer the target (horizontally), the nose follows its axis
+  double attitude_gain = 10.0;       ///< roll/pitch rate (rad/s) per rad of attitude error
+  double yaw_gain = 3.0;             ///< yaw rate (rad/s) per rad of heading error
+  double rate_feedforward = 1.0;     ///< scale of the reference's body-rate feed-forward
+  double max_tilt_rad = 1.2;  ///< commanded thrust axis tilt cap (the state machine RECOVERs at 80 deg)
   double min_collective_fraction = 0.3;  ///< collective at least this share of the demand when misaligned
   TrajectoryVehicle vehicle{};
 
@@ -139,7 +139,7 @@ void fields(V& v, TrajectoryPilotConfig& c) {
     v.field("reanchor_position_m", c.reanchor_position_m, 0.0, 100.0);
     v.field("reanchor_velocity_mps", c.reanchor_velocity_mps, 0.0, 100.0);
     v.field("lead_s", c.lead_s, 0.0, 1.0);
-    v.field("yaw_lookahead_s", c.yaw_lookahead_s, 0.0, 5.0);
+    v.field("yaw_axis_distance_m", c.yaw_axis_distance_m, 0.0, 100.0);
   });
   v.section("attitude", [&] {
     v.field("attitude_gain", c.attitude_gain, 0.0, 100.0);
@@ -153,10 +153,11 @@ void fields(V& v, TrajectoryPilotConfig& c) {
 
 /// What the pilot did on its last tick.
 struct TrajectoryPilotDebug {
-  bool fallback = false;     ///< flew the PidPilot (no map, no position or velocity)
-  bool reanchored = false;   ///< planned from the estimate, not from the reference
-  int target_gate = -1;      ///< race-order index of the gate the plan flies to first
-  double plan_time_s = 0.0;  ///< time of the plan through the horizon
+  bool fallback = false;        ///< flew the PidPilot (no map, no position or velocity)
+  bool reanchored = false;      ///< planned from the estimate, not from the reference
+  int target_gate = -1;         ///< race-order index of the gate the plan flies to first
+  double plan_time_s = 0.0;     ///< time of the plan through the horizon
+  double pass_speed_mps = 0.0;  ///< planned speed through the first waypoint
   Eigen::Vector3d p_ref_world_ned_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_ref_world_ned_mps = Eigen::Vector3d::Zero();
   Eigen::Vector3d a_ref_world_ned_mps2 = Eigen::Vector3d::Zero();
@@ -254,6 +255,7 @@ class TrajectoryPilot {
     have_plan_ = traj.size() > 0;
     if (!have_plan_) return hold(R, v);
     debug_.plan_time_s = traj.duration_s();
+    debug_.pass_speed_mps = planner_.passing_velocity(0).norm();
     const planning::TrajectorySample ref = traj.sample(config_.lead_s);
     const planning::TrajectorySample next = traj.sample(config_.lead_s + dt);
 
@@ -277,10 +279,14 @@ class TrajectoryPilot {
     debug_.a_ref_world_ned_mps2 = ref.a_world_ned_mps2;
     debug_.a_cmd_world_ned_mps2 = a_cmd;
 
-    // Nose (and camera) along the path: towards the plan's position yaw_lookahead_s ahead.
-    const Eigen::Vector3d ahead = traj.sample(config_.yaw_lookahead_s).p_world_ned_m - p;
-    const double yaw_des = std::hypot(ahead.x(), ahead.y()) > 0.5 ? std::atan2(ahead.y(), ahead.x())
-                                                                  : std::atan2(R(1, 0), R(0, 0));
+    // Nose (and camera) towards the target gate's centre; within yaw_axis_distance_m of it (where
+    // the bearing swings), along the gate's through-axis.
+    const planning::GateOpening& tg = gates_[static_cast<std::size_t>(target) % gates_.size()];
+    const Eigen::Vector3d to_gate = tg.centre_world_ned_m - p;
+    const Eigen::Vector3d axis = tg.R_world_gate.col(2);
+    const double yaw_des = std::hypot(to_gate.x(), to_gate.y()) > config_.yaw_axis_distance_m
+                               ? std::atan2(to_gate.y(), to_gate.x())
+                               : std::atan2(axis.y(), axis.x());
     return rate_command(R, a_cmd, a_next, yaw_des, dt);
   }
 

@@ -102,7 +102,24 @@ class GateSequencePlanner {
     for (std::size_t i = 0; i < n_; ++i) project(i);
     if (iterations < 0) iterations = warm > 0 ? config_.warm_iterations : config_.cold_iterations;
     double total = evaluate_all();
-    double step = step_;
+    if (warm > 0) {
+      // The previous solution can be a poor start from a state it did not expect (a local optimum
+      // that brakes for nothing): start from the fresh guess when that is already faster.
+      save();
+      for (std::size_t i = 0; i < n_; ++i) {
+        initial_guess(i);
+        project(i);
+      }
+      const double fresh = evaluate_all();
+      if (fresh < total) {
+        total = fresh;
+      } else {
+        restore();
+        total = evaluate_all();
+      }
+    }
+    delta_ = 0.1;  // the sweep starts coarse on every plan (a stalled one shrinks it to nothing)
+    double step = std::max(step_, 0.1 * config_.initial_step_m);
     for (int it = 0; it < iterations; ++it) {
       // A gradient step, halved until the total time drops (at most 3 times)...
       gradient();
