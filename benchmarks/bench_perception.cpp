@@ -1,4 +1,5 @@
-// Per-call latency of the colour gate detector (half scale and full resolution) and the corner model
+// Per-call latency of the colour gate detector (half scale and full resolution) and the corner model,
+// and beside them the learned perception (GateNet, data/models/gate_net.onnx, OpenCV dnn on one thread)
 // on racetick::sim frames (vq1 look, noise on, poses along the three shipped tracks). Prints
 // p50 / p99 / max in microseconds, wall time and the thread's CPU time (CLOCK_THREAD_CPUTIME_ID: on a
 // shared machine it leaves out the time the thread waited for a core). Run, pinned to one core:
@@ -13,6 +14,7 @@
 
 #include "../tests/perception/sim_frames.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
+#include "racetick/perception/dnn/gate_net.hpp"
 #include "racetick/perception/gate_corner_model.hpp"
 #include "racetick/sim/renderer.hpp"
 #include "racetick/sim/track.hpp"
@@ -80,5 +82,23 @@ int main(int argc, char** argv) {
   row("keypoints (target gate)", sk, stats(c_kp), 200.0);
   std::printf("full / half scale detector wall time: p50 %.2fx, p99 %.2fx\n", sf.p50 / sh.p50,
               sf.p99 / sh.p99);
+
+  // The learned perception on the same frames: one forward pass (detector), the keypoint stage reads
+  // the detector's candidates (budgets: the seed's 5 ms detector, 3 ms keypoints).
+  cv::setNumThreads(1);
+  auto [gn_det, gn_kp] =
+      dnn::make_gate_net({.model_path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx"});
+  std::vector<double> t_gd, c_gd, t_gk, c_gk;
+  for (int rep = 0; rep < 3; ++rep) {
+    for (const test::SimFrame& f : frames) {
+      const ImageView v = f.view();
+      const Detections d = timed(t_gd, c_gd, [&] { return gn_det.detect(v); });
+      if (d.empty()) continue;
+      const auto c = timed(t_gk, c_gk, [&] { return gn_kp.locate(v, d[0]); });
+      (void)c;
+    }
+  }
+  row("learned detector (GateNet)", stats(t_gd), stats(c_gd), 5000.0);
+  row("learned keypoints (reused)", stats(t_gk), stats(c_gk), 3000.0);
   return 0;
 }

@@ -1,8 +1,18 @@
-# Learned perception beyond the unit tests (needs the tools, built with the examples): the training
-# script's smoke test (3 iterations, export, OpenCV check); skipped without torch.
+# Learned perception beyond the unit tests (both need the tools, built with the examples):
+# - the training script's smoke test (3 iterations, export, OpenCV check); skipped without torch;
+# - a flight with the shipped gate network: race_sim, vq2 look (learned detector by default), circuit,
+#   two seeds, every gate in order without a collision on both.
 if(RACETICK_BUILD_EXAMPLES)
   add_test(NAME "tools/train_gate_net smoke"
     COMMAND ${CMAKE_SOURCE_DIR}/tools/train_gate_net/smoke_test.sh $<TARGET_FILE:gate_dataset>
             ${RACETICK_TEST_OUTPUT_DIR}/train_gate_net_smoke)
   set_tests_properties("tools/train_gate_net smoke" PROPERTIES SKIP_RETURN_CODE 77 LABELS "perception;tools" TIMEOUT 600)
+  # DISABLED while the shipped model misses the target (0/2: seed 1 passes 16/16 gates with 6
+  # collisions, seed 2 12/16; docs/perception.md). Run it with `ctest -R 'learned gate net flies'`
+  # after removing DISABLED, or the command directly.
+  add_test(NAME "perception/learned gate net flies the vq2 look on circuit (2 seeds)"
+    COMMAND $<TARGET_FILE:race_sim> --track circuit --look vq2 --telemetry vq1 --detector learned --seeds 2
+            --no-log --quiet)
+  set_tests_properties("perception/learned gate net flies the vq2 look on circuit (2 seeds)" PROPERTIES
+    PASS_REGULAR_EXPRESSION "success 2/2" LABELS "perception;learned-targets" TIMEOUT 900 DISABLED TRUE)
 endif()

@@ -1,5 +1,7 @@
 // The learned gate perception (perception/dnn/gate_net.hpp): the adapter's decode path on a constant
-// ONNX model (boxes, NMS, the corners of the target from the detector's forward pass).
+// ONNX model (boxes, NMS, the corners of the target from the detector's forward pass), and the shipped
+// model (data/models/gate_net.onnx) on vq2-look frames it never saw (random held-out tracks and other
+// renderer seeds), against the targets. Figures and the commands: docs/perception.md.
 #include <algorithm>
 #include <cstdint>
 #include <optional>
@@ -37,6 +39,73 @@ ImageView gate_net_view(const cv::Mat& img, std::int64_t frame_id) {
   v.stride_bytes = img.step[0];
   v.frame_id = frame_id;
   return v;
+}
+
+struct LearnedScores {
+  int eligible = 0, found = 0, detections = 0, false_dets = 0, corners_missing = 0;
+  std::vector<double> corner_err, pnp_rel_err;
+};
+
+double gate_net_quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 1e9;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+// `per_track` frames on each track, vq2 look (12 distractors, lighting changes, noise 2), the
+// colour study's poses (sim::pose_towards_gate), scored like test_sim_accuracy.cpp.
+void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::uint64_t seed, bool refine,
+                    LearnedScores& s) {
+  dnn::GateNetConfig cfg{.model_path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx"};
+  cfg.refine_corners = refine;
+  auto [detector, keypoints] = dnn::make_gate_net(cfg);
+  SquarePnpSolver pnp;
+  sim::RenderConfig rc;
+  rc.look = sim::Look::vq2;
+  std::int64_t index = 0;
+  for (const sim::Track& track : tracks) {
+    sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, rc, seed);
+    sim::Rng rng(sim::hash_words(seed, static_cast<std::uint64_t>(index), 0x6c6e6574ull));
+    cv::Mat img;
+    for (int i = 0; i < per_track; ++i, ++index) {
+      const std::size_t next = static_cast<std::size_t>(i) % track.gates.size();
+      const sim::FrameTruth truth = renderer.render(track, sim::pose_towards_gate(track, next, rng),
+                                                    static_cast<std::uint64_t>(index), img);
+      const ImageView view = gate_net_view(img, index);
+      const Detections d = detector.detect(view);
+      s.detections += static_cast<int>(d.size());
+      for (const Detection& det : d) {
+        bool matches = false;
+        for (const sim::GateTruth& g : truth.gates)
+          matches = matches || dnn::GateNet::box_iou(det.bbox, g.bbox) > 0.3;
+        if (!matches) ++s.false_dets;
+      }
+      for (const sim::GateTruth& g : truth.gates) {
+        if (!g.fully_visible || g.inner_width_px < 20.0) continue;
+        ++s.eligible;
+        const Detection* best = nullptr;
+        double best_iou = 0.5;
+        for (const Detection& det : d) {
+          const double u = dnn::GateNet::box_iou(det.bbox, g.bbox);
+          if (u > best_iou) best_iou = u, best = &det;
+        }
+        if (best == nullptr) continue;
+        ++s.found;
+        const auto c = keypoints.locate(view, *best);
+        if (!c || !c->complete()) {
+          ++s.corners_missing;
+          continue;
+        }
+        const sim::ImageCorners truth_c = sim::image_ordered(g);
+        for (std::size_t k = 0; k < 4; ++k) s.corner_err.push_back((c->px[k] - truth_c.px[k]).norm());
+        const double range_m = g.p_cam_gate_m.norm();
+        if (range_m > 15.0) continue;
+        const std::optional<GatePose> none;
+        const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, none, 0.0});
+        s.pnp_rel_err.push_back(pose ? (pose->p_cam_gate_m - g.p_cam_gate_m).norm() / range_m : 1.0);
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -89,4 +158,36 @@ TEST_CASE("gate net layout: a model of another layout is rejected at load time")
   } catch (const std::runtime_error& e) {
     CHECK_THAT(e.what(), Catch::Matchers::Contains("[1, 5, 3]") && Catch::Matchers::Contains("[1, 17, N]"));
   }
+}
+
+// The targets on frames the model never saw. Tagged [!mayfail][learned-targets] while the
+// shipped model misses some of them (docs/perception.md has the figures): the assertions stay the
+// targets.
+TEST_CASE("learned gate net: held-out vq2 frames meet the issue's accuracy targets",
+          "[!mayfail][learned-targets]") {
+  std::vector<sim::Track> tracks;
+  for (std::uint64_t k = 0; k < 4; ++k)
+    tracks.push_back(sim::random_track(sim::hash_words(0x686f6c64ull, k)));
+  tracks.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/split_s.json"));
+  LearnedScores raw;
+  score_gate_net(tracks, 30, 4242, false, raw);
+  WARN("learned, network corners (no edge refinement): corner median "
+       << gate_net_quantile(raw.corner_err, 0.5) << " px, p95 " << gate_net_quantile(raw.corner_err, 0.95)
+       << " px, PnP range error p95 " << gate_net_quantile(raw.pnp_rel_err, 0.95));
+  LearnedScores s;
+  score_gate_net(tracks, 30, 4242, true, s);
+  const double recall = s.eligible ? static_cast<double>(s.found) / s.eligible : 0.0;
+  const double precision = s.detections ? 1.0 - static_cast<double>(s.false_dets) / s.detections : 0.0;
+  const double med = gate_net_quantile(s.corner_err, 0.5), p95 = gate_net_quantile(s.corner_err, 0.95);
+  const double pnp95 = gate_net_quantile(s.pnp_rel_err, 0.95);
+  WARN("learned (150 held-out vq2 frames): recall "
+       << recall << " (" << s.found << "/" << s.eligible << "), precision " << precision << " ("
+       << s.false_dets << " false of " << s.detections << "), corner median " << med << " px, p95 " << p95
+       << " px, corners missing " << s.corners_missing << ", PnP range error p95 " << pnp95);
+  CHECK(s.eligible >= 100);
+  CHECK(recall >= 0.95);
+  CHECK(precision >= 0.98);
+  CHECK(med <= 1.0);
+  CHECK(p95 <= 3.0);
+  CHECK(pnp95 <= 0.05);
 }

@@ -19,7 +19,7 @@ namespace {
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
       << "                [--quiet] [--no-map] [--telemetry vq1|vq2] [--imu-rate HZ] [--repeated-frames P]\n"
       << "                [--trajectory-config PATH] [--vehicle NAME|PATH]\n"
-      << "                [--detector color|learned] [--model ONNX]   (learned: GateNet ONNX)\n"
+      << "                [--detector color|learned] [--model ONNX]   (learned: default for --look vq2)\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }

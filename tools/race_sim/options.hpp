@@ -16,7 +16,7 @@ struct Options {
   double imu_rate_hz = 55.0;  ///< vq2: the IMU's rate (vq1 keeps the simulator's 120 Hz)
   double repeated_frames = 0.05;  ///< vq2: chance that the camera delivers a frame twice
   std::string pipeline = "vision";
-  std::string detector;  ///< color or learned (GateNet, --model); empty: as the look
+  std::string detector;  ///< color or learned (GateNet, --model); empty: learned for the vq2 look, else color
   std::string model = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx";
   bool map = true;
   std::uint64_t seed = 1;
@@ -34,10 +34,10 @@ struct Options {
   std::string replay;  ///< a run directory to replay instead of flying
   std::string csv;     ///< --replay: per-tick diffs
 
-  /// The vision pipeline's detector: --detector, or as the look (color until a model ships).
+  /// The vision pipeline's detector: --detector, or as the look (vq2: learned, vq1: color).
   [[nodiscard]] std::string detector_or_look() const {
     if (!detector.empty()) return detector;
-    return "color";
+    return look == "vq2" ? "learned" : "color";
   }
   /// The telemetry the race loop gets: --telemetry, or as the look.
   [[nodiscard]] const std::string& telemetry_or_look() const { return telemetry.empty() ? look : telemetry; }

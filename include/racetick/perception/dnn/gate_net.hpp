@@ -21,6 +21,7 @@
 
 #include "racetick/concepts/detector.hpp"
 #include "racetick/concepts/keypoint_model.hpp"
+#include "racetick/perception/dnn/detail/quad_refine.hpp"
 #include "racetick/perception/dnn/yolo_common.hpp"
 
 namespace racetick::dnn {
@@ -33,6 +34,9 @@ struct GateNetConfig {
   float nms_iou_threshold = 0.45f;
   float keypoint_visibility_threshold = 0.5f;
   double min_box_iou = 0.3;  ///< keypoints: the candidate's box against the target's
+  /// Move the network's corners onto the strongest colour edges near its sides (detail/quad_refine.hpp).
+  bool refine_corners = true;
+  detail::QuadRefineConfig refine{};
 };
 
 /// The network and the candidates of the last frame it ran on (shared by the two stages).
@@ -199,7 +203,9 @@ class GateNetKeypoints {
   explicit GateNetKeypoints(std::shared_ptr<GateNet> net) : net_(std::move(net)) {}
   std::optional<GateCorners> locate(const ImageView& frame, const Detection& target) noexcept {
     if (frame.empty() || !net_->run(frame, true)) return std::nullopt;
-    return net_->corners_for(target);
+    std::optional<GateCorners> c = net_->corners_for(target);
+    if (c && net_->config().refine_corners) detail::refine_quad(frame, *c, net_->config().refine);
+    return c;
   }
   [[nodiscard]] const GateNet& net() const noexcept { return *net_; }
 
