@@ -23,9 +23,9 @@
 
 #include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/estimation/igpp.hpp"
-#include "racetick/io/track_map_json.hpp"
 #include "racetick/estimation/samd.hpp"
 #include "racetick/geometry/square_pnp.hpp"
+#include "racetick/io/track_map_json.hpp"
 #include "support/percentiles.hpp"
 
 namespace {

@@ -33,20 +33,32 @@ sim::SimConfig vq2_host_config(std::uint64_t seed) {
   return sc;
 }
 
+PidPilotConfig shipped_pilot(const sim::Simulator& simulator) {
+  PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  pilot.hover_throttle = simulator.hover_throttle();
+  return pilot;
+}
+
+// The VQ2 race on circuit: the simulated host, and the vision pipeline with the ESKF and the PID pilot.
+struct Vq2Rig {
+  explicit Vq2Rig(std::uint64_t seed)
+      : simulator(vq2_host_config(seed), racetick::load_track_map(track_file("circuit"))),
+        cfg(harness::race_tick_config_for(simulator)),
+        tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
+             PidPilot(shipped_pilot(simulator)), SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
+             EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map)) {}
+  sim::Simulator simulator;
+  RaceTickConfig cfg;
+  harness::VisionRaceTick<PidPilot, NullLogger, EskfEstimator> tick;
+};
+
 }  // namespace
 
 TEST_CASE("vision_race: VQ2 telemetry (IMU only) - PID pilot flies circuit on the estimated state, seed 1") {
-  sim::Simulator simulator(vq2_host_config(1), racetick::load_track_map(track_file("circuit")));
-  PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  pilot.hover_throttle = simulator.hover_throttle();
-  const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
-  harness::VisionRaceTick<PidPilot, NullLogger, EskfEstimator> tick(
-      cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), PidPilot(pilot),
-      SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
-      EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map));
+  Vq2Rig rig(1);
   harness::RaceRunOptions opt;
   opt.vq1_telemetry = false;
-  const harness::RaceResult r = harness::run_race(simulator, tick, opt);
+  const harness::RaceResult r = harness::run_race(rig.simulator, rig.tick, opt);
   INFO(describe(r));
   CHECK(r.success);
   CHECK(r.gates_passed == r.gates_total);
@@ -62,20 +74,13 @@ TEST_CASE("vision_race: VQ2 telemetry (IMU only) - PID pilot flies circuit on th
   CHECK(e.position_m.p95 <= 0.5);
   CHECK(e.velocity_mps.p95 <= 0.5);
   // The estimator took gate fixes through the race (not dead reckoning on a lucky start).
-  CHECK(tick.drone_state().fixes_accepted > 100);
+  CHECK(rig.tick.drone_state().fixes_accepted > 100);
 }
 
 TEST_CASE("vision_race: VQ2 telemetry - through a 1.5 s camera outage the position error grows by < 1 m") {
   // Circuit, seed 2: the camera gives nothing from 12.0 s to 13.5 s (mid-leg, the drone flying at
   // speed); the estimator propagates on the IMU alone until the next gate fix.
-  sim::Simulator simulator(vq2_host_config(2), racetick::load_track_map(track_file("circuit")));
-  PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  pilot.hover_throttle = simulator.hover_throttle();
-  const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
-  harness::VisionRaceTick<PidPilot, NullLogger, EskfEstimator> tick(
-      cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), PidPilot(pilot),
-      SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
-      EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map));
+  Vq2Rig rig(2);
   constexpr double outage_start_s = 12.0, outage_end_s = 13.5;
   double error_at_start_m = -1.0, worst_in_outage_m = 0.0, speed_at_start_mps = 0.0;
   int blind_ticks = 0;
@@ -94,13 +99,14 @@ TEST_CASE("vision_race: VQ2 telemetry - through a 1.5 s camera outage the positi
       ++blind_ticks;
     }
   };
-  const harness::RaceResult r = harness::run_race(simulator, tick, opt);
+  const harness::RaceResult r = harness::run_race(rig.simulator, rig.tick, opt);
   INFO(describe(r));
   INFO("position error " << error_at_start_m << " m at the outage's start (speed " << speed_at_start_mps
-                         << " m/s), worst " << worst_in_outage_m << " m over " << blind_ticks << " blind ticks");
+                         << " m/s), worst " << worst_in_outage_m << " m over " << blind_ticks
+                         << " blind ticks");
   REQUIRE(error_at_start_m >= 0.0);
-  CHECK(blind_ticks >= 40);          // 1.5 s at 30 Hz, repeated frames dropped
-  CHECK(speed_at_start_mps > 2.0);   // it was flying, not hovering
+  CHECK(blind_ticks >= 40);         // 1.5 s at 30 Hz, repeated frames dropped
+  CHECK(speed_at_start_mps > 2.0);  // it was flying, not hovering
   CHECK(worst_in_outage_m - error_at_start_m < 1.0);
   CHECK(r.collisions == 0);
 }
