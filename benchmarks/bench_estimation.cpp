@@ -4,11 +4,6 @@
 // gate fix) — and heap allocations per call (operator new is counted).
 //   build/default/benchmarks/bench_estimation [calls]
 // Run on an idle machine (taskset -c 1 helps); timings are not asserted anywhere.
-// Counting operator new/delete: GCC 12 mistakes the replaced pair for a mismatch when it inlines
-// std::allocator (-Wmismatched-new-delete false positive).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -26,23 +21,8 @@
 #include "racetick/estimation/samd.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/io/track_map_json.hpp"
+#include "support/counting_new.hpp"
 #include "support/percentiles.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 using namespace racetick;
 using clock_type = std::chrono::steady_clock;
@@ -126,7 +106,7 @@ int main(int argc, char** argv) {
       (void)solver.solve(PoseQuery{sets[static_cast<std::size_t>(i) % sets.size()], cam, gate, prev, 0.0});
     }
     int ok = 0;
-    const long a0 = g_allocations.load();
+    const long a0 = bench::heap_allocations.load();
     for (int i = 0; i < calls; ++i) {
       const std::size_t k = static_cast<std::size_t>(i) % sets.size();
       const std::optional<GatePose> prev = truths[k];
@@ -135,7 +115,7 @@ int main(int argc, char** argv) {
       us.push_back(std::chrono::duration<double, std::micro>(clock_type::now() - t0).count());
       ok += pose ? 1 : 0;
     }
-    const Stats s = summarise(us, g_allocations.load() - a0);
+    const Stats s = summarise(us, bench::heap_allocations.load() - a0);
     if (m == PnpMethod::ippe_square) {
       ippe_p99 = s.p99_us;
       ippe_p50 = s.p50_us;
@@ -174,14 +154,14 @@ int main(int argc, char** argv) {
       const std::size_t k = static_cast<std::size_t>(i + 50) % seq.size();
       if (k == 0) samd.reset();
       t += 1.0 / 30.0;
-      const long a0 = g_allocations.load();
+      const long a0 = bench::heap_allocations.load();
       const auto t0 = clock_type::now();
       samd.observe(DepthObservation{seq[k], poses[k], cam, gate, tel, drone, prior, t});
       Eigen::Vector3d e = Eigen::Vector3d::Zero();
       if (samd.has_estimate()) e = samd.estimate();
       const double dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
       if (i < 0) continue;
-      allocs += g_allocations.load() - a0;
+      allocs += bench::heap_allocations.load() - a0;
       us.push_back(dt_us);
       refined += e.z() > 0.0 ? 1 : 0;
     }
@@ -203,13 +183,13 @@ int main(int argc, char** argv) {
       s.omega_frd_radps = Eigen::Vector3d(0.1 * n(rng), 0.1 * n(rng), 0.2 + n(rng));
       s.accel_frd_mps2 = Eigen::Vector3d(n(rng), n(rng), -gravity_mps2 + n(rng));
       s.q_wb = Eigen::Quaterniond(Eigen::AngleAxisd(0.2 * t, Eigen::Vector3d::UnitZ()));
-      long a0 = g_allocations.load();
+      long a0 = bench::heap_allocations.load();
       auto t0 = clock_type::now();
       fuser.propagate(s);
       double dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
       if (i >= 0) {
         prop_us.push_back(dt_us);
-        prop_alloc += g_allocations.load() - a0;
+        prop_alloc += bench::heap_allocations.load() - a0;
       }
       if (i % 4 != 0) continue;
       VisionMeasurement m;
@@ -217,7 +197,7 @@ int main(int argc, char** argv) {
       m.T_body_cam = cam.T_body_cam;
       m.confidence = 0.9;
       m.t_s = t;
-      a0 = g_allocations.load();
+      a0 = bench::heap_allocations.load();
       t0 = clock_type::now();
       fuser.vision_update(m);
       dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
@@ -227,7 +207,7 @@ int main(int argc, char** argv) {
       if (i >= 0) {
         upd_us.push_back(dt_us);
         est_us.push_back(est);
-        upd_alloc += g_allocations.load() - a0;
+        upd_alloc += bench::heap_allocations.load() - a0;
       }
       if (!g.valid && i > 0) std::printf("warning: invalid estimate\n");
     }
@@ -276,13 +256,13 @@ int main(int argc, char** argv) {
       for (int k = 0; k < 2; ++k)
         f[k] = -(c.drag_linear_per_s * v_b[k] + c.drag_cubic_s_per_m2 * v_b[k] * v_b[k] * v_b[k]);
       s.accel_frd_mps2 = f + 0.2 * Eigen::Vector3d(n(rng), n(rng), n(rng));
-      long a0 = g_allocations.load();
+      long a0 = bench::heap_allocations.load();
       auto t0 = clock_type::now();
       est.propagate(s);
       double dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
       if (i >= 100 && imu_us.size() < static_cast<std::size_t>(calls)) {
         imu_us.push_back(dt_us);
-        imu_alloc += g_allocations.load() - a0;
+        imu_alloc += bench::heap_allocations.load() - a0;
       }
       if (t < next_frame) continue;
       next_frame += 1.0 / 30.0;
@@ -296,13 +276,13 @@ int main(int argc, char** argv) {
       fix.expected_gate = 0;
       fix.confidence = 0.9;
       fix.t_s = t;
-      a0 = g_allocations.load();
+      a0 = bench::heap_allocations.load();
       t0 = clock_type::now();
       est.gate_update(fix);
       dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
       if (i >= 100 && fix_us.size() < static_cast<std::size_t>(calls / 2)) {
         fix_us.push_back(dt_us);
-        fix_alloc += g_allocations.load() - a0;
+        fix_alloc += bench::heap_allocations.load() - a0;
         ++fixes;
         accepted += est.last_fix().result == GateFixInfo::Result::accepted ? 1 : 0;
       }

@@ -5,9 +5,6 @@
 // us, target <= 100 us (issue 16).
 //   build/default/benchmarks/bench_planning [laps_of_each_track]
 // Run on an idle machine (taskset -c 1 helps); timings are not asserted anywhere.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -19,23 +16,8 @@
 #include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/core/command_guard.hpp"
 #include "racetick/sim/simulator.hpp"
+#include "support/counting_new.hpp"
 #include "support/percentiles.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 using namespace racetick;
 
@@ -69,11 +51,11 @@ int main(int argc, char** argv) {
         const ControlInput in{
             s->telemetry,    d,         gate, corners, sc.camera, last, RaceState::approach, true,
             s->gates_passed, 1.0 / 30.0};
-        const long a0 = g_allocations.load();
+        const long a0 = bench::heap_allocations.load();
         const auto t0 = std::chrono::steady_clock::now();
         const Command c = pilot.compute(in);
         const auto t1 = std::chrono::steady_clock::now();
-        allocs += g_allocations.load() - a0;
+        allocs += bench::heap_allocations.load() - a0;
         us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
         last = guard.apply(c, 1.0 / 30.0);
         s = &simulator.step(last);
