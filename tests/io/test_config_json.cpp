@@ -7,6 +7,7 @@
 #include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/log/run_files.hpp"
 #include "racetick/runtime/race_tick.hpp"
+#include "racetick/sim/host_config.hpp"
 #include "racetick/sim/quadrotor.hpp"
 #include "support/catch.hpp"
 
@@ -123,6 +124,13 @@ TEST_CASE("config tables name every member of their struct") {
   CHECK(table_count<TrajectoryPilotConfig>() == member_count<TrajectoryPilotConfig>());
   CHECK(table_count<TrajectoryVehicle>() == member_count<TrajectoryVehicle>());
   CHECK(table_count<sim::QuadConfig>() == member_count<sim::QuadConfig>());
+  CHECK(table_count<sim::HostCamera>() == member_count<sim::HostCamera>());
+  CHECK(table_count<sim::HostTelemetry>() == member_count<sim::HostTelemetry>());
+  CHECK(table_count<sim::HostTransport>() == member_count<sim::HostTransport>());
+  CHECK(table_count<sim::MapError>() == member_count<sim::MapError>());
+  CHECK(table_count<sim::SimHostConfig>() == member_count<sim::SimHostConfig>());
+  // ImuConfig's attitude noise is read from a sim config's "telemetry" section.
+  CHECK(table_count<sim::ImuConfig>() == member_count<sim::ImuConfig>() - 1);
   CHECK(member_count<MapPriorConfig>() == 4);  // the counter itself counts
 }
 

@@ -18,7 +18,7 @@ namespace {
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
       << "                [--quiet] [--no-map] [--telemetry vq1|vq2] [--imu-rate HZ] [--repeated-frames P]\n"
-      << "                [--trajectory-config PATH] [--vehicle NAME|PATH]\n"
+      << "                [--trajectory-config PATH] [--vehicle NAME|PATH] [--sim-config FILE]\n"
       << "                [--detector color|learned] [--model ONNX]   (learned: default for --look vq2)\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
@@ -28,6 +28,7 @@ namespace {
 
 Options parse_options(int argc, char** argv) {
   Options o;
+  bool host_flags = false;  // --telemetry, --imu-rate, --repeated-frames: what a sim config also sets
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -46,6 +47,7 @@ Options parse_options(int argc, char** argv) {
       if (o.look != "vq1" && o.look != "vq2") usage("--look must be vq1 or vq2");
     } else if (a == "--telemetry") {
       o.telemetry = value();
+      host_flags = true;
       if (o.telemetry != "vq1" && o.telemetry != "vq2") usage("--telemetry must be vq1 or vq2");
     } else if (a == "--pipeline") {
       o.pipeline = value();
@@ -85,17 +87,30 @@ Options parse_options(int argc, char** argv) {
       o.quiet = true;
     } else if (a == "--imu-rate") {
       o.imu_rate_hz = std::stod(value());
+      host_flags = true;
       if (!(o.imu_rate_hz > 0.0)) usage("--imu-rate must be > 0");
     } else if (a == "--repeated-frames") {
       o.repeated_frames = std::stod(value());
+      host_flags = true;
       if (!(o.repeated_frames >= 0.0 && o.repeated_frames < 1.0))
         usage("--repeated-frames must be in [0, 1)");
+    } else if (a == "--sim-config") {
+      o.sim_config = value();
     } else if (a == "--max-time") {
       o.max_time_s = std::stod(value());
     } else if (a == "-h" || a == "--help") {
       usage("help");
     } else {
       usage("unknown option " + a);
+    }
+  }
+  if (!o.sim_config.empty()) {
+    // One source for the host: the file, not the file and flags that would silently override it.
+    if (host_flags) usage("--sim-config sets the host: drop --telemetry, --imu-rate and --repeated-frames");
+    o.host = sim::SimHostConfig::from_json(o.sim_config);  // throws naming the file and the field
+    if (!o.host->vehicle.empty()) {
+      if (!o.vehicle.empty()) usage("--vehicle and the sim config's \"vehicle\" both name the vehicle");
+      o.vehicle = o.host->vehicle;
     }
   }
   return o;

@@ -4,7 +4,10 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
+
+#include "racetick/sim/host_config.hpp"
 
 namespace racetick::race_sim {
 
@@ -30,17 +33,22 @@ struct Options {
   bool log = true;
   bool quiet = false;
   double max_time_s = 120.0;
-  std::string trace;   ///< CSV of the flight (one row per tick), for tuning
-  std::string replay;  ///< a run directory to replay instead of flying
-  std::string csv;     ///< --replay: per-tick diffs
+  std::string trace;                       ///< CSV of the flight (one row per tick), for tuning
+  std::string replay;                      ///< a run directory to replay instead of flying
+  std::string csv;                         ///< --replay: per-tick diffs
+  std::string sim_config;                  ///< --sim-config FILE
+  std::optional<sim::SimHostConfig> host;  ///< its contents: the simulated host (camera, IMU, telemetry, ...)
 
   /// The vision pipeline's detector: --detector, or as the look (vq2: learned, vq1: color).
   [[nodiscard]] std::string detector_or_look() const {
     if (!detector.empty()) return detector;
     return look == "vq2" ? "learned" : "color";
   }
-  /// The telemetry the race loop gets: --telemetry, or as the look.
-  [[nodiscard]] const std::string& telemetry_or_look() const { return telemetry.empty() ? look : telemetry; }
+  /// The telemetry the race loop gets: --telemetry, the sim config's profile, or as the look.
+  [[nodiscard]] const std::string& telemetry_or_look() const {
+    if (!telemetry.empty()) return telemetry;
+    return host ? host->telemetry.profile : look;
+  }
 };
 
 Options parse_options(int argc, char** argv);

@@ -50,6 +50,10 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
     j["trajectory_pilot"] = controllers.trajectory.to_json();
   }
   if (!o.vehicle.empty()) j["vehicle"] = o.vehicle;
+  if (o.host) {
+    j["sim_config_file"] = o.sim_config;
+    j["sim_config"] = config_to_json(*o.host);
+  }
   return j;
 }
 
@@ -60,6 +64,12 @@ harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick,
   harness::RaceRunOptions ro;
   ro.max_time_s = o.max_time_s;
   ro.vq1_telemetry = o.telemetry_or_look() == "vq1";
+  if (o.host && o.host->transport.dropped_frame_probability > 0.0) {
+    ro.drop = [seed = simulator.config().seed, p = o.host->transport.dropped_frame_probability](
+                  std::int64_t frame_id, const sim::SimStep&) {
+      return sim::frame_dropped(seed, frame_id, p);
+    };
+  }
   TraceCsv trace(o.trace, o.telemetry_or_look() == "vq2");
   ro.on_tick = [&](const sim::SimStep& s, const TickRecord& r) {
     // Between ticks: the simulator owns time, so it lets the logger's encoders catch up rather than
@@ -92,9 +102,10 @@ harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick,
 }
 
 template <class Controller>
-harness::RaceResult fly_with(const Options& o, const sim::Track& track, const std::string& track_file,
-                             std::uint64_t seed, Controller controller, double pilot_hover, bool write_log,
-                             const std::string& out_dir, LogReport& report, const Controllers& controllers) {
+harness::RaceResult fly_with(const Options& o, const sim::Track& track, const sim::Track& map_given,
+                             const std::string& track_file, std::uint64_t seed, Controller controller,
+                             double pilot_hover, bool write_log, const std::string& out_dir,
+                             LogReport& report, const Controllers& controllers) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.quad = controllers.vehicle.quad;
@@ -102,14 +113,21 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const st
   sc.render.look = o.look == "vq2" ? sim::Look::vq2 : sim::Look::vq1;
   sc.render_frames = o.pipeline == "vision" || (write_log && o.frames);
   const bool imu_only = o.telemetry_or_look() == "vq2";
-  if (imu_only) {
+  if (o.host) {
+    sim::apply_host_config(*o.host, sc);
+  } else if (imu_only) {
     // The VQ2 host: accelerometer and gyro at ~55 Hz, nothing else; a camera that repeats frames.
     sc.telemetry = sim::TelemetryProfile::vq2;
     sc.imu_rate_hz = o.imu_rate_hz;
     sc.repeated_frame_probability = o.repeated_frames;
   }
   sim::Simulator simulator(sc, track);
-  const RaceTickConfig cfg = harness::race_tick_config_for(simulator, o.map);
+  RaceTickConfig cfg = harness::race_tick_config_for(simulator, o.map);
+  if (o.host) {
+    // What the library is told, which the host config may make differ from what is flown.
+    cfg.camera = o.host->camera_told.camera();
+    if (o.map) cfg.track_map = map_given;
+  }
   const harness::TruthSource truth{&simulator};
   std::optional<EskfEstimator> eskf;
   if (imu_only) eskf.emplace(harness::eskf_config_for(simulator), cfg.track_map);
@@ -138,20 +156,21 @@ harness::RaceResult fly_race(const Options& o, const sim::Track& track, const st
   const double hover = controllers.vehicle.quad.hover_throttle();
   PidPilotConfig c = controllers.pilot;
   c.hover_throttle = hover;
-  if (o.controller == "pid")
-    return fly_with(o, track, track_file, seed, PidPilot(c), hover, write_log, out_dir, report, controllers);
+  const sim::Track map_given = o.host ? sim::map_with_error(track, o.host->map_error) : track;
+  auto fly_controller = [&](auto controller) {
+    return fly_with(o, track, map_given, track_file, seed, std::move(controller), hover, write_log, out_dir,
+                    report, controllers);
+  };
+  if (o.controller == "pid") return fly_controller(PidPilot(c));
   if (o.controller == "trajectory") {
     TrajectoryPilotConfig tc = controllers.trajectory;
     tc.vehicle = trajectory_vehicle(controllers.vehicle.quad);
-    return fly_with(o, track, track_file, seed,
-                    TrajectoryPilot(tc, o.map ? std::optional<sim::Track>(track) : std::nullopt,
-                                    controllers.vehicle.limits, PidPilot(c)),
-                    hover, write_log, out_dir, report, controllers);
+    return fly_controller(TrajectoryPilot(tc, o.map ? std::optional<sim::Track>(map_given) : std::nullopt,
+                                          controllers.vehicle.limits, PidPilot(c)));
   }
   PolicyControllerConfig pc;
   pc.hover_throttle = hover;
-  return fly_with(o, track, track_file, seed, PolicyController(*controllers.policy, pc), hover, write_log,
-                  out_dir, report, controllers);
+  return fly_controller(PolicyController(*controllers.policy, pc));
 }
 
 TrajectoryVehicle trajectory_vehicle(const sim::QuadConfig& quad) {

@@ -27,6 +27,7 @@ class ConfigWriter {
   void field(const char* key, const double& v, double = 0.0, double = 0.0) { (*cur_)[key] = v; }
   void field(const char* key, const int& v, int = 0, int = 0) { (*cur_)[key] = v; }
   void field(const char* key, const bool& v) { (*cur_)[key] = v; }
+  void field(const char* key, const std::string& v) { (*cur_)[key] = v; }
   void field(const char* key, const Eigen::Vector3d& v, double = 0.0, double = 0.0) {
     (*cur_)[key] = json_fields::to_json(v);
   }
@@ -94,6 +95,9 @@ class ConfigReader {
   }
   void field(const char* key, bool& v) {
     if (const auto* j = find(key)) v = json_fields::boolean(*j, src_, path(key));
+  }
+  void field(const char* key, std::string& v) {
+    if (const auto* j = find(key)) v = json_fields::string(*j, src_, path(key));
   }
   void field(const char* key, Eigen::Vector3d& v, double lo = -json_fields::no_limit,
              double hi = json_fields::no_limit) {

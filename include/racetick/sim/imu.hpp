@@ -26,6 +26,18 @@ struct ImuConfig {
   double attitude_noise_std_rad = 0.0;
 };
 
+/// The table a sim-config file's "imu" reads; the attitude noise is its "telemetry"'s (host_config.hpp).
+template <class V>
+void fields(V& v, ImuConfig& c) {
+  v.field("rate_hz", c.rate_hz, 1.0, 2000.0);
+  v.field("gyro_noise_std_radps", c.gyro_noise_std_radps, 0.0, 10.0);
+  v.field("accel_noise_std_mps2", c.accel_noise_std_mps2, 0.0, 100.0);
+  v.field("gyro_bias_walk_radps_sqrt_s", c.gyro_bias_walk_radps_sqrt_s, 0.0, 1.0);
+  v.field("accel_bias_walk_mps2_sqrt_s", c.accel_bias_walk_mps2_sqrt_s, 0.0, 10.0);
+  v.field("gyro_bias_init_std_radps", c.gyro_bias_init_std_radps, 0.0, 1.0);
+  v.field("accel_bias_init_std_mps2", c.accel_bias_init_std_mps2, 0.0, 10.0);
+}
+
 class Imu {
  public:
   Imu(ImuConfig params, std::uint64_t seed)

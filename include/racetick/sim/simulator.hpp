@@ -48,6 +48,9 @@ struct SimConfig {
   double repeated_frame_probability = 0.0;
   double fc_rate_hz = 1000.0;      ///< inner loop; the camera period is split into whole FC ticks
   double command_latency_s = 0.0;  ///< a command acts this long after step() receives it
+  /// vq1: white noise on the reported position and velocity (the attitude's is ImuConfig's); 0 = exact.
+  double telemetry_position_noise_std_m = 0.0;
+  double telemetry_velocity_noise_std_mps = 0.0;
   std::uint64_t seed = 1;
   bool start_hovering = true;  ///< motors at hover speed at reset (else idle: the drone drops)
   bool render_frames = true;   ///< false: dynamics only (no frame, no frame truth), for fast tests
@@ -199,6 +202,7 @@ class Simulator {
     step_.passed_gate_id = -1;
     step_.collided_this_step = false;
     frame_rng_ = Rng(hash_words(config_.seed, 0x66726d72ull));
+    telemetry_rng_ = Rng(hash_words(config_.seed, 0x74656c6dull));
     finish_step(false);
     return step_;
   }
@@ -332,6 +336,13 @@ class Simulator {
     tel.p_world_ned_m = s.p_world_ned_m;
     tel.v_world_ned_mps = s.v_world_ned_mps;
     tel.collision = step_.collided_this_step;
+    // Drawn only when asked for, so that exact telemetry stays bit-identical to before the option.
+    // (A braced list evaluates left to right: the same draws on every compiler.)
+    auto normal3 = [](Rng& r) { return Eigen::Vector3d{r.normal(), r.normal(), r.normal()}; };
+    if (config_.telemetry_position_noise_std_m > 0.0)
+      *tel.p_world_ned_m += config_.telemetry_position_noise_std_m * normal3(telemetry_rng_);
+    if (config_.telemetry_velocity_noise_std_mps > 0.0)
+      *tel.v_world_ned_mps += config_.telemetry_velocity_noise_std_mps * normal3(telemetry_rng_);
     if (config_.telemetry == TelemetryProfile::vq2) {
       tel.q_wb.reset();
       tel.altitude_m.reset();
@@ -356,7 +367,8 @@ class Simulator {
   Quadrotor quad_;
   FlightController fc_;
   Imu imu_;
-  Rng frame_rng_{1};  ///< repeated frames; its own stream, so the other draws do not move
+  Rng frame_rng_{1};      ///< repeated frames; its own stream, so the other draws do not move
+  Rng telemetry_rng_{1};  ///< vq1 position and velocity noise; its own stream likewise
   Renderer renderer_;
   std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 4> bars_{};
   std::vector<Eigen::Isometry3d> T_gate_world_;
