@@ -187,9 +187,10 @@ int main(int argc, char** argv) {
       auto t0 = clock_type::now();
       fuser.propagate(s);
       double dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
+      long a1 = bench::heap_allocations.load();  // before push_back, whose growth is not the call's
       if (i >= 0) {
         prop_us.push_back(dt_us);
-        prop_alloc += bench::heap_allocations.load() - a0;
+        prop_alloc += a1 - a0;
       }
       if (i % 4 != 0) continue;
       VisionMeasurement m;
@@ -204,10 +205,11 @@ int main(int argc, char** argv) {
       t0 = clock_type::now();
       const FusedGate g = fuser.estimate(t);
       const double est = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
+      a1 = bench::heap_allocations.load();
       if (i >= 0) {
         upd_us.push_back(dt_us);
         est_us.push_back(est);
-        upd_alloc += bench::heap_allocations.load() - a0;
+        upd_alloc += a1 - a0;
       }
       if (!g.valid && i > 0) std::printf("warning: invalid estimate\n");
     }
@@ -260,9 +262,10 @@ int main(int argc, char** argv) {
       auto t0 = clock_type::now();
       est.propagate(s);
       double dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
+      long a1 = bench::heap_allocations.load();  // before push_back, whose growth is not the call's
       if (i >= 100 && imu_us.size() < static_cast<std::size_t>(calls)) {
         imu_us.push_back(dt_us);
-        imu_alloc += bench::heap_allocations.load() - a0;
+        imu_alloc += a1 - a0;
       }
       if (t < next_frame) continue;
       next_frame += 1.0 / 30.0;
@@ -280,9 +283,10 @@ int main(int argc, char** argv) {
       t0 = clock_type::now();
       est.gate_update(fix);
       dt_us = std::chrono::duration<double, std::micro>(clock_type::now() - t0).count();
+      a1 = bench::heap_allocations.load();
       if (i >= 100 && fix_us.size() < static_cast<std::size_t>(calls / 2)) {
         fix_us.push_back(dt_us);
-        fix_alloc += bench::heap_allocations.load() - a0;
+        fix_alloc += a1 - a0;
         ++fixes;
         accepted += est.last_fix().result == GateFixInfo::Result::accepted ? 1 : 0;
       }
