@@ -1,6 +1,7 @@
 // RaceTick::tick allocates nothing and makes no system call after warm-up: 1000 ticks of the vq1
 // vision race (rendered frames, colour detector, corner model, square PnP, SAMD, IGPP with the map
-// prior, state machine, PID pilot), each run on a worker thread that is watched two ways:
+// prior, state machine, PID pilot), and of the same race on IMU-only telemetry with the ESKF, each
+// tick run on a worker thread that is watched two ways:
 // - a counting allocator: the whole malloc family is interposed (OpenCV allocates with malloc, not
 //   operator new); only the worker counts, only inside tick();
 // - a seccomp filter on the worker that reports every system call it makes to a supervisor thread
@@ -232,46 +233,96 @@ class WatchedTick {
 
 }  // namespace
 
-TEST_CASE("realtime_tick: 1000 ticks of the vq1 vision race allocate nothing and make no system call") {
+namespace {
+
+/// What the watchers saw over one race.
+struct WatchedRace {
+  harness::RaceResult race;
+  int counted_ticks = 0, allocating_ticks = 0, first_allocating = -1, syscalls = 0, first_syscall = -1;
+  int outside = 0;
+  bool watched = false;
+};
+
+// Warm-up: the first ticks size the detector's and the corner model's buffers for the frame.
+constexpr int warm_up_ticks = 30;
+constexpr int counted_ticks = 1000;
+
+template <class TickT>
+WatchedRace fly_watched(sim::Simulator& simulator, TickT& inner, const harness::RaceRunOptions& opt = {}) {
+  counted_allocations = 0;
+  WatchedRace w;
+  WatchedTick<TickT> tick(inner, warm_up_ticks, counted_ticks);
+  w.race = harness::run_race(simulator, tick, opt);
+  w.watched = tick.watched;
+  w.counted_ticks = tick.counted_ticks;
+  w.allocating_ticks = tick.allocating_ticks;
+  w.first_allocating = tick.first_allocating_tick;
+  w.syscalls = tick.syscalls.in_window.load();
+  w.first_syscall = tick.syscalls.first_in_window.load();
+  w.outside = tick.syscalls.outside.load();
+  return w;
+}
+
+void check_quiet(const WatchedRace& w) {
+  REQUIRE(w.watched);
+  INFO("ticks counted " << w.counted_ticks << "; ticks that allocated " << w.allocating_ticks
+                        << " (first: tick " << w.first_allocating << ", " << first_counted_size.load()
+                        << " bytes), allocations " << counted_allocations.load() << "; system calls in ticks "
+                        << w.syscalls << " (first: number " << w.first_syscall << "), outside " << w.outside);
+  REQUIRE(w.race.frames >= warm_up_ticks + counted_ticks);  // the race is long enough to count 1000 ticks
+  CHECK(w.counted_ticks == counted_ticks);
+  CHECK(counted_allocations.load() == 0);
+  CHECK(w.allocating_ticks == 0);
+  CHECK(w.syscalls == 0);
+  CHECK(w.outside > 0);   // the watch saw the hand-over's futex calls: it was listening
+  CHECK(w.race.success);  // and the race was flown
+}
+
+sim::SimConfig watched_race_config(sim::TelemetryProfile telemetry) {
   sim::SimConfig sc;
   sc.seed = 1;
   sc.render_frames = true;
   sc.render.look = sim::Look::vq1;
-  sim::Simulator simulator(sc, load_track_map(racetick::test::track_file("circuit")));
+  sc.telemetry = telemetry;
+  if (telemetry == sim::TelemetryProfile::vq2) {  // the VQ2 host: IMU only at 55 Hz, repeated frames
+    sc.imu_rate_hz = 55.0;
+    sc.repeated_frame_probability = 0.05;
+  }
+  return sc;
+}
+
+PidPilot watched_race_pilot(const sim::Simulator& simulator) {
   PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
   pilot.hover_throttle = simulator.hover_throttle();
+  return PidPilot(pilot);
+}
+
+}  // namespace
+
+TEST_CASE("realtime_tick: 1000 ticks of the vq1 vision race allocate nothing and make no system call") {
+  sim::Simulator simulator(watched_race_config(sim::TelemetryProfile::vq1),
+                           load_track_map(racetick::test::track_file("circuit")));
   harness::VisionRaceTick<PidPilot> inner(harness::race_tick_config_for(simulator, true), ColorGateDetector(),
-                                          GateCornerModel(), SquarePnpSolver(), IgppFuser(), PidPilot(pilot),
-                                          SamdDepthRefiner());
-  // Warm-up: the first ticks size the detector's and the corner model's buffers for the frame.
-  constexpr int warm_up_ticks = 30;
-  constexpr int counted = 1000;
-  counted_allocations = 0;
-  harness::RaceResult r;
-  int counted_ticks = 0, allocating_ticks = 0, first_allocating = -1, syscalls = 0, first_syscall = -1;
-  int outside = 0;
-  {
-    WatchedTick<harness::VisionRaceTick<PidPilot>> tick(inner, warm_up_ticks, counted);
-    r = harness::run_race(simulator, tick);
-    REQUIRE(tick.watched);  // else errno: tick.watch_errno
-    counted_ticks = tick.counted_ticks;
-    allocating_ticks = tick.allocating_ticks;
-    first_allocating = tick.first_allocating_tick;
-    syscalls = tick.syscalls.in_window.load();
-    first_syscall = tick.syscalls.first_in_window.load();
-    outside = tick.syscalls.outside.load();
-  }
-  INFO("ticks counted " << counted_ticks << "; ticks that allocated " << allocating_ticks << " (first: tick "
-                        << first_allocating << ", " << first_counted_size.load() << " bytes), allocations "
-                        << counted_allocations.load() << "; system calls in ticks " << syscalls
-                        << " (first: number " << first_syscall << "), outside " << outside);
-  REQUIRE(r.frames >= warm_up_ticks + counted);  // the race is long enough to count 1000 ticks
-  CHECK(counted_ticks == counted);
-  CHECK(counted_allocations.load() == 0);
-  CHECK(allocating_ticks == 0);
-  CHECK(syscalls == 0);
-  CHECK(outside > 0);  // the watch saw the hand-over's futex calls: it was listening
-  CHECK(r.success);    // and the race was flown
+                                          GateCornerModel(), SquarePnpSolver(), IgppFuser(),
+                                          watched_race_pilot(simulator), SamdDepthRefiner());
+  check_quiet(fly_watched(simulator, inner));
+}
+
+TEST_CASE("realtime_tick: 1000 ticks of the IMU-only race with the ESKF allocate nothing, no system call") {
+  // VQ2 telemetry: the estimator propagates every IMU sample and takes a gate fix per frame.
+  sim::Simulator simulator(watched_race_config(sim::TelemetryProfile::vq2),
+                           load_track_map(racetick::test::track_file("circuit")));
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator, true);
+  using Tick = harness::VisionRaceTick<PidPilot, NullLogger, EskfEstimator>;
+  Tick inner(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
+             watched_race_pilot(simulator), SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
+             EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map));
+  harness::RaceRunOptions opt;
+  opt.vq1_telemetry = false;
+  const WatchedRace w = fly_watched(simulator, inner, opt);
+  check_quiet(w);
+  CHECK(w.race.frames_repeated > 0);                // the host repeated frames, the loop dropped them
+  CHECK(inner.drone_state().fixes_accepted > 100);  // and the estimator was at work
 }
 
 TEST_CASE("realtime_tick: the counting allocator and the system-call watch see what is made in the window") {
