@@ -1,6 +1,7 @@
 // The policy distillation's learner: a 42 -> H -> H -> 4 MLP (tanh hidden layers, tanh-squashed
 // output mapped to the action range) fitted by Adam on a weighted MSE to the expert's labels, with
-// the observation normalisation the weights file carries (racetick.mlp_policy v1).
+// the observation normalisation the weights file carries (racetick.mlp_policy v1). The network and
+// Adam are tools/nn/mlp.hpp's, shared with the PPO trainer.
 #pragma once
 
 #include <Eigen/Core>
@@ -13,6 +14,7 @@
 #include <random>
 #include <vector>
 
+#include "../nn/mlp.hpp"
 #include "racetick/control/policy/mlp_policy.hpp"
 #include "racetick/control/policy/observation.hpp"
 
@@ -24,32 +26,17 @@ struct Dataset {
   std::vector<std::array<double, 4>> y;
 };
 
-/// 42 -> H -> H -> 4 MLP (tanh hidden, tanh-squashed output mapped to [low, high]), Adam, MSE.
+/// 42 -> H -> H -> 4 MLP (tanh hidden, tanh-squashed output mapped to [low, high]), Adam, MSE. The
+/// network, its backprop and Adam are the trainers' shared ones (tools/nn/mlp.hpp).
 struct Trainer {
-  std::array<Eigen::MatrixXd, 3> W;
-  std::array<Eigen::VectorXd, 3> b;
-  std::array<Eigen::MatrixXd, 3> mW, vW;
-  std::array<Eigen::VectorXd, 3> mb, vb;
+  nn::Mlp net;
+  nn::Adam adam;
   Eigen::VectorXd mean, inv_std;
   Eigen::Vector4d low{0.0, -1.0, -1.0, -1.0}, high{1.0, 1.0, 1.0, 1.0};
   Eigen::Vector4d loss_weight{4.0, 1.0, 1.0, 1.0};  // throttle errors matter most (altitude)
   double clip = 5.0;
-  long step = 0;
 
-  Trainer(int n_in, int hidden, std::mt19937& rng) {
-    const int sizes[4] = {n_in, hidden, hidden, 4};
-    for (int l = 0; l < 3; ++l) {
-      std::normal_distribution<double> n(0.0, std::sqrt(1.0 / sizes[l]));
-      W[static_cast<std::size_t>(l)] =
-          Eigen::MatrixXd::NullaryExpr(sizes[l + 1], sizes[l], [&]() { return n(rng); });
-      b[static_cast<std::size_t>(l)] = Eigen::VectorXd::Zero(sizes[l + 1]);
-    }
-    W[2] *= 0.1;
-    for (std::size_t l = 0; l < 3; ++l) {
-      mW[l] = vW[l] = Eigen::MatrixXd::Zero(W[l].rows(), W[l].cols());
-      mb[l] = vb[l] = Eigen::VectorXd::Zero(b[l].size());
-    }
-  }
+  Trainer(int n_in, int hidden, std::mt19937& rng) : net({n_in, hidden, hidden, 4}) { net.init(rng, 0.1); }
 
   void fit_normalisation(const Dataset& d) {
     const auto n = static_cast<Eigen::Index>(obs::size);
@@ -87,9 +74,8 @@ struct Trainer {
       for (int j = 0; j < 4; ++j)
         Y(j, static_cast<Eigen::Index>(k)) = d.y[idx[k]][static_cast<std::size_t>(j)];
     }
-    const Eigen::MatrixXd H1 = ((W[0] * X).colwise() + b[0]).array().tanh().matrix();
-    const Eigen::MatrixXd H2 = ((W[1] * H1).colwise() + b[1]).array().tanh().matrix();
-    const Eigen::MatrixXd U = (W[2] * H2).colwise() + b[2];
+    nn::Mlp::Cache cache;
+    const Eigen::MatrixXd& U = net.forward(X, cache);
     const Eigen::ArrayXXd T = U.array().tanh();
     const Eigen::Array4d half = 0.5 * (high - low).array();
     const Eigen::MatrixXd A = ((T.colwise() * half).colwise() + (low.array() + half)).matrix();
@@ -97,24 +83,9 @@ struct Trainer {
     const double loss = (Err.array().square().colwise() * loss_weight.array()).sum() / B;
     const Eigen::MatrixXd dA = ((2.0 / B) * Err.array()).colwise() * loss_weight.array();
     const Eigen::MatrixXd dU = (dA.array().colwise() * half * (1.0 - T.square())).matrix();
-    const Eigen::MatrixXd dH2 = W[2].transpose() * dU;
-    const Eigen::MatrixXd dZ2 = (dH2.array() * (1.0 - H2.array().square())).matrix();
-    const Eigen::MatrixXd dH1 = W[1].transpose() * dZ2;
-    const Eigen::MatrixXd dZ1 = (dH1.array() * (1.0 - H1.array().square())).matrix();
-    const std::array<Eigen::MatrixXd, 3> gW{dZ1 * X.transpose(), dZ2 * H1.transpose(), dU * H2.transpose()};
-    const std::array<Eigen::VectorXd, 3> gb{dZ1.rowwise().sum(), dZ2.rowwise().sum(), dU.rowwise().sum()};
-    ++step;
-    const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
-    const double c1 = 1.0 - std::pow(b1, static_cast<double>(step)),
-                 c2 = 1.0 - std::pow(b2, static_cast<double>(step));
-    for (std::size_t l = 0; l < 3; ++l) {
-      mW[l] = b1 * mW[l] + (1.0 - b1) * gW[l];
-      vW[l] = b2 * vW[l] + (1.0 - b2) * gW[l].cwiseProduct(gW[l]);
-      W[l].array() -= lr * (mW[l].array() / c1) / ((vW[l].array() / c2).sqrt() + eps);
-      mb[l] = b1 * mb[l] + (1.0 - b1) * gb[l];
-      vb[l] = b2 * vb[l] + (1.0 - b2) * gb[l].cwiseProduct(gb[l]);
-      b[l].array() -= lr * (mb[l].array() / c1) / ((vb[l].array() / c2).sqrt() + eps);
-    }
+    Eigen::VectorXd grad = Eigen::VectorXd::Zero(net.params().size());
+    net.backward(cache, dU, grad);
+    adam.step_once(net.params(), grad, lr);
     return loss;
   }
 
@@ -147,13 +118,7 @@ struct Trainer {
     w.obs_var = variance;
     w.obs_epsilon = 1e-4;
     w.obs_clip = clip;
-    for (std::size_t l = 0; l < 3; ++l) {
-      MlpWeights::Layer layer;
-      layer.weight = W[l];
-      layer.bias = b[l];
-      layer.activation = l < 2 ? Activation::tanh : Activation::identity;
-      w.layers.push_back(layer);
-    }
+    w.layers = net.export_layers();
     for (int i = 0; i < 4; ++i) {
       w.action_low[static_cast<std::size_t>(i)] = low[i];
       w.action_high[static_cast<std::size_t>(i)] = high[i];

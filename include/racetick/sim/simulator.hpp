@@ -214,6 +214,16 @@ class Simulator {
     step_.state = s;
   }
 
+  /// Scripted starts part-way through the race (trainers, tests): counts `gates_passed` gates as
+  /// flown, so the next gate to pass is gates_passed % gates. Keeps time and the vehicle's state.
+  void set_gates_passed(int gates_passed) {
+    const int total = track_.gate_count_total();
+    step_.gates_passed = std::clamp(gates_passed, 0, std::max(0, total - 1));
+    step_.next_gate_index = step_.gates_passed % static_cast<int>(track_.gates.size());
+    step_.finished = false;
+    step_.finish_time_s = -1.0;
+  }
+
   /// Applies cmd (after the configured latency) and advances one camera period.
   const SimStep& step(const Command& cmd) {
     pending_.emplace_back(t_s_ + config_.command_latency_s, cmd);

@@ -1,0 +1,199 @@
+// train_ppo: trains the VQ2 rate-mode policy by PPO on the library's simulator (tools/train_ppo,
+// docs/training.md) and writes a racetick.mlp_policy v1 weights file (meta.training "ppo").
+//
+//   train_ppo [--task gate|tracks] [--iterations K] [--envs N] [--threads T] [--steps S] [--seed X]
+//             [--out FILE] [--checkpoint FILE] [--resume FILE] [--csv FILE] [--eval-episodes E]
+//             [--curriculum K] [--bench K]
+// gate: one gate ahead on a random straight track (the quick task the tests learn); tracks: the
+// shipped tracks and random ones, with a curriculum on the random tracks' turns over K iterations.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "ppo_trainer.hpp"
+
+using namespace racetick;
+using namespace racetick::train_ppo;
+
+namespace {
+
+void curriculum(EnvConfig& e, double d) {
+  e.random.gates = 2 + static_cast<int>(3.0 * d);
+  e.random.max_turn_rad = 0.2 + 1.0 * d;
+  e.shipped_track_probability = 0.2 + 0.4 * d;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string task = "gate", out, checkpoint, resume, csv;
+  int iterations = 50, eval_episodes = 20, bench = 0, curriculum_iterations = 200;
+  std::uint64_t seed = 1;
+  PpoConfig pc;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--task")
+      task = v;
+    else if (a == "--iterations")
+      iterations = std::stoi(v);
+    else if (a == "--envs")
+      pc.envs = std::stoi(v);
+    else if (a == "--threads")
+      pc.threads = std::stoi(v);
+    else if (a == "--steps")
+      pc.steps_per_env = std::stoi(v);
+    else if (a == "--seed")
+      seed = std::stoull(v);
+    else if (a == "--out")
+      out = v;
+    else if (a == "--checkpoint")
+      checkpoint = v;
+    else if (a == "--resume")
+      resume = v;
+    else if (a == "--csv")
+      csv = v;
+    else if (a == "--eval-episodes")
+      eval_episodes = std::stoi(v);
+    else if (a == "--curriculum")
+      curriculum_iterations = std::stoi(v);
+    else if (a == "--bench")
+      bench = std::stoi(v);
+    else if (a == "--lr")
+      pc.learning_rate = std::stod(v);
+    else if (a == "--minibatch")
+      pc.minibatch = std::stoi(v);
+    else if (a == "--epochs")
+      pc.epochs = std::stoi(v);
+    else if (a == "--log-std")
+      pc.init_log_std = std::stod(v);
+    else {
+      std::cerr << "train_ppo: unknown option " << a << "\n";
+      return 2;
+    }
+  }
+  if (task != "gate" && task != "tracks") {
+    std::cerr << "train_ppo: --task is gate or tracks, got " << task << "\n";
+    return 2;
+  }
+  try {
+    std::vector<sim::Track> shipped;
+    EnvConfig env = one_gate_task();
+    if (task == "tracks") {
+      env = EnvConfig{};
+      for (const char* n : {"circuit", "height_turns", "split_s"})
+        shipped.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + n + ".json"));
+      curriculum(env, 0.0);
+    }
+    PpoTrainer trainer(pc, env, shipped, seed);
+    if (bench > 0) {
+      const double sps = trainer.bench(bench);
+      std::printf("bench: %d envs on %d threads, %d steps each x %d rollouts: %.0f env steps/s\n", pc.envs,
+                  pc.threads, pc.steps_per_env, bench, sps);
+      // The network costs behind the libtorch argument (docs/training.md), one thread.
+      nn::Mlp actor = trainer.actor();
+      std::vector<double> x(obs::size, 0.1);
+      double sink = 0.0;
+      auto t0 = std::chrono::steady_clock::now();
+      const int calls = 20000;
+      for (int i = 0; i < calls; ++i) {
+        x[0] = 1e-6 * i;
+        sink += actor.forward_one(x.data())[0];
+      }
+      const double fwd_us =
+          1e6 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / calls;
+      PpoBatch b;
+      const int B = 512;
+      std::mt19937 rng(1);
+      std::normal_distribution<double> n(0.0, 1.0);
+      b.actor_in = Eigen::MatrixXd::NullaryExpr(PpoTrainer::obs_size, B, [&]() { return n(rng); });
+      b.critic_in = Eigen::MatrixXd::NullaryExpr(PpoTrainer::critic_size, B, [&]() { return n(rng); });
+      b.u = Eigen::MatrixXd::NullaryExpr(4, B, [&]() { return n(rng); });
+      b.logp_old = Eigen::VectorXd::Zero(B);
+      b.advantage = Eigen::VectorXd::NullaryExpr(B, [&]() { return n(rng); });
+      b.ret = b.advantage;
+      PpoGradients g;
+      t0 = std::chrono::steady_clock::now();
+      const int reps = 50;
+      for (int i = 0; i < reps; ++i)
+        sink += ppo_loss(trainer.actor(), trainer.log_std(), trainer.critic(), b, {}, &g).total;
+      const double grad_ms =
+          1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
+      std::printf(
+          "actor forward (one sample, 42-%d-%d-4): %.2f us; PPO loss + gradients (actor + critic, "
+          "minibatch %d): %.2f ms (%.1f us per sample)%s\n",
+          pc.hidden, pc.hidden, fwd_us, B, grad_ms, 1e3 * grad_ms / B, sink == 12345.0 ? " " : "");
+      return 0;
+    }
+    if (!resume.empty()) {
+      trainer.restore(json_fields::load_file(resume));
+      std::printf("resumed %s at iteration %ld (%ld env steps)\n", resume.c_str(), trainer.iteration(),
+                  trainer.env_steps());
+    }
+    std::ofstream curve;
+    if (!csv.empty()) {
+      curve.open(csv, trainer.iteration() > 0 ? std::ios::app : std::ios::trunc);
+      if (trainer.iteration() == 0)
+        curve << "iteration,env_steps,steps_per_s,episodes,mean_return,success_rate,crash_rate,"
+                 "mean_passes,mean_finish_s,policy_loss,value_loss,approx_kl,clip_fraction,seconds\n";
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    while (trainer.iteration() < iterations) {
+      if (task == "tracks") {
+        const double d = std::min(1.0, static_cast<double>(trainer.iteration()) / curriculum_iterations);
+        trainer.edit_env_config([&](EnvConfig& e) { curriculum(e, d); });
+      }
+      const IterationStats s = trainer.iterate();
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::printf(
+          "iter %4ld  steps %9ld  %6.0f steps/s  episodes %4d  return %8.2f  success %.2f  crash %.2f  "
+          "passes %.2f  finish %5.2f s  kl %.4f\n",
+          s.iteration, s.env_steps, s.steps_per_s, s.episodes, s.mean_return, s.success_rate, s.crash_rate,
+          s.mean_passes, s.mean_finish_s, s.loss.approx_kl);
+      std::fflush(stdout);
+      if (curve.is_open()) {
+        curve << s.iteration << ',' << s.env_steps << ',' << s.steps_per_s << ',' << s.episodes << ','
+              << s.mean_return << ',' << s.success_rate << ',' << s.crash_rate << ',' << s.mean_passes << ','
+              << s.mean_finish_s << ',' << s.loss.policy << ',' << s.loss.value << ',' << s.loss.approx_kl
+              << ',' << s.loss.clip_fraction << ',' << secs << "\n";
+        curve.flush();
+      }
+      if (!checkpoint.empty() && (s.iteration % 10 == 0 || s.iteration == iterations))
+        std::ofstream(checkpoint) << trainer.checkpoint().dump() << "\n";
+    }
+    const PpoTrainer::Evaluation ev = trainer.evaluate(eval_episodes, seed + 1000);
+    std::printf(
+        "evaluation (deterministic, %d episodes): finished %d, crashed %d, passes %.2f, finish %.2f s\n",
+        ev.episodes, ev.finished, ev.crashed, ev.mean_passes, ev.mean_finish_s);
+    if (!out.empty()) {
+      std::ostringstream cmd;
+      for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << (i ? argv[i] : "train_ppo");
+      const nlohmann::json meta{
+          {"name", "ppo_policy"},
+          {"training", "ppo"},
+          {"trainer", "tools/train_ppo"},
+          {"command", cmd.str()},
+          {"task", task},
+          {"seed", seed},
+          {"iterations", trainer.iteration()},
+          {"env_steps", trainer.env_steps()},
+          {"ppo", config_to_json(trainer.config())},
+          {"log_std", std::vector<double>(trainer.log_std().data(), trainer.log_std().data() + 4)},
+          {"evaluation_training_env",
+           {{"episodes", ev.episodes},
+            {"finished", ev.finished},
+            {"crashed", ev.crashed},
+            {"mean_passes", ev.mean_passes}}}};
+      std::ofstream(out) << trainer.weights(meta).to_json().dump() << "\n";
+      (void)MlpWeights::from_json(out);
+      std::printf("wrote %s\n", out.c_str());
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "train_ppo: " << e.what() << "\n";
+    return 1;
+  }
+}
