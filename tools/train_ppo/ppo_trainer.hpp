@@ -30,6 +30,7 @@ struct PpoConfig {
   int epochs = 4;
   int minibatch = 512;
   int hidden = 64;
+  int gradient_chunks = 2;  ///< a minibatch's gradient in this many blocks (threads share them)
   double gamma = 0.99, gae_lambda = 0.95;
   double learning_rate = 3e-4;
   double clip = 0.2, value_coefficient = 0.5, entropy_coefficient = 1e-3;
@@ -47,6 +48,7 @@ void fields(V& v, PpoConfig& c) {
   v.field("epochs", c.epochs, 1, 100);
   v.field("minibatch", c.minibatch, 1, 1 << 20);
   v.field("hidden", c.hidden, 1, 1024);
+  v.field("gradient_chunks", c.gradient_chunks, 1, 64);
   v.field("gamma", c.gamma, 0.0, 1.0);
   v.field("gae_lambda", c.gae_lambda, 0.0, 1.0);
   v.field("learning_rate", c.learning_rate, 0.0, 1.0);
@@ -368,6 +370,53 @@ class PpoTrainer {
     return st;
   }
 
+  /// The minibatch's loss and gradients, computed in `gradient_chunks` column blocks (on up to
+  /// `threads` threads) and summed in block order: the same numbers on any thread count.
+  PpoLossTerms loss_and_gradients(const PpoBatch& b, const PpoCoefficients& k, PpoGradients& g) const {
+    const Eigen::Index B = b.u.cols();
+    const int P = static_cast<int>(std::clamp<Eigen::Index>(config_.gradient_chunks, 1, B));
+    if (P == 1) return ppo_loss(actor_, log_std_, critic_, b, k, &g);
+    std::vector<PpoBatch> parts(static_cast<std::size_t>(P));
+    std::vector<PpoGradients> grads(static_cast<std::size_t>(P));
+    std::vector<PpoLossTerms> terms(static_cast<std::size_t>(P));
+    std::vector<double> share(static_cast<std::size_t>(P));
+    for (int p = 0; p < P; ++p) {
+      const auto u = static_cast<std::size_t>(p);
+      const Eigen::Index lo = p * B / P, n = (p + 1) * B / P - lo;
+      parts[u] = PpoBatch{b.actor_in.middleCols(lo, n), b.critic_in.middleCols(lo, n), b.u.middleCols(lo, n),
+                          b.logp_old.segment(lo, n),    b.advantage.segment(lo, n),    b.ret.segment(lo, n)};
+      share[u] = static_cast<double>(n) / static_cast<double>(B);
+    }
+    auto run = [&](int first, int stride) {
+      for (int p = first; p < P; p += stride) {
+        const auto u = static_cast<std::size_t>(p);
+        terms[u] = ppo_loss(actor_, log_std_, critic_, parts[u], k, &grads[u]);
+      }
+    };
+    const int threads = std::clamp(config_.threads, 1, P);
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(run, t, threads);
+    run(0, threads);
+    for (std::thread& th : pool) th.join();
+    PpoLossTerms out;
+    g = PpoGradients{share[0] * grads[0].actor, share[0] * grads[0].log_std, share[0] * grads[0].critic};
+    for (int p = 0; p < P; ++p) {
+      const auto u = static_cast<std::size_t>(p);
+      if (p > 0) {
+        g.actor += share[u] * grads[u].actor;
+        g.log_std += share[u] * grads[u].log_std;
+        g.critic += share[u] * grads[u].critic;
+      }
+      out.total += share[u] * terms[u].total;
+      out.policy += share[u] * terms[u].policy;
+      out.value += share[u] * terms[u].value;
+      out.approx_kl += share[u] * terms[u].approx_kl;
+      out.clip_fraction += share[u] * terms[u].clip_fraction;
+      out.entropy = terms[u].entropy;
+    }
+    return out;
+  }
+
   void update(IterationStats& st) {
     const int T = config_.steps_per_env, N = config_.envs;
     const Eigen::Index M = static_cast<Eigen::Index>(T) * N;
@@ -418,7 +467,7 @@ class PpoTrainer {
           b.advantage[i] = adv[c];
           b.ret[i] = ret[c];
         }
-        st.loss = ppo_loss(actor_, log_std_, critic_, b, k, &g);
+        st.loss = loss_and_gradients(b, k, g);
         Eigen::VectorXd all(g.actor.size() + g.log_std.size() + g.critic.size());
         all << g.actor, g.log_std, g.critic;
         st.grad_norm = nn::clip_global_norm(all, config_.max_grad_norm);
