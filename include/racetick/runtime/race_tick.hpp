@@ -262,7 +262,8 @@ class RaceTick {
     const bool detected = rec.target_index.has_value() || rec.map_prior;
     std::optional<double> distance;
     if (rec.fused.valid && std::isfinite(rec.fused.range_m())) distance = rec.fused.range_m();
-    rec.transition = state_machine_.step(StateInput{detected, distance, &in.telemetry, &drone_});
+    rec.transition =
+        state_machine_.step(StateInput{detected, distance, &in.telemetry, &drone_, drone_in_target_gate()});
     rec.state = rec.transition.to;
     if (rec.transition.gate_passed) on_gate_passed(rec.fused, in.telemetry.t_s);
     if (rec.transition.changed()) {
@@ -389,6 +390,14 @@ class RaceTick {
     previous_pose_.reset();
     const double s = drone_.position_sigma_m;
     seed(*gate, gate->p_world_ned_m - drone_.p_world_ned_m, Eigen::Matrix3d::Identity() * (s * s), t_s);
+  }
+
+  // The drone state's position in the frame of the map's gate the race needs next (the state
+  // machine's map-confirmed pass), when there are both.
+  [[nodiscard]] std::optional<Eigen::Vector3d> drone_in_target_gate() const noexcept {
+    const TrackGate* gate = gate_to_fly();
+    if (gate == nullptr || !drone_.position_valid || !drone_.p_world_ned_m.allFinite()) return std::nullopt;
+    return Eigen::Vector3d(gate->R_world_gate().transpose() * (drone_.p_world_ned_m - gate->p_world_ned_m));
   }
 
   // The map's gate the race needs next (after gates_passed() passes, laps wrapping), or none (no map,

@@ -1,7 +1,10 @@
 // RaceStateMachine: the six race states and their transitions (docs/architecture.md, "The race state
 // machine"), deterministic: a pure function of its inputs and its own counters, no clocks, no I/O. The
 // pass-through rule is the seed design's: a plain distance threshold false-triggers on PnP noise at close
-// range, so commitment needs closing motion over several consecutive frames.
+// range, so commitment needs closing motion over several consecutive frames. With a drone position and
+// the map (StateInput::p_gate_target_m), a crossing of the target's plane inside its opening that the
+// seed rule has not counted within a few frames is counted too: at speed only ~3 frames fall inside
+// 2.5 m, and a fused range that lags, or a crash trigger right after the plane, would lose the pass.
 #pragma once
 
 #include <Eigen/Core>
@@ -32,6 +35,15 @@ struct RaceStateConfig {
   double pass_margin_m = 0.15;
   int transit_timeout_frames = 90;  ///< TRANSIT without a pass for this long -> SEEK (3 s at 30 Hz)
 
+  // Map-confirmed pass (only with StateInput::p_gate_target_m): the drone state crossed the target
+  // gate's plane (through direction) within this half-size of its centre (the opening's half plus the
+  // position error)...
+  double map_pass_half_m = 1.0;
+  /// ...and the seed rule did not count it within this many frames (or a crash trigger came first):
+  /// then it counts. The seed rule keeps the pass in slow flight, where it counts within a frame or
+  /// two of the plane. < 0: off.
+  int map_pass_grace_frames = 3;
+
   int seek_after_missed_frames = 12;  ///< N of "no gate detected for N frames"
   int reacquire_frames = 1;           ///< consecutive detections to leave SEEK
 
@@ -57,6 +69,8 @@ void fields(V& v, RaceStateConfig& c) {
   v.field("commit_frames", c.commit_frames);
   v.field("pass_margin_m", c.pass_margin_m);
   v.field("transit_timeout_frames", c.transit_timeout_frames);
+  v.field("map_pass_half_m", c.map_pass_half_m);
+  v.field("map_pass_grace_frames", c.map_pass_grace_frames);
   v.field("seek_after_missed_frames", c.seek_after_missed_frames);
   v.field("reacquire_frames", c.reacquire_frames);
   v.field("crash_accel_mps2", c.crash_accel_mps2);
@@ -76,6 +90,9 @@ struct StateInput {
   const Telemetry* telemetry = nullptr;  ///< may be null (no crash checks then)
   /// The StateEstimator's state: the tilt checks read its attitude. Null: the telemetry's attitude.
   const DroneState* drone = nullptr;
+  /// The drone state's position in the target gate's frame (x right, y down, z through; the map's
+  /// gate the race needs next), when the host has a map and a position. Nullopt: seed rule only.
+  std::optional<Eigen::Vector3d> p_gate_target_m{};
 };
 
 /// Tilt of the body z axis from the world down axis, radians. A quaternion that is not unit length
@@ -120,10 +137,27 @@ class RaceStateMachine {
     missed_frames_ = in.target_detected ? 0 : missed_frames_ + 1;
     detected_streak_ = in.target_detected ? detected_streak_ + 1 : 0;
     update_airborne(in.telemetry);
+    const bool crossed = track_plane(in.p_gate_target_m);
 
     if (state_ != RaceState::idle && state_ != RaceState::done) {
       const RecoverCause cause = crash_cause(in.telemetry, tilt_rad(in));
-      if (cause != RecoverCause::none && (state_ != RaceState::recover || cause == RecoverCause::collision)) {
+      const bool crash =
+          cause != RecoverCause::none && (state_ != RaceState::recover || cause == RecoverCause::collision);
+      // A crossing the seed rule has not counted: after the grace frames, or before a crash resets it.
+      if (crossed && (crash || crossed_frames_ >= config_.map_pass_grace_frames)) {
+        count_pass(out);
+        if (state_ == RaceState::done) {
+          finish(out, in);
+          return out;
+        }
+        if (!crash) {
+          // APPROACH and TRANSIT move on to the next gate; SEEK and RECOVER carry on.
+          if (state_ == RaceState::approach || state_ == RaceState::transit) enter(RaceState::approach);
+          finish(out, in);
+          return out;
+        }
+      }
+      if (crash) {
         recover_cause_ = cause;
         out.recover_cause = cause;
         enter(RaceState::recover);
@@ -149,10 +183,8 @@ class RaceStateMachine {
       case RaceState::transit:
         if (in.distance_m) min_distance_since_commit_ = std::min(min_distance_since_commit_, *in.distance_m);
         if (in.distance_m && *in.distance_m > min_distance_since_commit_ + config_.pass_margin_m) {
-          ++gates_passed_;
-          out.gate_passed = true;
-          const bool last = config_.gate_count > 0 && gates_passed_ >= config_.gate_count;
-          enter(last ? RaceState::done : RaceState::approach);
+          count_pass(out);
+          if (state_ != RaceState::done) enter(RaceState::approach);
         } else if (frames_in_state_ >= config_.transit_timeout_frames) {
           enter(RaceState::seek);
         }
@@ -173,6 +205,40 @@ class RaceStateMachine {
   }
 
  private:
+  // One pass counted (by either rule): the next gate is the target, its plane not yet seen.
+  void count_pass(StateStep& out) noexcept {
+    ++gates_passed_;
+    out.gate_passed = true;
+    crossed_frames_ = -1;
+    previous_p_gate_.reset();
+    if (config_.gate_count > 0 && gates_passed_ >= config_.gate_count) enter(RaceState::done);
+  }
+
+  // Follows the drone through the target gate's frame; true while a crossing of its plane inside
+  // map_pass_half_m (from before it to past it, in APPROACH or TRANSIT) is waiting to be counted.
+  // crossed_frames_ counts the frames since that crossing.
+  bool track_plane(const std::optional<Eigen::Vector3d>& p) noexcept {
+    if (config_.map_pass_grace_frames < 0) return false;
+    if (crossed_frames_ >= 0) {
+      ++crossed_frames_;
+      return true;
+    }
+    // Crossings count where the seed rule's do: flying at the gate, not levelling off or searching.
+    if (!p || !p->allFinite() || (state_ != RaceState::approach && state_ != RaceState::transit)) {
+      previous_p_gate_.reset();
+      return false;
+    }
+    if (previous_p_gate_ && previous_p_gate_->z() < 0.0 && p->z() >= 0.0) {
+      const double s = -previous_p_gate_->z() / (p->z() - previous_p_gate_->z());
+      const Eigen::Vector3d at = *previous_p_gate_ + s * (*p - *previous_p_gate_);
+      if (std::abs(at.x()) <= config_.map_pass_half_m && std::abs(at.y()) <= config_.map_pass_half_m) {
+        crossed_frames_ = 0;
+      }
+    }
+    previous_p_gate_ = *p;
+    return crossed_frames_ >= 0;
+  }
+
   void enter(RaceState next) noexcept {
     state_ = next;
     frames_in_state_ = 0;
@@ -252,6 +318,8 @@ class RaceStateMachine {
   std::optional<double> previous_distance_m_;
   double closest_m_ = std::numeric_limits<double>::infinity();  ///< closest approach in this state
   double min_distance_since_commit_ = std::numeric_limits<double>::infinity();
+  std::optional<Eigen::Vector3d> previous_p_gate_;  ///< last position in the target gate's frame
+  int crossed_frames_ = -1;  ///< frames since an uncounted crossing of the target's plane (-1: none)
 };
 
 }  // namespace racetick
