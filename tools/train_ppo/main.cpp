@@ -66,6 +66,8 @@ int main(int argc, char** argv) {
       pc.learning_rate = std::stod(v);
     else if (a == "--minibatch")
       pc.minibatch = std::stoi(v);
+    else if (a == "--hidden")
+      pc.hidden = std::stoi(v);
     else if (a == "--epochs")
       pc.epochs = std::stoi(v);
     else if (a == "--log-std")

@@ -205,8 +205,8 @@ class RaceEnv {
     r -= config_.body_rate_weight * s.state.omega_frd_radps.squaredNorm();
     r += config_.perception_weight * std::exp(-std::pow(view_angle(s.next_gate_index), 4));
     out.finished = s.finished;
-    out.crashed = s.collided_this_step || -s.state.p_world_ned_m.z() < config_.min_altitude_m ||
-                  distance_ > config_.lost_distance_m || !s.state.p_world_ned_m.allFinite();
+    out.crashed = !s.finished && (s.collided_this_step || -s.state.p_world_ned_m.z() < config_.min_altitude_m ||
+                  distance_ > config_.lost_distance_m || !s.state.p_world_ned_m.allFinite());
     if (out.crashed) r -= config_.crash_penalty;
     out.done = out.crashed || out.finished;
     out.truncated = !out.done && s.t_s >= time_limit_s_;
