@@ -93,6 +93,9 @@ inline EnvConfig one_gate_task() {
   e.shipped_track_probability = 0.0;
   e.random.gates = 1;
   e.random.max_turn_rad = 0.0;
+  e.random.min_height_m = 1.5;
+  e.random.max_height_m = 3.5;
+  e.random.max_climb_m = 1.0;
   e.start_at_gate_probability = 1.0;
   e.start_distance_min_m = 3.0;
   e.start_distance_max_m = 6.0;
@@ -205,8 +208,9 @@ class RaceEnv {
     r -= config_.body_rate_weight * s.state.omega_frd_radps.squaredNorm();
     r += config_.perception_weight * std::exp(-std::pow(view_angle(s.next_gate_index), 4));
     out.finished = s.finished;
-    out.crashed = !s.finished && (s.collided_this_step || -s.state.p_world_ned_m.z() < config_.min_altitude_m ||
-                  distance_ > config_.lost_distance_m || !s.state.p_world_ned_m.allFinite());
+    out.crashed =
+        !s.finished && (s.collided_this_step || -s.state.p_world_ned_m.z() < config_.min_altitude_m ||
+                        distance_ > config_.lost_distance_m || !s.state.p_world_ned_m.allFinite());
     if (out.crashed) r -= config_.crash_penalty;
     out.done = out.crashed || out.finished;
     out.truncated = !out.done && s.t_s >= time_limit_s_;

@@ -20,8 +20,8 @@ struct RandomTrackConfig {
   double min_spacing_m = 6.0, max_spacing_m = 12.0;
   double max_turn_rad = 0.8;      ///< heading change between consecutive legs, uniform in +-this
   double max_gate_yaw_rad = 0.2;  ///< gate facing error against its leg, uniform in +-this
-  double min_height_m = 1.5, max_height_m = 3.5;
-  double max_climb_m = 1.0;  ///< height change per leg, uniform in +-this (then clamped)
+  double min_height_m = 1.2, max_height_m = 6.5;
+  double max_climb_m = 2.5;  ///< height change per leg, uniform in +-this (then clamped)
 };
 
 template <class V>
