@@ -12,6 +12,7 @@ set(racetick_fuzz_targets
   track_map 5000
   quad_config 5000
   pid_pilot_config 5000
+  sim_host_config 5000
   policy_weights 300
   run_log 600
   race_tick 2000)
