@@ -248,3 +248,73 @@ TEST_CASE("ESKF: rotor drag holds the velocity and corrects a tilt error between
   }
   CHECK((blind.state().v_world_ned_mps - v_world).norm() > 2.0);
 }
+
+TEST_CASE("ESKF: a gate no map gate explains still corrects the velocity (relative update)") {
+  // Level flight at 8 m/s north (nose down against the drag) towards an object 30 m ahead that the
+  // map does not hold (no map at all, or a map whose one gate stands 8 m away). The filter starts
+  // 0.6 m/s wrong vertically, which neither the drag update nor the accelerometer observes, and
+  // knows it (as after an outage): initial velocity sigma 0.5 m/s.
+  EskfConfig cfg;
+  cfg.init_velocity_sigma_mps = 0.5;
+  const double v = 8.0;
+  const auto drag = [&](double vb) {
+    return -(cfg.drag_linear_per_s * vb + cfg.drag_cubic_s_per_m2 * vb * vb * vb);
+  };
+  double pitch = 0.0;
+  for (int i = 0; i < 50; ++i) pitch = std::asin(drag(std::cos(pitch) * v) / gravity_mps2);
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+  const Eigen::Vector3d v_world(v, 0.0, 0.0);
+  const Eigen::Vector3d f = -(q.conjugate() * Eigen::Vector3d(0.0, 0.0, gravity_mps2));
+  const Eigen::Vector3d p0(0.0, 0.0, -2.0);
+  const TrackGate object = gate_at(7, {30.0, 0.5, -2.5}, 0.0);
+  const Camera cam = Camera::ai_grand_prix();
+
+  // Flies 3 s; PnP noise of `noise_m` per axis (0: exact). Returns the final velocity error.
+  auto fly = [&](EskfEstimator& est, double noise_m) {
+    std::mt19937 rng(3);
+    std::normal_distribution<double> n(0.0, 1.0);
+    est.initialise_at(0.0, q, p0, v_world + Eigen::Vector3d(0.0, 0.0, 0.6));
+    double next_frame = 1.0 / 30.0;
+    for (int k = 1; k <= 55 * 3; ++k) {
+      const double t = k / 55.0;
+      ImuSample s;
+      s.t_s = t;
+      s.accel_frd_mps2 = f;
+      est.propagate(s);
+      if (t < next_frame) continue;
+      next_frame += 1.0 / 30.0;
+      GatePose meas = seen(cam, object, q, p0 + v_world * t);
+      meas.p_cam_gate_m += noise_m * Eigen::Vector3d(n(rng), n(rng), 2.0 * n(rng));
+      est.gate_update(GateFix{meas, cam.T_body_cam, -1, 0.9, FusedGate{}, t});
+    }
+    return (est.state().v_world_ned_mps - v_world).norm();
+  };
+
+  EskfEstimator exact(cfg);
+  const double err_exact = fly(exact, 0.0);
+  CHECK(err_exact < 0.15);
+  CHECK(exact.relative_updates() >= 5);
+  CHECK_FALSE(exact.state().position_valid);  // no map: velocity, not position
+
+  EskfEstimator noisy(cfg);
+  const double err_noisy = fly(noisy, 0.05);
+  CHECK(err_noisy < 0.3);
+
+  TrackMap elsewhere;
+  elsewhere.gates = {gate_at(0, {30.0, 8.5, -2.5}, 0.0)};
+  EskfEstimator unmatched(cfg, elsewhere);
+  const double err_unmatched = fly(unmatched, 0.05);
+  CHECK(unmatched.state().fixes_accepted == 0);  // the map's gate is not the object seen
+  CHECK(unmatched.relative_updates() >= 5);
+  CHECK(err_unmatched < 0.3);
+
+  EskfConfig off = cfg;
+  off.relative_chi2 = 0.0;
+  EskfEstimator blind(off);
+  const double err_blind = fly(blind, 0.05);
+  CHECK(blind.relative_updates() == 0);
+  CHECK(err_blind > 0.5);  // without it the vertical error stays
+  INFO("velocity error: exact " << err_exact << ", noisy " << err_noisy << ", unmatched " << err_unmatched
+                                << ", off " << err_blind);
+  CHECK(err_noisy < 0.5 * err_blind);
+}

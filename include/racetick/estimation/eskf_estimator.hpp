@@ -2,7 +2,9 @@
 // attitude, velocity, position, gyro and accelerometer biases, propagated with every IMU sample
 // (trapezoidal), corrected per sample by a rotor-drag model of the horizontal specific force (so
 // tilt and velocity stay observable between gate fixes) and per frame by each gate fix: the
-// square-PnP gate pose against the map gate nearest the prediction (Mahalanobis-gated).
+// square-PnP gate pose against the map gate nearest the prediction (Mahalanobis-gated). A gate seen
+// but matched to no map gate (or flown without a map) still gives velocity: two sightings of the same
+// static object 0.4-1 s apart measure how far the drone moved (a relative update).
 // Starts at the map's start pose, tilt from the first accelerometer sample. docs/estimation.md.
 #pragma once
 
@@ -47,6 +49,14 @@ struct EskfConfig {
   double fix_gate_chi2 = 22.5;
   double min_fix_confidence = 0.3;  ///< detections below this confidence are not used
   double max_imu_dt_s = 0.2;        ///< a longer gap between samples is propagated at this step
+  /// Relative updates from fixes no map gate takes: the drone's displacement between two sightings
+  /// of one object (within relative_match_m of each other in the world) over a baseline of
+  /// [relative_min_baseline_s, relative_max_baseline_s] is a mean-velocity measurement, gated at
+  /// relative_chi2 (3 dof; 11.3 ~ 99 %); <= 0 turns them off.
+  double relative_chi2 = 11.3;
+  double relative_min_baseline_s = 0.4;
+  double relative_max_baseline_s = 1.0;
+  double relative_match_m = 1.5;
 };
 
 template <class V>
@@ -68,6 +78,10 @@ void fields(V& v, EskfConfig& c) {
   v.field("fix_gate_chi2", c.fix_gate_chi2);
   v.field("min_fix_confidence", c.min_fix_confidence);
   v.field("max_imu_dt_s", c.max_imu_dt_s);
+  v.field("relative_chi2", c.relative_chi2);
+  v.field("relative_min_baseline_s", c.relative_min_baseline_s);
+  v.field("relative_max_baseline_s", c.relative_max_baseline_s);
+  v.field("relative_match_m", c.relative_match_m);
 }
 
 /// What the last gate fix did (for tests and logs).
@@ -94,6 +108,8 @@ class EskfEstimator {
   [[nodiscard]] const GateFixInfo& last_fix() const noexcept { return last_fix_; }
   [[nodiscard]] const detail::EskfMatrix& covariance() const noexcept { return P_; }
   [[nodiscard]] bool initialised() const noexcept { return initialised_; }
+  /// Relative (velocity) updates taken from fixes no map gate took.
+  [[nodiscard]] std::uint64_t relative_updates() const noexcept { return relative_accepted_; }
 
   void reset() noexcept {
     initialised_ = false;
@@ -111,6 +127,8 @@ class EskfEstimator {
     last_fix_t_s_ = -std::numeric_limits<double>::infinity();
     accepted_ = 0;
     rejected_ = 0;
+    sighting_ = Sighting{};
+    relative_accepted_ = 0;
   }
 
   /// Starts the filter at rest at `T_world_body` (tilt from `accel_frd_mps2`, the specific force at
@@ -191,13 +209,18 @@ class EskfEstimator {
 
   void gate_update(const GateFix& fix) noexcept {
     last_fix_ = GateFixInfo{};
-    if (!initialised_ || !map_ || map_->gates.empty()) return;
+    if (!initialised_) return;
     if (!fix.pose_cam.p_cam_gate_m.allFinite() || !(fix.pose_cam.p_cam_gate_m.z() > 0.0) ||
-        !fix.pose_cam.R_cam_gate.allFinite() || !(fix.confidence >= config_.min_fix_confidence)) {
+        !fix.pose_cam.R_cam_gate.allFinite() || !fix.T_body_cam.matrix().allFinite() ||
+        !std::isfinite(fix.t_s) || !(fix.confidence >= config_.min_fix_confidence)) {
       last_fix_.result = GateFixInfo::Result::invalid;
       return;
     }
     advance_to(fix.t_s);
+    if (!map_ || map_->gates.empty()) {
+      relative_update(fix);
+      return;
+    }
     const Mat3 R_wb = q_wb_.toRotationMatrix();
     const detail::GateFixCandidate c =
         detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
@@ -206,6 +229,7 @@ class EskfEstimator {
     if (c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) {
       last_fix_.result = GateFixInfo::Result::rejected;
       ++rejected_;
+      relative_update(fix);
       return;
     }
     detail::EskfVector dx;
@@ -308,6 +332,66 @@ class EskfEstimator {
     if (detail::eskf_update<2>(P_, r, H, Rn, dx)) inject(dx);
   }
 
+  // A sighting of an object no map gate explains: where it was, relative to the drone, in world axes.
+  struct Sighting {
+    bool valid = false;
+    double t_s = 0.0;
+    Vec3 w_world_m = Vec3::Zero();    ///< drone -> object centre, world axes (R_wb p_body)
+    Vec3 g_world_m = Vec3::Zero();    ///< the object in the world at the estimate of the time (matching)
+    Mat3 C_m2 = Mat3::Zero();         ///< covariance of w_world_m (PnP noise and attitude)
+    Vec3 v_world_mps = Vec3::Zero();  ///< the filter's velocity then
+  };
+
+  [[nodiscard]] Sighting sighting_of(const GateFix& fix) const noexcept {
+    Sighting s;
+    const Mat3 R_wb = q_wb_.toRotationMatrix();
+    const Mat3 R_wc = R_wb * fix.T_body_cam.linear();
+    const Vec3 p_body = fix.T_body_cam * fix.pose_cam.p_cam_gate_m;
+    const double range = fix.pose_cam.p_cam_gate_m.norm();
+    const GateFixNoise& n = config_.fix;
+    const double s_lat = n.lateral_sigma_m + n.lateral_sigma_per_m * range;
+    const double s_dep = n.depth_sigma_m + n.depth_sigma_per_m * range;
+    const Vec3 var_cam(s_lat * s_lat, s_lat * s_lat, s_dep * s_dep);
+    // w = R_wb p_body; an attitude error dtheta (body) moves it by -R_wb [p_body]x dtheta.
+    const Mat3 J = -R_wb * detail::skew(p_body);
+    s.valid = true;
+    s.t_s = fix.t_s;
+    s.w_world_m = R_wb * p_body;
+    s.g_world_m = p_ + s.w_world_m;
+    s.C_m2 = R_wc * var_cam.asDiagonal() * R_wc.transpose() + J * P_.block<3, 3>(0, 0) * J.transpose();
+    s.v_world_mps = v_;
+    return s;
+  }
+
+  // Two sightings of one static object: the drone moved by w1 - w2 in between, so the mean velocity
+  // over the baseline is (w1 - w2) / dt; the filter's is (v1 + v) / 2. Over a baseline under a second
+  // the velocity error is nearly constant (v - v1 is the IMU's, well known), so the residual is the
+  // current velocity's error: H = I on dv (docs/estimation.md, "Relative update"). Only velocity is
+  // corrected: the object's place in the world is unknown.
+  void relative_update(const GateFix& fix) noexcept {
+    if (!(config_.relative_chi2 > 0.0)) return;
+    const Sighting now = sighting_of(fix);
+    const double dt = now.t_s - sighting_.t_s;
+    const bool same = sighting_.valid && dt >= 0.0 && dt <= config_.relative_max_baseline_s &&
+                      (now.g_world_m - sighting_.g_world_m).norm() <= config_.relative_match_m;
+    if (!same) {
+      sighting_ = now;
+      return;
+    }
+    if (dt < config_.relative_min_baseline_s) return;  // wait for a baseline the noise allows
+    const Vec3 r = (sighting_.w_world_m - now.w_world_m) / dt - 0.5 * (sighting_.v_world_mps + v_);
+    Eigen::Matrix<double, 3, detail::eskf_dim> H = Eigen::Matrix<double, 3, detail::eskf_dim>::Zero();
+    H.block<3, 3>(0, 3) = Mat3::Identity();
+    const Mat3 Rn = (sighting_.C_m2 + now.C_m2) / (dt * dt);
+    sighting_ = now;
+    if (!(detail::mahalanobis2<3>(P_, r, H, Rn) < config_.relative_chi2)) return;
+    detail::EskfVector dx;
+    if (!detail::eskf_update<3>(P_, r, H, Rn, dx)) return;
+    inject(dx);
+    sighting_.v_world_mps = v_;
+    ++relative_accepted_;
+  }
+
   void inject(const detail::EskfVector& dx) noexcept {
     q_wb_ = (q_wb_ * detail::exp_quat(dx.segment<3>(0))).normalized();
     v_ += dx.segment<3>(3);
@@ -333,6 +417,8 @@ class EskfEstimator {
   double last_fix_t_s_ = -std::numeric_limits<double>::infinity();
   std::uint64_t accepted_ = 0;
   std::uint64_t rejected_ = 0;
+  Sighting sighting_{};
+  std::uint64_t relative_accepted_ = 0;
 };
 
 static_assert(StateEstimator<EskfEstimator>);
