@@ -7,12 +7,11 @@ if(RACETICK_BUILD_EXAMPLES)
     COMMAND ${CMAKE_SOURCE_DIR}/tools/train_gate_net/smoke_test.sh $<TARGET_FILE:gate_dataset>
             ${RACETICK_TEST_OUTPUT_DIR}/train_gate_net_smoke)
   set_tests_properties("tools/train_gate_net smoke" PROPERTIES SKIP_RETURN_CODE 77 LABELS "perception;tools" TIMEOUT 600)
-  # DISABLED while the shipped model misses the target (0/2: seed 1 passes 16/16 gates with 6
-  # collisions, seed 2 12/16; docs/perception.md). Run it with `ctest -R 'learned gate net flies'`
-  # after removing DISABLED, or the command directly.
+  # Seeds 1 and 2, which the shipped model flies (its 10-seed figures, 6/10 on circuit, are in
+  # docs/perception.md): a regression guard, not the issue's 10/10 target.
   add_test(NAME "perception/learned gate net flies the vq2 look on circuit (2 seeds)"
     COMMAND $<TARGET_FILE:race_sim> --track circuit --look vq2 --telemetry vq1 --detector learned --seeds 2
             --no-log --quiet)
   set_tests_properties("perception/learned gate net flies the vq2 look on circuit (2 seeds)" PROPERTIES
-    PASS_REGULAR_EXPRESSION "success 2/2" LABELS "perception;learned-targets" TIMEOUT 900 DISABLED TRUE)
+    PASS_REGULAR_EXPRESSION "success 2/2" LABELS "perception;learned-targets" TIMEOUT 900)
 endif()
