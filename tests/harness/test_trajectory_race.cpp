@@ -1,6 +1,8 @@
-// The trajectory pilot in closed loop (truth-fed pipeline, no rendering, the shipped config): split_s
-// seed 1 succeeds, and its lap time is held against the committed figure with a 10 % regression
-// margin (a flight is deterministic per seed; a change that makes it slower by more fails here).
+// The trajectory pilot in closed loop with the shipped config: truth-fed (no rendering) split_s seed 1,
+// and the whole vision pipeline (rendered vq1 frames, VQ1 telemetry, map prior) on split_s seeds 1-2
+// and circuit seed 1: each succeeds, and its lap time is held against the committed figure with a
+// 10 % regression margin (a flight is deterministic per seed; a change that makes it slower by more
+// fails here). Cheap: ~2.5 s per split_s race, ~5 s for circuit in the default build.
 #include <string>
 
 #include "harness/race_checks.hpp"
@@ -8,15 +10,47 @@
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
+#include "racetick/perception/color_gate_detector.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick;
 
 namespace {
 
-/// The lap time measured when the pilot's config was committed (docs/racing.md, "The trajectory
-/// pilot"); race_sim --track split_s --pipeline truth --controller trajectory --seed 1.
-constexpr double split_s_committed_lap_s = 10.46;
+/// The lap times measured when the pilot's config was committed (docs/racing.md, "The trajectory
+/// pilot"); race_sim --track split_s --pipeline truth --controller trajectory --seed 1, and the same
+/// without --pipeline truth (the vision pipeline) for the vision figures.
+constexpr double split_s_committed_lap_s = 10.68;
+constexpr double split_s_vision_committed_lap_s = 10.72;
+constexpr double circuit_vision_committed_lap_s = 12.16;
+
+TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
+  TrajectoryPilotConfig tc =
+      TrajectoryPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/trajectory_pilot.json");
+  tc.vehicle.thrust_accel_max_mps2 = sc.quad.max_thrust_n() / sc.quad.mass_kg;
+  tc.vehicle.mass_kg = sc.quad.mass_kg;
+  tc.vehicle.drag_linear = sc.quad.drag_linear;
+  tc.vehicle.drag_cubic = sc.quad.drag_cubic;
+  return tc;
+}
+
+harness::RaceResult fly_trajectory_vision_race(const std::string& track, std::uint64_t seed) {
+  sim::SimConfig sc;
+  sc.seed = seed;
+  sc.render_frames = true;
+  sc.render.look = sim::Look::vq1;
+  sim::Simulator simulator(sc, racetick::load_track_map(racetick::test::track_file(track)));
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator, true);
+  PidPilotConfig pc = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  pc.hover_throttle = simulator.hover_throttle();
+  harness::VisionRaceTick<TrajectoryPilot> tick(
+      cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
+      TrajectoryPilot(shipped_trajectory_config(sc), cfg.track_map, cfg.limits, PidPilot(pc)),
+      SamdDepthRefiner());
+  harness::RaceRunOptions opt;
+  opt.vq1_telemetry = true;
+  return harness::run_race(simulator, tick, opt);
+}
 
 harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uint64_t seed) {
   sim::SimConfig sc;
@@ -25,12 +59,7 @@ harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uin
   sim::Simulator simulator(sc, racetick::load_track_map(racetick::test::track_file(track)));
   harness::TruthSource truth{&simulator};
   const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
-  TrajectoryPilotConfig tc =
-      TrajectoryPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/trajectory_pilot.json");
-  tc.vehicle.thrust_accel_max_mps2 = sc.quad.max_thrust_n() / sc.quad.mass_kg;
-  tc.vehicle.mass_kg = sc.quad.mass_kg;
-  tc.vehicle.drag_linear = sc.quad.drag_linear;
-  tc.vehicle.drag_cubic = sc.quad.drag_cubic;
+  const TrajectoryPilotConfig tc = shipped_trajectory_config(sc);
   PidPilotConfig pc = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
   pc.hover_throttle = simulator.hover_throttle();
   harness::TruthRaceTick<TrajectoryPilot, SquarePnpSolver> tick(
@@ -50,4 +79,26 @@ TEST_CASE("trajectory race: split_s (truth-fed) succeeds within 10 % of the comm
   CHECK(r.lap_time_s <= 1.1 * split_s_committed_lap_s);
   // Faster than the PID pilot's 19.88 s by a margin no tuning accident explains away.
   CHECK(r.lap_time_s < 0.75 * 19.88);
+}
+
+TEST_CASE(
+    "trajectory race: vision pipeline, split_s seeds 1-2 and circuit seed 1, each within 10 % of its "
+    "committed lap") {
+  struct Case {
+    const char* track;
+    std::uint64_t seed;
+    double committed_lap_s;
+  };
+  for (const Case c : {Case{"split_s", 1, split_s_vision_committed_lap_s},
+                       Case{"split_s", 2, split_s_vision_committed_lap_s},
+                       Case{"circuit", 1, circuit_vision_committed_lap_s}}) {
+    const harness::RaceResult r = fly_trajectory_vision_race(c.track, c.seed);
+    INFO(c.track << " seed " << c.seed << ": " << racetick::test::describe(r));
+    CHECK(r.success);
+    CHECK(r.gates_passed == r.gates_total);
+    CHECK(r.state_machine_passes == r.gates_total);
+    CHECK(r.collisions == 0);
+    CHECK(r.guard_non_finite == 0);
+    CHECK(r.lap_time_s <= 1.1 * c.committed_lap_s);
+  }
 }

@@ -50,7 +50,7 @@ void fields(V& v, TrajectoryVehicle& c) {
 struct TrajectoryPilotConfig {
   // The plan: what share of the vehicle it may use.
   double thrust_fraction = 0.55;   ///< of the thrust acceleration, for the plan (the rest: drag, feedback)
-  double speed_max_mps = 10.0;     ///< per-axis speed cap of the plan (below the drag-limited top speed)
+  double speed_max_mps = 9.0;      ///< per-axis speed cap of the plan (below the drag-limited top speed)
   double plan_max_tilt_rad = 1.1;  ///< tilt cap of the plan's thrust axis
   int horizon_gates = 3;           ///< gates planned ahead (<= 6)
   double gate_margin_m = 0.5;      ///< passing point inside the opening's edge by this much
@@ -69,7 +69,7 @@ struct TrajectoryPilotConfig {
   double feedback_limit_mps2 = 15.0;    ///< |feedback acceleration| cap
   double reanchor_position_m = 1.0;     ///< replan from the estimate (not the reference) beyond this error
   double reanchor_velocity_mps = 2.5;
-  double lead_s = 0.1;               ///< the reference acceleration is taken this far ahead (attitude lag)
+  double lead_s = 0.15;              ///< the reference acceleration is taken this far ahead (attitude lag)
   double yaw_axis_distance_m = 3.0;  ///< nearer the target (horizontally), the nose follows its axis
   double attitude_gain = 10.0;       ///< roll/pitch rate (rad/s) per rad of attitude error
   double yaw_gain = 3.0;             ///< yaw rate (rad/s) per rad of heading error
