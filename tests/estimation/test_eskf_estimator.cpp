@@ -318,3 +318,42 @@ TEST_CASE("ESKF: a gate no map gate explains still corrects the velocity (relati
                                 << ", off " << err_blind);
   CHECK(err_noisy < 0.5 * err_blind);
 }
+
+TEST_CASE("ESKF: a filter sure of a wrong position relocalises on the gate the race flies next") {
+  // Hovering 12 m before a gate, the filter starts 3 m off sideways but sure of itself (position
+  // sigma 0.2 m): every fix is rejected until the filter, lost, widens its uncertainty and retries.
+  const Camera cam = Camera::ai_grand_prix();
+  TrackMap map;
+  map.gates = {gate_at(0, {12.0, 0.0, -2.0}, 0.0), gate_at(1, {12.0, 20.0, -2.0}, 0.0)};
+  const Eigen::Quaterniond q_true = Eigen::Quaterniond::Identity();
+  const Eigen::Vector3d p_true(0.0, 0.0, -2.0);
+  const GatePose meas = seen(cam, map.gates[0], q_true, p_true);
+  auto run = [&](EskfConfig cfg, int expected_gate) {
+    EskfEstimator est(cfg, map);
+    est.initialise_at(0.0, q_true, p_true + Eigen::Vector3d(0.0, 3.0, 0.0), Eigen::Vector3d::Zero());
+    for (int k = 1; k <= 60; ++k) {
+      const double t = k / 30.0;
+      est.propagate(at_rest(t, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+      est.gate_update(GateFix{meas, cam.T_body_cam, expected_gate, 0.9, FusedGate{}, t});
+    }
+    return est;
+  };
+  const EskfEstimator lost_off = [&] {
+    EskfConfig off;
+    off.relocalise_after_rejections = 0;
+    return run(off, 0);
+  }();
+  CHECK(lost_off.state().fixes_accepted == 0);
+  CHECK((lost_off.state().p_world_ned_m - p_true).norm() > 2.5);
+
+  const EskfEstimator found = run(EskfConfig{}, 0);
+  CHECK(found.relocalisations() == 1);
+  CHECK(found.state().fixes_rejected == 14);  // the 15th is retried wide and taken
+  CHECK(found.state().fixes_accepted == 46);
+  CHECK((found.state().p_world_ned_m - p_true).norm() < 0.3);
+
+  // The wide retry must match the gate the race flies next: told gate 1, the fix stays rejected.
+  const EskfEstimator wrong_hint = run(EskfConfig{}, 1);
+  CHECK(wrong_hint.relocalisations() == 0);
+  CHECK(wrong_hint.state().fixes_accepted == 0);
+}

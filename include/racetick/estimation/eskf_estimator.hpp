@@ -57,6 +57,14 @@ struct EskfConfig {
   double relative_min_baseline_s = 0.4;
   double relative_max_baseline_s = 1.0;
   double relative_match_m = 1.5;
+  /// Relocalisation: after this many consecutive rejected fixes (the filter sure of a state the
+  /// camera contradicts: a displaced map gate, a wrong calibration, a diverged estimate) the position,
+  /// velocity and heading uncertainty is widened by these sigmas and the fix retried, accepted only
+  /// against the gate the race flies next. <= 0: never.
+  int relocalise_after_rejections = 15;
+  double relocalise_position_sigma_m = 3.0;
+  double relocalise_velocity_sigma_mps = 1.5;
+  double relocalise_yaw_sigma_rad = 0.15;
 };
 
 template <class V>
@@ -82,6 +90,10 @@ void fields(V& v, EskfConfig& c) {
   v.field("relative_min_baseline_s", c.relative_min_baseline_s);
   v.field("relative_max_baseline_s", c.relative_max_baseline_s);
   v.field("relative_match_m", c.relative_match_m);
+  v.field("relocalise_after_rejections", c.relocalise_after_rejections);
+  v.field("relocalise_position_sigma_m", c.relocalise_position_sigma_m);
+  v.field("relocalise_velocity_sigma_mps", c.relocalise_velocity_sigma_mps);
+  v.field("relocalise_yaw_sigma_rad", c.relocalise_yaw_sigma_rad);
 }
 
 /// What the last gate fix did (for tests and logs).
@@ -110,6 +122,8 @@ class EskfEstimator {
   [[nodiscard]] bool initialised() const noexcept { return initialised_; }
   /// Relative (velocity) updates taken from fixes no map gate took.
   [[nodiscard]] std::uint64_t relative_updates() const noexcept { return relative_accepted_; }
+  /// Relocalisations: fixes accepted after the uncertainty was widened (see EskfConfig).
+  [[nodiscard]] std::uint64_t relocalisations() const noexcept { return relocalisations_; }
 
   void reset() noexcept {
     initialised_ = false;
@@ -129,6 +143,8 @@ class EskfEstimator {
     rejected_ = 0;
     sighting_ = Sighting{};
     relative_accepted_ = 0;
+    consecutive_rejected_ = 0;
+    relocalisations_ = 0;
   }
 
   /// Starts the filter at rest at `T_world_body` (tilt from `accel_frd_mps2`, the specific force at
@@ -222,16 +238,35 @@ class EskfEstimator {
       return;
     }
     const Mat3 R_wb = q_wb_.toRotationMatrix();
-    const detail::GateFixCandidate c =
+    detail::GateFixCandidate c =
         detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
+    if ((c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) && fix.expected_gate >= 0 &&
+        config_.relocalise_after_rejections > 0 &&
+        consecutive_rejected_ + 1 >= config_.relocalise_after_rejections) {
+      // Lost: widen what a wrong map, calibration or divergence would have made wrong and retry, but
+      // only the gate the race flies next may take the fix (a wide filter would match any gate).
+      const detail::EskfMatrix P_kept = P_;
+      widen_for_relocalisation(R_wb);
+      const detail::GateFixCandidate w =
+          detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
+      if (w.gate == fix.expected_gate && w.mahalanobis2 < config_.fix_gate_chi2) {
+        c = w;
+        ++relocalisations_;
+      } else {
+        P_ = P_kept;
+      }
+      consecutive_rejected_ = 0;  // widen again only after as many rejections more
+    }
     last_fix_.gate = c.gate;
     last_fix_.mahalanobis2 = c.mahalanobis2;
     if (c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) {
       last_fix_.result = GateFixInfo::Result::rejected;
       ++rejected_;
+      ++consecutive_rejected_;
       relative_update(fix);
       return;
     }
+    consecutive_rejected_ = 0;
     detail::EskfVector dx;
     if (!detail::eskf_update<6>(P_, c.r, c.H, c.Rn, dx)) {
       last_fix_.result = GateFixInfo::Result::invalid;
@@ -392,6 +427,15 @@ class EskfEstimator {
     ++relative_accepted_;
   }
 
+  void widen_for_relocalisation(const Mat3& R_wb) noexcept {
+    const auto sq = [](double x) { return x * x; };
+    P_.block<3, 3>(6, 6).diagonal().array() += sq(config_.relocalise_position_sigma_m);
+    P_.block<3, 3>(3, 3).diagonal().array() += sq(config_.relocalise_velocity_sigma_mps);
+    // Heading about world down, in the body-frame attitude error.
+    const Vec3 z_body = R_wb.transpose() * Vec3::UnitZ();
+    P_.block<3, 3>(0, 0) += sq(config_.relocalise_yaw_sigma_rad) * z_body * z_body.transpose();
+  }
+
   void inject(const detail::EskfVector& dx) noexcept {
     q_wb_ = (q_wb_ * detail::exp_quat(dx.segment<3>(0))).normalized();
     v_ += dx.segment<3>(3);
@@ -419,6 +463,8 @@ class EskfEstimator {
   std::uint64_t rejected_ = 0;
   Sighting sighting_{};
   std::uint64_t relative_accepted_ = 0;
+  int consecutive_rejected_ = 0;
+  std::uint64_t relocalisations_ = 0;
 };
 
 static_assert(StateEstimator<EskfEstimator>);
