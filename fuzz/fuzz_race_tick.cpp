@@ -2,6 +2,14 @@
 // SAMD, IGPP, PID pilot) fed random bytes as frames (any size up to 48x36, any stride, any pixels),
 // telemetry and IMU samples (any bit pattern: NaN, inf, denormals, zero quaternions). Every command
 // must be finite and inside the guard's limits, and IDLE must command no thrust.
+
+// GCC 12 at -O2 reports the empty std::optional<TrackMap> of a default RaceTickConfig as maybe
+// uninitialized where RaceTick's constructor copies it (a false positive of its inliner, in this TU
+// only since the constructor grew; -Werror would fail the build).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 #include <array>
 #include <cmath>
 #include <optional>
