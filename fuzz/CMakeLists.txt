@@ -11,7 +11,9 @@ option(RACETICK_LIBFUZZER "Link the fuzz targets with libFuzzer (clang) instead 
 set(racetick_fuzz_targets
   track_map 5000
   quad_config 5000
+  vehicle_preset 5000
   pid_pilot_config 5000
+  trajectory_pilot_config 2000
   sim_host_config 5000
   policy_weights 300
   run_log 600

@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
 # scripts/fuzz.sh [target|all] [seconds]: long coverage-guided runs of the fuzz targets (fuzz/) with
 # clang 14's libFuzzer + ASan + UBSan, built in build/fuzz (not part of CI: ctest runs every target
-# briefly with the standalone driver, label fuzz). Targets: track_map quad_config pid_pilot_config
-# sim_host_config policy_weights run_log race_tick (default: all, 60 s each). The seed corpus
-# fuzz/corpus/<target> is read, never written; new inputs go to build/fuzz/corpus/<target>, crashes to
-# build/fuzz/artifacts/<target>/. A crash found is fixed in the library and its input added to
-# fuzz/corpus/<target>/ as a regression case.
+# briefly with the standalone driver, label fuzz). Targets: track_map quad_config vehicle_preset
+# pid_pilot_config trajectory_pilot_config sim_host_config policy_weights run_log race_tick (default:
+# all, 60 s each). The seed corpus fuzz/corpus/<target> is read, never written; new inputs go to
+# build/fuzz/corpus/<target>, crashes to build/fuzz/artifacts/<target>/. A crash found is fixed in
+# the library and its input added to fuzz/corpus/<target>/ as a regression case.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
-targets=(track_map quad_config pid_pilot_config sim_host_config policy_weights run_log race_tick)
+targets=(track_map quad_config vehicle_preset pid_pilot_config trajectory_pilot_config sim_host_config policy_weights run_log race_tick)
 which="${1:-all}"
 seconds="${2:-60}"
 if [ "$which" != "all" ]; then
