@@ -31,6 +31,7 @@
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
+#include "racetick/sim/host_config.hpp"
 #include "support/catch.hpp"
 
 extern "C" {
@@ -278,16 +279,15 @@ void check_quiet(const WatchedRace& w) {
   CHECK(w.race.success);  // and the race was flown
 }
 
+// The simulated host of the shipped files: data/sim/vq1_default.json (everything exact) or
+// vq2_qualifier.json (IMU only at 55 Hz, 5 % of frames delivered twice).
 sim::SimConfig watched_race_config(sim::TelemetryProfile telemetry) {
   sim::SimConfig sc;
   sc.seed = 1;
   sc.render_frames = true;
   sc.render.look = sim::Look::vq1;
-  sc.telemetry = telemetry;
-  if (telemetry == sim::TelemetryProfile::vq2) {  // the VQ2 host: IMU only at 55 Hz, repeated frames
-    sc.imu_rate_hz = 55.0;
-    sc.repeated_frame_probability = 0.05;
-  }
+  const char* file = telemetry == sim::TelemetryProfile::vq2 ? "vq2_qualifier.json" : "vq1_default.json";
+  sim::apply_host_config(sim::SimHostConfig::from_json(std::string(RACETICK_DATA_DIR) + "/sim/" + file), sc);
   return sc;
 }
 
