@@ -111,6 +111,30 @@ TEST_CASE(
   CHECK(pilot.debug().target_gate == 3);
 }
 
+TEST_CASE(
+    "trajectory_pilot: a gate the state machine counts before its plane stays the target until it is "
+    "crossed") {
+  TrajectoryRig rig;
+  TrajectoryPilot pilot(TrajectoryPilotConfig{}, straight_track(), CommandLimits{});
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(7.5, 0.3, -2.0);  // 2.5 m before gate 0 (x = 10)
+  rig.telemetry.v_world_ned_mps = Eigen::Vector3d(9.0, 0.0, 0.0);
+  (void)rig.run(pilot);
+  CHECK(pilot.debug().target_gate == 0);
+  rig.gates_passed = 1;  // the pass rule counts it (3 closing frames inside 2.5 m)
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(8.5, 0.3, -2.0);
+  (void)rig.run(pilot);
+  CHECK(pilot.debug().target_gate == 0);  // still before its plane: planning to gate 1 would cut its frame
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(10.3, 0.3, -2.0);
+  (void)rig.run(pilot);
+  CHECK(pilot.debug().target_gate == 1);  // crossed
+  // Counted while passing beside the gate (outside its opening grown by 1 m): no hold.
+  TrajectoryPilot beside(TrajectoryPilotConfig{}, straight_track(), CommandLimits{});
+  rig.gates_passed = 1;
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(8.5, 2.5, -2.0);
+  (void)rig.run(beside);
+  CHECK(beside.debug().target_gate == 1);
+}
+
 TEST_CASE("trajectory_pilot: the struct defaults are the shipped config; bad fields are named") {
   const std::string shipped = std::string(RACETICK_DATA_DIR) + "/config/trajectory_pilot.json";
   const TrajectoryPilotConfig cfg = TrajectoryPilotConfig::from_json(shipped);

@@ -1,8 +1,8 @@
 // The trajectory pilot in closed loop with the shipped config: truth-fed (no rendering) split_s seed 1,
-// and the whole vision pipeline (rendered vq1 frames, VQ1 telemetry, map prior) on split_s seeds 1-2
-// and circuit seed 1: each succeeds, and its lap time is held against the committed figure with a
-// 10 % regression margin (a flight is deterministic per seed; a change that makes it slower by more
-// fails here). Cheap: ~2.5 s per split_s race, ~5 s for circuit in the default build.
+// and the whole vision pipeline (rendered vq1 frames, VQ1 telemetry, map prior) on split_s seeds 1-2,
+// circuit and height_turns seed 1: each succeeds, and its lap time is held against the committed figure with
+// a 10 % regression margin (a flight is deterministic per seed; a change that makes it slower by more fails
+// here). Cheap: ~2.5 s per split_s race, ~5 s for circuit in the default build.
 #include <string>
 
 #include "harness/race_checks.hpp"
@@ -23,6 +23,7 @@ namespace {
 constexpr double split_s_committed_lap_s = 10.68;
 constexpr double split_s_vision_committed_lap_s = 10.72;
 constexpr double circuit_vision_committed_lap_s = 12.16;
+constexpr double height_turns_vision_committed_lap_s = 12.53;
 
 TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
   TrajectoryPilotConfig tc =
@@ -82,8 +83,8 @@ TEST_CASE("trajectory race: split_s (truth-fed) succeeds within 10 % of the comm
 }
 
 TEST_CASE(
-    "trajectory race: vision pipeline, split_s seeds 1-2 and circuit seed 1, each within 10 % of its "
-    "committed lap") {
+    "trajectory race: vision pipeline, split_s seeds 1-2, circuit and height_turns seed 1, each within 10 % "
+    "of its committed lap") {
   struct Case {
     const char* track;
     std::uint64_t seed;
@@ -91,7 +92,8 @@ TEST_CASE(
   };
   for (const Case c : {Case{"split_s", 1, split_s_vision_committed_lap_s},
                        Case{"split_s", 2, split_s_vision_committed_lap_s},
-                       Case{"circuit", 1, circuit_vision_committed_lap_s}}) {
+                       Case{"circuit", 1, circuit_vision_committed_lap_s},
+                       Case{"height_turns", 1, height_turns_vision_committed_lap_s}}) {
     const harness::RaceResult r = fly_trajectory_vision_race(c.track, c.seed);
     INFO(c.track << " seed " << c.seed << ": " << racetick::test::describe(r));
     CHECK(r.success);

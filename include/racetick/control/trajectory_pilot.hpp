@@ -109,6 +109,9 @@ struct TrajectoryPilotConfig {
 };
 
 inline constexpr int trajectory_max_horizon = 6;
+/// A gate the state machine counted stays the target while the estimate is less than this before
+/// its plane (m), inside its opening grown by 1 m (the pass rule counts within 2.5 m).
+inline constexpr double counted_gate_hold_m = 4.0;
 
 template <class V>
 void fields(V& v, TrajectoryPilotConfig& c) {
@@ -300,6 +303,17 @@ class TrajectoryPilot {
       side_valid_ = false;
     }
     const int target = gates_passed + ahead_;
+    // The state machine counts a pass up to ~2.5 m before the gate's plane (the seed's rule): until
+    // the estimate crosses that plane the counted gate stays the target, since a plan to the next
+    // gate from there cuts through its frame.
+    if (ahead_ == 0 && target > 0 && target <= total_gates_) {
+      const planning::GateOpening& c = gates_[static_cast<std::size_t>(target - 1) % gates_.size()];
+      const Eigen::Vector3d q = c.R_world_gate.transpose() * (p - c.centre_world_ned_m);
+      const double lateral = config_.opening_half_m + 1.0;
+      if (q.z() < 0.0 && q.z() > -counted_gate_hold_m && std::abs(q.x()) < lateral &&
+          std::abs(q.y()) < lateral)
+        return target - 1;
+    }
     if (target >= total_gates_) return target;
     const planning::GateOpening& g = gates_[static_cast<std::size_t>(target) % gates_.size()];
     const Eigen::Vector3d q = g.R_world_gate.transpose() * (p - g.centre_world_ned_m);
