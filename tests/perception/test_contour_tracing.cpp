@@ -79,6 +79,19 @@ void check_same_as_find_contours(ContourTracer& tracer, const cv::Mat& mask, con
   }
 }
 
+// gate_color_mask_halved(src) equals cv::resize INTER_AREA to half size, then gate_color_mask, and
+// some pixels pass.
+void check_halved_mask_as_resize(const cv::Mat& src, const racetick::GateColor& c) {
+  const int w = src.cols / 2, h = src.rows / 2;
+  cv::Mat halved;
+  cv::resize(src, halved, cv::Size(w, h), 0.0, 0.0, cv::INTER_AREA);
+  cv::Mat expected(h, w, CV_8UC1), got(h, w, CV_8UC1);
+  racetick::gate_color_mask(halved, expected, c);
+  racetick::gate_color_mask_halved(src, got, c);
+  CHECK(cv::countNonZero(expected) > 0);
+  CHECK(cv::norm(expected, got, cv::NORM_INF) == 0.0);
+}
+
 }  // namespace
 
 TEST_CASE("contour_tracing: the tracer gives cv::findContours's contours, order and hierarchy (RETR_CCOMP)") {
@@ -188,13 +201,42 @@ TEST_CASE(
     cv::randu(big, cv::Scalar(0, 30, 80), cv::Scalar(140, 220, 256));
     const cv::Mat src = it % 2 == 0 ? big(cv::Rect(0, 0, w, h)) : big(cv::Rect(3, 5, w, h));  // strided
     for (const racetick::GateColor& c : {color, racetick::detector_gate_color()}) {
-      cv::Mat halved;
-      cv::resize(src, halved, cv::Size(w / 2, h / 2), 0.0, 0.0, cv::INTER_AREA);
-      cv::Mat expected(h / 2, w / 2, CV_8UC1), got(h / 2, w / 2, CV_8UC1);
-      racetick::gate_color_mask(halved, expected, c);
-      racetick::gate_color_mask_halved(src, got, c);
-      CHECK(cv::countNonZero(expected) > 0);
-      CHECK(cv::norm(expected, got, cv::NORM_INF) == 0.0);
+      check_halved_mask_as_resize(src, c);
+    }
+  }
+}
+
+TEST_CASE(
+    "contour_tracing: the halved colour mask's block pre-test skips only blocks that cannot pass (sky, "
+    "ground, means at the red-over-blue bound)") {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> byte(0, 255);
+  for (const racetick::GateColor& c : {racetick::GateColor{}, racetick::detector_gate_color()}) {
+    const racetick::detail::ColorTest test(c);
+    const int bound = racetick::detail::min_red_over_blue(test);
+    // Hand-computed: ceil(saturation x 256 x value_min / 256) with the integer saturation.
+    CHECK(bound == (c.saturation_min > 0.5 ? 74 : 41));
+    for (int it = 0; it < 30; ++it) {
+      const int w = 2 * (24 + static_cast<int>(rng() % 300)), h = 2 * (4 + static_cast<int>(rng() % 60));
+      cv::Mat src(h, w, CV_8UC3);
+      // A sky band (b > r: every block skipped), a dim band (r near value_min, r - b around the
+      // bound) with uniform patches exactly at the bound (they pass; a pre-test one level stricter
+      // drops them), a bright reddish-grey band (too pale) and orange specks of one pixel.
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          const int r = y < h / 2 ? c.value_min - 2 + byte(rng) % 5 : 150 + byte(rng) % 100;
+          const int d = bound - 2 + byte(rng) % 4;  // r - b in [bound - 2, bound + 1]
+          cv::Vec3b p(static_cast<uchar>(std::max(0, r - d)), static_cast<uchar>(r - d / 2),
+                      static_cast<uchar>(r));
+          if (y >= h / 4 && y < h / 2 && y % 8 < 2 && x % 64 < 40)  // passes exactly at the bound
+            p = cv::Vec3b(static_cast<uchar>(c.value_min - bound),
+                          static_cast<uchar>(c.value_min - bound / 2), static_cast<uchar>(c.value_min));
+          if (y < h / 4) p = cv::Vec3b(200, 120, 60);
+          if (byte(rng) < 2) p = cv::Vec3b(0, 140, 255);
+          src.at<cv::Vec3b>(y, x) = p;
+        }
+      }
+      check_halved_mask_as_resize(src, c);
     }
   }
 }

@@ -116,6 +116,52 @@ inline cv::v_uint16x8 mean_2x2_8(const cv::v_uint8x16& a, const cv::v_uint8x16& 
 }
 #endif
 
+/// The smallest r - b of a pixel that can pass the test when its hue is not below red (hue_min_deg
+/// >= 0: then g >= b, chroma = r - b >= saturation_min x value_min); 0 when no such bound exists.
+inline int min_red_over_blue(const ColorTest& t) noexcept {
+  if (t.hue_lo_x60 < 0 || t.sat_q8 <= 0 || t.value_min <= 0) return 0;
+  return std::max(1, (t.sat_q8 * t.value_min + 255) / 256);
+}
+
+#if CV_SIMD128
+/// False when no 2x2 mean of the 16 output pixels starting at source byte `a` (row a) and `b` (row
+/// b) can pass a test whose min_red_over_blue() is `chroma_min` >= 2: every source column's largest
+/// r minus its smallest b stays below it (a mean's r - b is at most the largest of those, as each
+/// mean takes two columns). A block of sky or ground then costs a sixth of the full test.
+inline bool block_may_pass(const std::uint8_t* a, const std::uint8_t* b, int chroma_min) noexcept {
+  using namespace cv;
+  // Blue bytes of the 96 source bytes: offsets 0 mod 3 within each of the six vectors.
+  const v_uint8x16 phase0(255, 0, 0, 255, 0, 0, 255, 0, 0, 255, 0, 0, 255, 0, 0, 255);
+  const v_uint8x16 phase1(0, 0, 255, 0, 0, 255, 0, 0, 255, 0, 0, 255, 0, 0, 255, 0);
+  const v_uint8x16 phase2(0, 255, 0, 0, 255, 0, 0, 255, 0, 0, 255, 0, 0, 255, 0, 0);
+  const v_uint8x16 phase[3] = {phase0, phase1, phase2};
+  v_uint8x16 hi[7], lo[6];
+  for (int k = 0; k < 6; ++k) {
+    const v_uint8x16 va = v_load(a + 16 * k), vb = v_load(b + 16 * k);
+    hi[k] = v_max(va, vb);
+    lo[k] = v_min(va, vb);
+  }
+  hi[6] = v_setzero_u8();  // the red of the last blue byte (offset 93) is offset 95: inside the block
+  v_uint8x16 worst = v_setzero_u8();
+  for (int k = 0; k < 6; ++k) {
+    const v_uint8x16 red = v_extract<2>(hi[k], hi[k + 1]);  // byte j + 2: the red beside blue byte j
+    worst = v_max(worst, (red - lo[k]) & phase[k % 3]);     // saturating: 0 where b > r
+  }
+  return v_check_any(worst > v_setall_u8(static_cast<uchar>(chroma_min - 1)));
+}
+#endif
+
+/// Asks the cache for the 96 bytes from p (two cache lines cover them when aligned, a third is
+/// the next block's). A hint only: without the GCC / Clang builtin it does nothing.
+inline void prefetch_96(const std::uint8_t* p) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(p);
+  __builtin_prefetch(p + 64);
+#else
+  (void)p;
+#endif
+}
+
 /// True when ColorTest's products fit the 16-bit lanes of color_test_8.
 inline bool simd_safe(const ColorTest& t) noexcept {
   return t.sat_q8 >= 0 && t.sat_q8 <= 256 && t.value_min >= 0 && t.value_min <= 255 && t.hue_lo_x60 >= -128 &&
@@ -126,10 +172,15 @@ inline bool simd_safe(const ColorTest& t) noexcept {
 
 /// gate_color_mask of the frame halved by 2x2 means (cv::resize INTER_AREA to half size: each mean
 /// rounded, (a + b + c + d + 2) / 4) in one pass without the halved frame, 16 output pixels at a
-/// time with OpenCV's universal intrinsics (SSE2, NEON) where they exist. `mask` is exactly half of
-/// `bgr` (CV_8UC3) in both directions.
+/// time with OpenCV's universal intrinsics (SSE2, NEON) where they exist. A block of 16 whose source
+/// pixels cannot reach the test's red-over-blue (sky, ground) is written 0 without the means (same
+/// result, a sixth of the work), and the rows two on are prefetched. `mask` is exactly half of `bgr`
+/// (CV_8UC3) in both directions.
 inline void gate_color_mask_halved(const cv::Mat& bgr, cv::Mat& mask, const GateColor& color) noexcept {
   const detail::ColorTest test(color);
+  // Blocks that cannot pass are skipped when the bound exists and fits a byte.
+  const int chroma_min = detail::min_red_over_blue(test);
+  const bool pretest = chroma_min >= 2 && chroma_min <= 255;
   for (int y = 0; y < mask.rows; ++y) {
     const std::uint8_t* a = bgr.ptr<std::uint8_t>(2 * y);
     const std::uint8_t* b = bgr.ptr<std::uint8_t>(2 * y + 1);
@@ -137,7 +188,18 @@ inline void gate_color_mask_halved(const cv::Mat& bgr, cv::Mat& mask, const Gate
     int x = 0;
 #if CV_SIMD128
     if (detail::simd_safe(test)) {
+      // The row pair two output rows on is fetched while this one is tested: a camera frame is
+      // usually not in the cache, and the test alone does not hide the memory's latency.
+      const int y_ahead = std::min(mask.rows - 1, y + 2);
+      const std::uint8_t* a_ahead = bgr.ptr<std::uint8_t>(2 * y_ahead);
+      const std::uint8_t* b_ahead = bgr.ptr<std::uint8_t>(2 * y_ahead + 1);
       for (; x + 16 <= mask.cols; x += 16) {
+        detail::prefetch_96(a_ahead + 6 * x);  // the block's 96 bytes, two rows down
+        detail::prefetch_96(b_ahead + 6 * x);
+        if (pretest && !detail::block_may_pass(a + 6 * x, b + 6 * x, chroma_min)) {
+          cv::v_store(dst + x, cv::v_setzero_u8());
+          continue;
+        }
         cv::v_uint8x16 b0, g0, r0, b1, g1, r1, b2, g2, r2, b3, g3, r3;
         cv::v_load_deinterleave(a + 6 * x, b0, g0, r0);  // row a, source pixels 2x .. 2x + 15
         cv::v_load_deinterleave(a + 6 * x + 48, b1, g1, r1);
