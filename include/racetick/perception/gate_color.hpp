@@ -193,10 +193,11 @@ inline void gate_color_mask_halved(const cv::Mat& bgr, cv::Mat& mask, const Gate
       const int y_ahead = std::min(mask.rows - 1, y + 2);
       const std::uint8_t* a_ahead = bgr.ptr<std::uint8_t>(2 * y_ahead);
       const std::uint8_t* b_ahead = bgr.ptr<std::uint8_t>(2 * y_ahead + 1);
+      bool last_passed = false;  // inside a gate the next block passes too: no pre-test then
       for (; x + 16 <= mask.cols; x += 16) {
         detail::prefetch_96(a_ahead + 6 * x);  // the block's 96 bytes, two rows down
         detail::prefetch_96(b_ahead + 6 * x);
-        if (pretest && !detail::block_may_pass(a + 6 * x, b + 6 * x, chroma_min)) {
+        if (pretest && !last_passed && !detail::block_may_pass(a + 6 * x, b + 6 * x, chroma_min)) {
           cv::v_store(dst + x, cv::v_setzero_u8());
           continue;
         }
@@ -209,7 +210,9 @@ inline void gate_color_mask_halved(const cv::Mat& bgr, cv::Mat& mask, const Gate
                                                        detail::mean_2x2_8(r0, r2), test);
         const cv::v_uint16x8 hi = detail::color_test_8(detail::mean_2x2_8(b1, b3), detail::mean_2x2_8(g1, g3),
                                                        detail::mean_2x2_8(r1, r3), test);
-        cv::v_store(dst + x, cv::v_pack(lo, hi));
+        const cv::v_uint8x16 pass = cv::v_pack(lo, hi);
+        last_passed = cv::v_check_any(pass);
+        cv::v_store(dst + x, pass);
       }
     }
 #endif

@@ -65,6 +65,7 @@ class ContourTracer {
       return false;
     width_ = mask.cols + 2;
     height_ = mask.rows + 2;
+    for (int s = 0; s < 16; ++s) delta_[s] = dx_[s & 7] + dy_[s & 7] * width_;
     load(mask);
     if (!scan()) {
       n_contours_ = 0;
@@ -202,7 +203,7 @@ class ContourTracer {
   // Follows the border from start pixel i0 (at pt), labelling it, and stores its corner points
   // (a point is written where the direction changes) with the border's one-pixel offset removed.
   bool follow(std::int32_t* i0, cv::Point pt, bool is_hole, std::int32_t label, TracedContour& c) noexcept {
-    const auto delta = [this](int s) { return dx_[s & 7] + dy_[s & 7] * width_; };
+    const auto delta = [this](int s) { return delta_[s]; };
     c.begin = static_cast<std::uint32_t>(n_points_);
     const auto write = [&](cv::Point q) {
       if (n_points_ >= points_.size()) return false;
@@ -274,6 +275,7 @@ class ContourTracer {
   std::size_t n_points_ = 0;
   int first_root_ = -1;
   int width_ = 0, height_ = 0;  // of the padded label image
+  int delta_[16] = {};          // label offset of direction s & 7, for s in [0, 16)
   int capacity_w_ = 0, capacity_h_ = 0;
 };
 
