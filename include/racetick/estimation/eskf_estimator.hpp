@@ -5,7 +5,9 @@
 // square-PnP gate pose against the map gate nearest the prediction (Mahalanobis-gated). A gate seen
 // but matched to no map gate (or flown without a map) still gives velocity: two sightings of the same
 // static object 0.4-1 s apart measure how far the drone moved (a relative update).
-// Starts at the map's start pose, tilt from the first accelerometer sample. docs/estimation.md.
+// A late fix (captured before the filter's time) is taken at its capture time: back to the state
+// then, the fix, the IMU since re-run. Starts at the map's start pose, tilt from the first
+// accelerometer sample. docs/estimation.md.
 #pragma once
 
 #include <Eigen/Core>
@@ -19,6 +21,8 @@
 #include "racetick/core/drone_state.hpp"
 #include "racetick/core/telemetry.hpp"
 #include "racetick/core/track_map.hpp"
+#include "racetick/estimation/detail/eskf_history.hpp"
+#include "racetick/estimation/detail/eskf_propagation.hpp"
 #include "racetick/estimation/detail/eskf_update.hpp"
 #include "racetick/estimation/detail/gate_fix_model.hpp"
 #include "racetick/estimation/detail/so3.hpp"
@@ -65,6 +69,13 @@ struct EskfConfig {
   double relocalise_position_sigma_m = 3.0;
   double relocalise_velocity_sigma_mps = 1.5;
   double relocalise_yaw_sigma_rad = 0.15;
+  /// Late fixes (a frame delivered after its capture time, GateFix::t_s older than the filter): the
+  /// filter keeps its state after each of its last history_steps propagation steps, goes back to the
+  /// capture time, takes the fix there and re-runs the IMU since. A fix older than max_fix_delay_s,
+  /// than the history or than the last fix taken is dropped (counted). <= 0: a late fix is taken at
+  /// the filter's time, as if on time.
+  double max_fix_delay_s = 0.25;
+  int history_steps = 64;
 };
 
 template <class V>
@@ -94,15 +105,9 @@ void fields(V& v, EskfConfig& c) {
   v.field("relocalise_position_sigma_m", c.relocalise_position_sigma_m);
   v.field("relocalise_velocity_sigma_mps", c.relocalise_velocity_sigma_mps);
   v.field("relocalise_yaw_sigma_rad", c.relocalise_yaw_sigma_rad);
+  v.field("max_fix_delay_s", c.max_fix_delay_s, 0.0, 2.0);
+  v.field("history_steps", c.history_steps, 1, 4096);
 }
-
-/// What the last gate fix did (for tests and logs).
-struct GateFixInfo {
-  enum class Result { none, accepted, rejected, invalid };
-  Result result = Result::none;
-  int gate = -1;  ///< the associated map gate (also when rejected: the nearest)
-  double mahalanobis2 = 0.0;
-};
 
 class EskfEstimator {
  public:
@@ -112,7 +117,9 @@ class EskfEstimator {
   /// `map`: the track (gate poses and start pose); without one the filter starts at the origin,
   /// heading north, and takes no gate fixes (position then is not reported valid).
   explicit EskfEstimator(EskfConfig config = {}, std::optional<TrackMap> map = std::nullopt)
-      : config_(config), map_(std::move(map)) {
+      : config_(config),
+        map_(std::move(map)),
+        history_(static_cast<std::size_t>(std::max(1, config.history_steps))) {
     reset();
   }
 
@@ -124,6 +131,10 @@ class EskfEstimator {
   [[nodiscard]] std::uint64_t relative_updates() const noexcept { return relative_accepted_; }
   /// Relocalisations: fixes accepted after the uncertainty was widened (see EskfConfig).
   [[nodiscard]] std::uint64_t relocalisations() const noexcept { return relocalisations_; }
+  /// Late fixes taken at their capture time, and late fixes dropped (older than the history, than
+  /// max_fix_delay_s or than the last fix taken).
+  [[nodiscard]] std::uint64_t late_fixes() const noexcept { return late_taken_; }
+  [[nodiscard]] std::uint64_t late_fixes_dropped() const noexcept { return late_dropped_; }
 
   void reset() noexcept {
     initialised_ = false;
@@ -141,10 +152,14 @@ class EskfEstimator {
     last_fix_t_s_ = -std::numeric_limits<double>::infinity();
     accepted_ = 0;
     rejected_ = 0;
-    sighting_ = Sighting{};
+    sighting_ = detail::Sighting{};
     relative_accepted_ = 0;
     consecutive_rejected_ = 0;
     relocalisations_ = 0;
+    history_.clear();
+    last_update_t_s_ = -std::numeric_limits<double>::infinity();
+    late_taken_ = 0;
+    late_dropped_ = 0;
   }
 
   /// Starts the filter at rest at `T_world_body` (tilt from `accel_frd_mps2`, the specific force at
@@ -192,6 +207,7 @@ class EskfEstimator {
     q_wb_ = q_wb.normalized();  // the full attitude, not only its heading
     v_ = v_world_ned_mps;
     have_last_ = false;
+    restart_history();
   }
 
   void propagate(const ImuSample& s) noexcept {
@@ -200,21 +216,10 @@ class EskfEstimator {
       initialise(s.t_s, map_ ? map_->T_world_start() : Eigen::Isometry3d::Identity(), s.accel_frd_mps2);
       last_ = s;
       have_last_ = true;
+      restart_history();
       return;
     }
-    if (!have_last_) {  // started by initialise_at: this sample is the first of the interval
-      last_ = s;
-      have_last_ = true;
-    }
-    const double dt = s.t_s - t_s_;
-    if (!(dt > 0.0)) {
-      last_ = s;
-      return;
-    }
-    predict(std::min(dt, config_.max_imu_dt_s), last_, s);
-    t_s_ = s.t_s;
-    last_ = s;
-    drag_update(s);
+    imu_step(s);
   }
 
   /// The host's telemetry: brings the state to its time (the last IMU sample held).
@@ -223,6 +228,8 @@ class EskfEstimator {
     advance_to(tel.t_s);
   }
 
+  /// A gate fix at its capture time fix.t_s: later than the filter, the state is brought to it; earlier
+  /// (a late frame), the filter goes back to it (see EskfConfig::max_fix_delay_s).
   void gate_update(const GateFix& fix) noexcept {
     last_fix_ = GateFixInfo{};
     if (!initialised_) return;
@@ -232,7 +239,55 @@ class EskfEstimator {
       last_fix_.result = GateFixInfo::Result::invalid;
       return;
     }
+    if (fix.t_s < t_s_ && config_.max_fix_delay_s > 0.0) {
+      late_gate_update(fix);
+      return;
+    }
     advance_to(fix.t_s);
+    after_fix(fix);
+  }
+
+  [[nodiscard]] DroneState state() const noexcept {
+    DroneState s;
+    s.t_s = t_s_;
+    s.q_wb = q_wb_;
+    s.p_world_ned_m = p_;
+    s.v_world_ned_mps = v_;
+    s.gyro_bias_radps = bg_;
+    s.accel_bias_mps2 = ba_;
+    s.attitude_valid = initialised_;
+    s.velocity_valid = initialised_;
+    s.position_valid = initialised_ && map_.has_value();
+    s.estimated = true;
+    s.attitude_sigma_rad = std::sqrt(std::max(0.0, P_.block<3, 3>(0, 0).trace() / 3.0));
+    s.velocity_sigma_mps = std::sqrt(std::max(0.0, P_.block<3, 3>(3, 3).trace() / 3.0));
+    s.position_sigma_m = std::sqrt(std::max(0.0, P_.block<3, 3>(6, 6).trace() / 3.0));
+    s.last_fix_gate = last_fix_gate_;
+    s.last_fix_t_s = last_fix_t_s_;
+    s.fixes_accepted = accepted_;
+    s.fixes_rejected = rejected_;
+    return s;
+  }
+
+ private:
+  // One IMU sample: trapezoidal propagation from the held sample, then the drag update.
+  void imu_step(const ImuSample& s) noexcept {
+    if (!have_last_) {  // started by initialise_at: this sample is the first of the interval
+      last_ = s;
+      have_last_ = true;
+    }
+    const double dt = s.t_s - t_s_;
+    if (dt > 0.0) {
+      predict(std::min(dt, config_.max_imu_dt_s), last_, s);
+      t_s_ = s.t_s;
+    }
+    last_ = s;
+    if (dt > 0.0) drag_update(s);
+    history_.push(detail::EskfStep{detail::EskfStepKind::imu, s}, snapshot());
+  }
+
+  // The fix at the filter's time: association, relocalisation, the update (or a relative update).
+  void fix_update(const GateFix& fix) noexcept {
     if (!map_ || map_->gates.empty()) {
       relative_update(fix);
       return;
@@ -279,60 +334,66 @@ class EskfEstimator {
     ++accepted_;
   }
 
-  [[nodiscard]] DroneState state() const noexcept {
-    DroneState s;
-    s.t_s = t_s_;
-    s.q_wb = q_wb_;
-    s.p_world_ned_m = p_;
-    s.v_world_ned_mps = v_;
-    s.gyro_bias_radps = bg_;
-    s.accel_bias_mps2 = ba_;
-    s.attitude_valid = initialised_;
-    s.velocity_valid = initialised_;
-    s.position_valid = initialised_ && map_.has_value();
-    s.estimated = true;
-    s.attitude_sigma_rad = std::sqrt(std::max(0.0, P_.block<3, 3>(0, 0).trace() / 3.0));
-    s.velocity_sigma_mps = std::sqrt(std::max(0.0, P_.block<3, 3>(3, 3).trace() / 3.0));
-    s.position_sigma_m = std::sqrt(std::max(0.0, P_.block<3, 3>(6, 6).trace() / 3.0));
-    s.last_fix_gate = last_fix_gate_;
-    s.last_fix_t_s = last_fix_t_s_;
-    s.fixes_accepted = accepted_;
-    s.fixes_rejected = rejected_;
-    return s;
+  // A fix captured before the filter's time: back to the snapshot at or before the capture time,
+  // the last partial step held up to it, the fix taken there, the steps since re-run (their IMU
+  // samples; the frame times held to). docs/estimation.md, "Late gate fixes".
+  void late_gate_update(const GateFix& fix) noexcept {
+    const long i = history_.empty() ? -1 : history_.find(fix.t_s);
+    if (i < 0 || fix.t_s < t_s_ - config_.max_fix_delay_s || fix.t_s < last_update_t_s_) {
+      last_fix_.result = GateFixInfo::Result::late_dropped;
+      ++late_dropped_;
+      return;
+    }
+    std::size_t n = 0;
+    const detail::EskfStep* steps = nullptr;
+    restore(history_.rewind(static_cast<std::size_t>(i), n, steps));
+    advance_to(fix.t_s);
+    after_fix(fix);
+    for (std::size_t k = 0; k < n; ++k) {
+      if (steps[k].kind == detail::EskfStepKind::imu) {
+        imu_step(steps[k].sample);
+      } else {
+        advance_to(steps[k].sample.t_s);
+      }
+    }
+    ++late_taken_;
   }
 
- private:
+  // The fix at the filter's time, then the newest snapshot is the corrected state (a later late fix
+  // may go back to it, never before it: the fixes since would be lost).
+  void after_fix(const GateFix& fix) noexcept {
+    const std::uint64_t updates = accepted_ + relative_accepted_;
+    fix_update(fix);
+    if (accepted_ + relative_accepted_ != updates) last_update_t_s_ = t_s_;
+    if (!history_.empty()) history_.newest() = snapshot();
+  }
+
+  [[nodiscard]] detail::EskfSnapshot snapshot() const noexcept {
+    return detail::EskfSnapshot{t_s_, q_wb_, v_, p_, bg_, ba_, P_, last_, have_last_};
+  }
+  void restore(const detail::EskfSnapshot& x) noexcept {
+    t_s_ = x.t_s;
+    q_wb_ = x.q_wb;
+    v_ = x.v_world_ned_mps;
+    p_ = x.p_world_ned_m;
+    bg_ = x.gyro_bias_radps;
+    ba_ = x.accel_bias_mps2;
+    P_ = x.P;
+    last_ = x.last;
+    have_last_ = x.have_last;
+  }
+  void restart_history() noexcept {
+    history_.clear();
+    history_.push(detail::EskfStep{}, snapshot());
+  }
+
   // Nominal-state integration over [t, t + dt] with the mean of the two samples, and the error
   // covariance: P <- F P F^T + Q (docs/estimation.md, "Propagation").
   void predict(double dt, const ImuSample& a, const ImuSample& b) noexcept {
-    const Vec3 w = 0.5 * (a.omega_frd_radps + b.omega_frd_radps) - bg_;
-    const Vec3 f = 0.5 * (a.accel_frd_mps2 + b.accel_frd_mps2) - ba_;
-    const Mat3 R0 = q_wb_.toRotationMatrix();
-    const Eigen::Quaterniond q1 = (q_wb_ * detail::exp_quat(w * dt)).normalized();
-    const Mat3 R1 = q1.toRotationMatrix();
-    const Vec3 a_world = 0.5 * (R0 + R1) * f + Vec3(0.0, 0.0, gravity_mps2);
-    p_ += v_ * dt + 0.5 * a_world * dt * dt;
-    v_ += a_world * dt;
-    q_wb_ = q1;
-
-    detail::EskfMatrix F = detail::EskfMatrix::Identity();
-    F.block<3, 3>(0, 0) = detail::exp_so3(-w * dt);
-    F.block<3, 3>(0, 9) = -Mat3::Identity() * dt;
-    F.block<3, 3>(3, 0) = -R0 * detail::skew(f) * dt;
-    F.block<3, 3>(3, 12) = -R0 * dt;
-    F.block<3, 3>(6, 3) = Mat3::Identity() * dt;
-    F.block<3, 3>(6, 0) = -0.5 * R0 * detail::skew(f) * dt * dt;
-    P_ = F * P_ * F.transpose();
-    const double gw = config_.gyro_noise_radps * dt;
-    const double aw = config_.accel_noise_mps2 * dt;
-    P_.block<3, 3>(0, 0).diagonal().array() += gw * gw;
-    P_.block<3, 3>(3, 3).diagonal().array() += aw * aw;
-    P_.block<3, 3>(6, 6).diagonal().array() += 0.25 * aw * aw * dt * dt;
-    P_.block<3, 3>(9, 9).diagonal().array() +=
-        config_.gyro_bias_walk_radps_sqrt_s * config_.gyro_bias_walk_radps_sqrt_s * dt;
-    P_.block<3, 3>(12, 12).diagonal().array() +=
-        config_.accel_bias_walk_mps2_sqrt_s * config_.accel_bias_walk_mps2_sqrt_s * dt;
-    P_ = 0.5 * (P_ + P_.transpose());
+    const detail::EskfProcessNoise n{config_.gyro_noise_radps, config_.accel_noise_mps2,
+                                     config_.gyro_bias_walk_radps_sqrt_s,
+                                     config_.accel_bias_walk_mps2_sqrt_s};
+    detail::eskf_predict(dt, a, b, bg_, ba_, n, q_wb_, v_, p_, P_);
   }
 
   // Holds the last sample up to t (the frame's time lies between IMU samples).
@@ -341,61 +402,22 @@ class EskfEstimator {
     if (!(dt > 0.0) || !have_last_) return;
     predict(std::min(dt, config_.max_imu_dt_s), last_, last_);
     t_s_ = t_s;
+    ImuSample held = last_;
+    held.t_s = t_s;
+    history_.push(detail::EskfStep{detail::EskfStepKind::hold, held}, snapshot());
   }
 
   // Rotor drag: the horizontal specific force is -k(v_b) v_b (docs/estimation.md, "Drag update").
   void drag_update(const ImuSample& s) noexcept {
     if (!(config_.drag_sigma_mps2 > 0.0)) return;
-    const Mat3 R = q_wb_.toRotationMatrix();
-    const Vec3 v_b = R.transpose() * v_;
     Eigen::Matrix<double, 2, 1> r;
-    Eigen::Matrix<double, 2, detail::eskf_dim> H = Eigen::Matrix<double, 2, detail::eskf_dim>::Zero();
-    const Mat3 dvb_dtheta = detail::skew(v_b);
-    const Mat3 dvb_dv = R.transpose();
-    for (int i = 0; i < 2; ++i) {
-      const double v = v_b[i];
-      const double h = -(config_.drag_linear_per_s * v + config_.drag_cubic_s_per_m2 * v * v * v) + ba_[i];
-      const double k = config_.drag_linear_per_s + 3.0 * config_.drag_cubic_s_per_m2 * v * v;
-      r[i] = s.accel_frd_mps2[i] - h;
-      H.block<1, 3>(i, 0) = -k * dvb_dtheta.row(i);
-      H.block<1, 3>(i, 3) = -k * dvb_dv.row(i);
-      H(i, 12 + i) = 1.0;
-    }
+    Eigen::Matrix<double, 2, detail::eskf_dim> H;
+    detail::drag_measurement(q_wb_, v_, ba_, s.accel_frd_mps2, config_.drag_linear_per_s,
+                             config_.drag_cubic_s_per_m2, r, H);
     const Eigen::Matrix2d Rn =
         Eigen::Matrix2d::Identity() * (config_.drag_sigma_mps2 * config_.drag_sigma_mps2);
     detail::EskfVector dx;
     if (detail::eskf_update<2>(P_, r, H, Rn, dx)) inject(dx);
-  }
-
-  // A sighting of an object no map gate explains: where it was, relative to the drone, in world axes.
-  struct Sighting {
-    bool valid = false;
-    double t_s = 0.0;
-    Vec3 w_world_m = Vec3::Zero();    ///< drone -> object centre, world axes (R_wb p_body)
-    Vec3 g_world_m = Vec3::Zero();    ///< the object in the world at the estimate of the time (matching)
-    Mat3 C_m2 = Mat3::Zero();         ///< covariance of w_world_m (PnP noise and attitude)
-    Vec3 v_world_mps = Vec3::Zero();  ///< the filter's velocity then
-  };
-
-  [[nodiscard]] Sighting sighting_of(const GateFix& fix) const noexcept {
-    Sighting s;
-    const Mat3 R_wb = q_wb_.toRotationMatrix();
-    const Mat3 R_wc = R_wb * fix.T_body_cam.linear();
-    const Vec3 p_body = fix.T_body_cam * fix.pose_cam.p_cam_gate_m;
-    const double range = fix.pose_cam.p_cam_gate_m.norm();
-    const GateFixNoise& n = config_.fix;
-    const double s_lat = n.lateral_sigma_m + n.lateral_sigma_per_m * range;
-    const double s_dep = n.depth_sigma_m + n.depth_sigma_per_m * range;
-    const Vec3 var_cam(s_lat * s_lat, s_lat * s_lat, s_dep * s_dep);
-    // w = R_wb p_body; an attitude error dtheta (body) moves it by -R_wb [p_body]x dtheta.
-    const Mat3 J = -R_wb * detail::skew(p_body);
-    s.valid = true;
-    s.t_s = fix.t_s;
-    s.w_world_m = R_wb * p_body;
-    s.g_world_m = p_ + s.w_world_m;
-    s.C_m2 = R_wc * var_cam.asDiagonal() * R_wc.transpose() + J * P_.block<3, 3>(0, 0) * J.transpose();
-    s.v_world_mps = v_;
-    return s;
   }
 
   // Two sightings of one static object: the drone moved by w1 - w2 in between, so the mean velocity
@@ -405,7 +427,8 @@ class EskfEstimator {
   // corrected: the object's place in the world is unknown.
   void relative_update(const GateFix& fix) noexcept {
     if (!(config_.relative_chi2 > 0.0)) return;
-    const Sighting now = sighting_of(fix);
+    const detail::Sighting now =
+        detail::sighting_of(fix.pose_cam, fix.T_body_cam, fix.t_s, q_wb_, p_, v_, P_, config_.fix);
     const double dt = now.t_s - sighting_.t_s;
     const bool same = sighting_.valid && dt >= 0.0 && dt <= config_.relative_max_baseline_s &&
                       (now.g_world_m - sighting_.g_world_m).norm() <= config_.relative_match_m;
@@ -461,10 +484,14 @@ class EskfEstimator {
   double last_fix_t_s_ = -std::numeric_limits<double>::infinity();
   std::uint64_t accepted_ = 0;
   std::uint64_t rejected_ = 0;
-  Sighting sighting_{};
+  detail::Sighting sighting_{};
   std::uint64_t relative_accepted_ = 0;
   int consecutive_rejected_ = 0;
   std::uint64_t relocalisations_ = 0;
+  detail::EskfHistory history_;
+  double last_update_t_s_ = -std::numeric_limits<double>::infinity();
+  std::uint64_t late_taken_ = 0;
+  std::uint64_t late_dropped_ = 0;
 };
 
 static_assert(StateEstimator<EskfEstimator>);

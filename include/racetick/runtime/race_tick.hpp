@@ -244,10 +244,11 @@ class RaceTick {
     rec.fused = fuser_.estimate(in.telemetry.t_s);
     rec.times.set(Stage::igpp, igpp_s + seconds_since(t0));
     if (rec.pnp_pose) {
-      // The gate fix of the drone state (raw PnP: SAMD's range is fused with the state's velocity).
+      // The gate fix of the drone state (raw PnP: SAMD's range is fused with the state's velocity),
+      // at the frame's capture time: a late frame's fix is older than the telemetry.
       estimator_.gate_update(GateFix{*rec.pnp_pose, camera.T_body_cam, gate_to_fly_index(),
                                      rec.detections[*rec.target_index].confidence, rec.fused,
-                                     in.telemetry.t_s});
+                                     in.frame.t_capture_s});
       drone_ = estimator_.state();
     }
     rec.drone = drone_;

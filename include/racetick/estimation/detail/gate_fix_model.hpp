@@ -28,6 +28,17 @@ struct GateFixNoise {
   double depth_sigma_per_m = 0.015;
   double rotation_sigma_rad = 0.05;
   double rotation_sigma_per_m = 0.006;
+
+  /// The 1-sigmas at `range_m`: camera x and y (lateral), camera z (depth), rotation.
+  struct Sigmas {
+    double lateral_m;
+    double depth_m;
+    double rotation_rad;
+  };
+  [[nodiscard]] Sigmas at_range(double range_m) const noexcept {
+    return {lateral_sigma_m + lateral_sigma_per_m * range_m, depth_sigma_m + depth_sigma_per_m * range_m,
+            rotation_sigma_rad + rotation_sigma_per_m * range_m};
+  }
 };
 
 template <class V>
@@ -39,6 +50,15 @@ void fields(V& v, GateFixNoise& c) {
   v.field("rotation_sigma_rad", c.rotation_sigma_rad);
   v.field("rotation_sigma_per_m", c.rotation_sigma_per_m);
 }
+
+/// What the last gate fix did (for tests and logs). late_dropped: captured too long before the
+/// filter's time (EskfConfig::max_fix_delay_s), or before the last fix taken.
+struct GateFixInfo {
+  enum class Result { none, accepted, rejected, invalid, late_dropped };
+  Result result = Result::none;
+  int gate = -1;  ///< the associated map gate (also when rejected: the nearest)
+  double mahalanobis2 = 0.0;
+};
 
 }  // namespace racetick
 
@@ -71,10 +91,8 @@ inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_
   out.H.block<3, 3>(0, 0) = R_bc.transpose() * skew(p_body);
   out.H.block<3, 3>(0, 6) = -R_bc.transpose() * R_wb.transpose();
   out.H.block<3, 3>(3, 0) = -R_wg.transpose() * R_wb;
-  const double range = std::max(meas.p_cam_gate_m.norm(), 0.0);
-  const double s_lat = noise.lateral_sigma_m + noise.lateral_sigma_per_m * range;
-  const double s_dep = noise.depth_sigma_m + noise.depth_sigma_per_m * range;
-  const double s_rot = noise.rotation_sigma_rad + noise.rotation_sigma_per_m * range;
+  const GateFixNoise::Sigmas sig = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0));
+  const double s_lat = sig.lateral_m, s_dep = sig.depth_m, s_rot = sig.rotation_rad;
   out.Rn.setZero();
   out.Rn.diagonal() << s_lat * s_lat, s_lat * s_lat, s_dep * s_dep, s_rot * s_rot, s_rot * s_rot,
       s_rot * s_rot;
@@ -103,6 +121,40 @@ inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3
     }
   }
   return best;
+}
+
+/// A sighting of an object no map gate explains (the relative update): where it was, relative to
+/// the drone, in world axes.
+struct Sighting {
+  bool valid = false;
+  double t_s = 0.0;
+  Eigen::Vector3d w_world_m = Eigen::Vector3d::Zero();  ///< drone -> object centre, world axes (R_wb p_body)
+  Eigen::Vector3d g_world_m = Eigen::Vector3d::Zero();  ///< the object in the world at the estimate then
+  Eigen::Matrix3d C_m2 = Eigen::Matrix3d::Zero();       ///< covariance of w_world_m (PnP noise and attitude)
+  Eigen::Vector3d v_world_mps = Eigen::Vector3d::Zero();  ///< the filter's velocity then
+};
+
+/// The sighting of `pose_cam` from the body pose (q_wb, p) with velocity v and covariance P.
+[[nodiscard]] inline Sighting sighting_of(const GatePose& pose_cam, const Eigen::Isometry3d& T_body_cam,
+                                          double t_s, const Eigen::Quaterniond& q_wb,
+                                          const Eigen::Vector3d& p, const Eigen::Vector3d& v,
+                                          const EskfMatrix& P, const GateFixNoise& noise) noexcept {
+  Sighting s;
+  const Eigen::Matrix3d R_wb = q_wb.toRotationMatrix();
+  const Eigen::Matrix3d R_wc = R_wb * T_body_cam.linear();
+  const Eigen::Vector3d p_body = T_body_cam * pose_cam.p_cam_gate_m;
+  const GateFixNoise::Sigmas sig = noise.at_range(pose_cam.p_cam_gate_m.norm());
+  const Eigen::Vector3d var_cam(sig.lateral_m * sig.lateral_m, sig.lateral_m * sig.lateral_m,
+                                sig.depth_m * sig.depth_m);
+  // w = R_wb p_body; an attitude error dtheta (body) moves it by -R_wb [p_body]x dtheta.
+  const Eigen::Matrix3d J = -R_wb * skew(p_body);
+  s.valid = true;
+  s.t_s = t_s;
+  s.w_world_m = R_wb * p_body;
+  s.g_world_m = p + s.w_world_m;
+  s.C_m2 = R_wc * var_cam.asDiagonal() * R_wc.transpose() + J * P.block<3, 3>(0, 0) * J.transpose();
+  s.v_world_mps = v;
+  return s;
 }
 
 }  // namespace racetick::detail
