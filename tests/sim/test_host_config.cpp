@@ -57,6 +57,8 @@ TEST_CASE("the shipped vq1 sim config is today's default race") {
   CHECK(applied.telemetry == TelemetryProfile::vq1);
   CHECK(applied.command_latency_s == d.command_latency_s);
   CHECK(applied.repeated_frame_probability == d.repeated_frame_probability);
+  CHECK(applied.late_frame_probability == 0.0);
+  CHECK(applied.late_frame_max_delay_s == 0.0);
   CHECK(applied.telemetry_position_noise_std_m == 0.0);
   CHECK(host.camera_told.camera().T_body_cam.matrix() == d.camera.T_body_cam.matrix());
   CHECK(host.vehicle.empty());
@@ -100,6 +102,9 @@ TEST_CASE("sim config errors name the file, the field and what was expected") {
   const std::string latency =
       host_error("host_latency.json", R"({"transport": {"command_latency_s": -0.01}})");
   RACETICK_CHECK_CONTAINS(latency, "transport.command_latency_s");
+
+  const std::string late = host_error("host_late.json", R"({"transport": {"late_frame_max_delay_s": 0.3}})");
+  RACETICK_CHECK_CONTAINS(late, "transport.late_frame_max_delay_s");
 
   const std::string told = host_error("host_told.json", R"({"camera_told": {"up_tilt": 21}})");
   RACETICK_CHECK_CONTAINS(told, "camera_told.up_tilt");

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -178,4 +179,50 @@ TEST_CASE("the simulator is deterministic for a seed") {
   CHECK(cv::norm(a.last().frame_bgr, b.last().frame_bgr, cv::NORM_INF) == 0.0);
   CHECK(a.state().p_world_ned_m == b.state().p_world_ned_m);
   CHECK(a.last().telemetry.accel_frd_mps2 == b.last().telemetry.accel_frd_mps2);
+}
+
+TEST_CASE("late frames show the scene of their capture time; flight and IMU are those of on-time frames") {
+  // Coasting level at 3 m/s towards the gate: a frame d late sees the gate from d * 3 m/s further
+  // back than the on-time frame of the same step, and carries t_s - d as its capture time.
+  SimConfig late_cfg;
+  late_cfg.late_frame_probability = 0.5;
+  late_cfg.late_frame_max_delay_s = 0.06;
+  Simulator late(late_cfg, one_gate());
+  Simulator on_time(SimConfig{}, one_gate());
+  int dummy_passes = 0, dummy_collisions = 0;
+  for (Simulator* sim : {&late, &on_time})
+    coast(*sim, Eigen::Vector3d(0.0, 0.0, -3.0), Eigen::Vector3d(3.0, 0.0, 0.0), 0, dummy_passes,
+          dummy_collisions);
+  const Command hover{late.hover_throttle(), 0.0, 0.0, 0.0, CommandMode::angle};
+  int late_frames = 0;
+  for (int k = 1; k <= 40; ++k) {
+    const SimStep& a = late.step(hover);
+    const SimStep& b = on_time.step(hover);
+    INFO("frame " << k);
+    REQUIRE(a.imu_since_last_frame.size() == b.imu_since_last_frame.size());
+    for (std::size_t i = 0; i < a.imu_since_last_frame.size(); ++i)
+      CHECK(a.imu_since_last_frame[i].accel_frd_mps2 == b.imu_since_last_frame[i].accel_frd_mps2);
+    CHECK(a.state.p_world_ned_m == b.state.p_world_ned_m);
+    CHECK(a.t_s == b.t_s);
+    CHECK(b.image_t_s == b.t_s);
+    const double d = frame_late_delay_s(late_cfg.seed, k, 0.5, 0.06);
+    const double delay = a.t_s - a.image_t_s;
+    CHECK(a.view().t_capture_s == a.image_t_s);
+    CHECK(delay >= 0.0);
+    // Quantised to the inner loop's tick (a 30th of a second in 33), no earlier than the start.
+    const double expected = std::min(d, a.t_s), fc_tick_s = 1.0 / 30.0 / 33.0;
+    CHECK(delay <= expected + 1e-9);
+    CHECK(delay > expected - fc_tick_s - 1e-9);
+    REQUIRE_FALSE(a.truth.gates.empty());
+    REQUIRE_FALSE(b.truth.gates.empty());
+    const double moved_m = (a.truth.gates[0].p_cam_gate_m - b.truth.gates[0].p_cam_gate_m).norm();
+    CHECK(moved_m == Approx(b.state.v_world_ned_mps.norm() * delay).margin(0.005));
+    if (delay > 0.0) ++late_frames;
+  }
+  CHECK(late_frames >= 12);  // about half of 40
+  CHECK(late_frames <= 28);
+  CHECK(frame_late_delay_s(1, 7, 0.0, 0.06) == 0.0);
+  CHECK(frame_late_delay_s(1, 7, 1.0, 0.06) > 0.0);
+  CHECK(frame_late_delay_s(1, 7, 1.0, 0.06) <= 0.06);
+  CHECK(frame_late_delay_s(1, 7, 1.0, 0.06) == frame_late_delay_s(1, 7, 1.0, 0.06));
 }

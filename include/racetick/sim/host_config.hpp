@@ -1,6 +1,6 @@
 // The simulated host as a qualifier gives it, from one JSON file (`race_sim --sim-config FILE`): the
 // camera (its true calibration and the one the library is told), the IMU, the telemetry the host
-// reports and its noise, the transport (command latency, repeated and dropped frames), the error of
+// reports and its noise, the transport (command latency, repeated, dropped and late frames), the error of
 // the map the library is given against the built course, and the vehicle. Every default is today's
 // VQ1 race, so a file that sets nothing changes nothing. Schema: docs/simulator.md; data/sim/*.json.
 #pragma once
@@ -59,11 +59,15 @@ void fields(V& v, HostTelemetry& t) {
   v.field("velocity_noise_std_mps", t.velocity_noise_std_mps, 0.0, 100.0);
 }
 
-/// Between the host and the library: commands act late; frames come twice or not at all.
+/// Between the host and the library: commands act late; frames come twice, not at all, or late.
 struct HostTransport {
   double command_latency_s = 0.0;
   double repeated_frame_probability = 0.0;  ///< the previous frame again (the host loop drops it)
   double dropped_frame_probability = 0.0;   ///< no frame this period (its IMU samples come with the next)
+  /// A late frame: the scene (and capture time) of up to late_frame_max_delay_s before the step's
+  /// time, with the IMU samples up to the step's time (SimConfig::late_frame_probability).
+  double late_frame_probability = 0.0;
+  double late_frame_max_delay_s = 0.0;
 };
 
 template <class V>
@@ -71,6 +75,8 @@ void fields(V& v, HostTransport& t) {
   v.field("command_latency_s", t.command_latency_s, 0.0, 1.0);
   v.field("repeated_frame_probability", t.repeated_frame_probability, 0.0, 0.95);
   v.field("dropped_frame_probability", t.dropped_frame_probability, 0.0, 0.95);
+  v.field("late_frame_probability", t.late_frame_probability, 0.0, 1.0);
+  v.field("late_frame_max_delay_s", t.late_frame_max_delay_s, 0.0, 0.25);
 }
 
 /// How far the map the library is given is from the course that was built: each gate moved by a
@@ -129,7 +135,8 @@ void fields(V& v, SimHostConfig& c) {
   v.field("vehicle", c.vehicle);
 }
 
-/// The simulator's side of `host`: camera, IMU, telemetry profile and noise, latency, repeated frames.
+/// The simulator's side of `host`: camera, IMU, telemetry profile and noise, latency, repeated and
+/// late frames.
 /// (The vehicle, the told camera, the map error and dropped frames are the caller's: they act on
 /// what the library is given and on the race loop, not on the simulator.)
 inline void apply_host_config(const SimHostConfig& host, SimConfig& sim) {
@@ -142,6 +149,8 @@ inline void apply_host_config(const SimHostConfig& host, SimConfig& sim) {
   sim.telemetry_velocity_noise_std_mps = host.telemetry.velocity_noise_std_mps;
   sim.command_latency_s = host.transport.command_latency_s;
   sim.repeated_frame_probability = host.transport.repeated_frame_probability;
+  sim.late_frame_probability = host.transport.late_frame_probability;
+  sim.late_frame_max_delay_s = host.transport.late_frame_max_delay_s;
 }
 
 /// The map the library is given: `course` with each gate displaced and yawed by `error` (the start
@@ -163,8 +172,7 @@ inline void apply_host_config(const SimHostConfig& host, SimConfig& sim) {
 /// a pure function of its arguments, so that a race is the same whatever else draws numbers.
 [[nodiscard]] inline bool frame_dropped(std::uint64_t seed, std::int64_t frame_id, double p) noexcept {
   if (!(p > 0.0)) return false;
-  const std::uint64_t h = hash_words(seed, 0x64726f70ull, static_cast<std::uint64_t>(frame_id));
-  return static_cast<double>(h >> 11) * 0x1.0p-53 < p;
+  return unit_of(hash_words(seed, 0x64726f70ull, static_cast<std::uint64_t>(frame_id))) < p;
 }
 
 }  // namespace racetick::sim

@@ -22,6 +22,11 @@ namespace racetick::sim {
   return mix64(mix64(mix64(a) ^ b) ^ c);
 }
 
+/// A hash as a uniform number in [0, 1) (its top 53 bits).
+[[nodiscard]] constexpr double unit_of(std::uint64_t h) noexcept {
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+
 class Rng {
  public:
   explicit Rng(std::uint64_t seed = 0) noexcept : state_(seed) {}
@@ -34,7 +39,7 @@ class Rng {
     return z ^ (z >> 31);
   }
   /// Uniform in [0, 1).
-  double uniform() noexcept { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
+  double uniform() noexcept { return unit_of(next_u64()); }
   double uniform(double lo, double hi) noexcept { return lo + (hi - lo) * uniform(); }
   /// Standard normal (Box-Muller; the second value is cached).
   double normal() noexcept {

@@ -46,6 +46,12 @@ struct SimConfig {
   /// Chance that a step delivers the previous frame again (same frame id and capture time, the
   /// camera's image unchanged), as the VQ2 host's camera does; the host loop drops it.
   double repeated_frame_probability = 0.0;
+  /// Chance that a step's frame is late: it shows the scene of d before the step's time and carries
+  /// that capture time (d uniform in (0, late_frame_max_delay_s], quantised to the inner loop's
+  /// ticks, drawn from the seed and the frame id: frame_late_delay_s), while the IMU samples up to
+  /// the step's time come with it.
+  double late_frame_probability = 0.0;
+  double late_frame_max_delay_s = 0.0;
   double fc_rate_hz = 1000.0;      ///< inner loop; the camera period is split into whole FC ticks
   double command_latency_s = 0.0;  ///< a command acts this long after step() receives it
   /// vq1: white noise on the reported position and velocity (the attitude's is ImuConfig's); 0 = exact.
@@ -63,6 +69,16 @@ struct SimConfig {
   double collision_debounce_s = 0.3;   ///< contacts closer together than this are one collision (bounces)
 };
 
+/// How late frame `frame_id` is (0: on time): with probability p a delay uniform in (0, max_delay_s],
+/// a pure function of its arguments (the race's other draws do not move it).
+[[nodiscard]] inline double frame_late_delay_s(std::uint64_t seed, std::int64_t frame_id, double p,
+                                               double max_delay_s) noexcept {
+  if (!(p > 0.0) || !(max_delay_s > 0.0)) return 0.0;
+  const auto id = static_cast<std::uint64_t>(frame_id);
+  if (!(unit_of(hash_words(seed, 0x6c617465ull, id)) < p)) return 0.0;
+  return max_delay_s * (1.0 - unit_of(hash_words(seed, 0x64656c61ull, id)));
+}
+
 /// Everything one step produces.
 struct SimStep {
   cv::Mat frame_bgr;
@@ -71,7 +87,8 @@ struct SimStep {
   std::vector<ImuSample> imu_since_last_frame;
   FrameTruth truth;
   /// Id and capture time of the image in frame_bgr: frame_id and t_s, or an earlier step's when
-  /// the camera repeated its frame (SimConfig::repeated_frame_probability).
+  /// the camera repeated its frame (SimConfig::repeated_frame_probability), or an earlier time when
+  /// the frame is late (SimConfig::late_frame_probability; truth is then the scene at that time).
   std::int64_t image_frame_id = 0;
   double image_t_s = 0.0;
   bool repeated_frame = false;
@@ -156,6 +173,9 @@ class Simulator {
       T_gate_world_.push_back(track_.T_world_gate(i).inverse());
     step_.imu_since_last_frame.reserve(
         static_cast<std::size_t>(config_.imu_rate_hz / config_.camera.rate_hz) + 4);
+    if (config_.late_frame_probability > 0.0 && config_.late_frame_max_delay_s > 0.0)
+      past_.resize(static_cast<std::size_t>(std::ceil(config_.late_frame_max_delay_s * config_.fc_rate_hz)) +
+                   2);
     reset();
   }
 
@@ -201,6 +221,8 @@ class Simulator {
     step_.gate_passed_this_step = false;
     step_.passed_gate_id = -1;
     step_.collided_this_step = false;
+    past_count_ = 0;
+    remember_state();
     frame_rng_ = Rng(hash_words(config_.seed, 0x66726d72ull));
     telemetry_rng_ = Rng(hash_words(config_.seed, 0x74656c6dull));
     finish_step(false);
@@ -250,6 +272,7 @@ class Simulator {
                                                         Eigen::Vector3d(0, 0, gravity_mps2));
       check_gate_pass(before.p_world_ned_m, s.p_world_ned_m, t_s_ + h);
       t_s_ = (k + 1 == n_sub) ? t_end : t_s_ + h;
+      remember_state();
       while (next_imu_t_s_ <= t_s_ + 1e-9) {
         step_.imu_since_last_frame.push_back(imu_.sample(next_imu_t_s_, quad_.state()));
         next_imu_t_s_ = static_cast<double>(++imu_count_) * imu_.period_s();  // no drift
@@ -330,6 +353,30 @@ class Simulator {
     }
   }
 
+  // Late frames: the true state after each inner-loop tick over the longest delay (a ring).
+  void remember_state() {
+    if (past_.empty()) return;
+    past_[past_count_ % past_.size()] = {t_s_, quad_.state()};
+    ++past_count_;
+  }
+  // The state the camera captured this step: now, or for a late frame the earliest remembered state
+  // at or after now - delay (the delay rounded down to the inner loop's tick; its time becomes the
+  // capture time t_capture_s).
+  const QuadState& captured_state(double& t_capture_s) const {
+    const double d = frame_late_delay_s(config_.seed, step_.frame_id, config_.late_frame_probability,
+                                        config_.late_frame_max_delay_s);
+    if (!(d > 0.0) || past_count_ == 0) return quad_.state();
+    const std::pair<double, QuadState>* seen = nullptr;
+    for (std::size_t i = 0; i < std::min(past_count_, past_.size()); ++i) {
+      const auto& entry = past_[(past_count_ - 1 - i) % past_.size()];
+      if (entry.first < t_s_ - d - 1e-9) break;
+      seen = &entry;
+    }
+    if (seen == nullptr) return quad_.state();
+    t_capture_s = seen->first;
+    return seen->second;
+  }
+
   void finish_step(bool repeat_frame) {
     const QuadState& s = quad_.state();
     step_.state = s;
@@ -364,9 +411,10 @@ class Simulator {
     if (repeat_frame) return;  // the camera's previous image, id and truth stay
     step_.image_frame_id = step_.frame_id;
     step_.image_t_s = t_s_;
+    const QuadState& seen = captured_state(step_.image_t_s);
     if (config_.render_frames) {
-      step_.truth = renderer_.render(track_, s.T_world_body(), static_cast<std::uint64_t>(step_.frame_id),
-                                     step_.frame_bgr, s.omega_frd_radps);
+      step_.truth = renderer_.render(track_, seen.T_world_body(), static_cast<std::uint64_t>(step_.frame_id),
+                                     step_.frame_bgr, seen.omega_frd_radps);
     } else {
       step_.truth = FrameTruth{};
     }
@@ -390,6 +438,8 @@ class Simulator {
   bool in_contact_ = false;
   double last_contact_t_s_ = -1e9;
   ImuSample last_imu_{};
+  std::vector<std::pair<double, QuadState>> past_;  ///< late frames only: (time, state) ring
+  std::size_t past_count_ = 0;
   SimStep step_;
 };
 
