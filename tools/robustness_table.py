@@ -2,7 +2,7 @@
 """Robustness table: the race under one host degradation at a time (race_sim --sim-config).
 
 Each row starts from a shipped host file (data/sim/vq2_qualifier.json or vq1_default.json), changes
-one thing (IMU rate or noise, command latency, repeated or dropped frames, map error, a wrong told
+one thing (IMU rate or noise, command latency, repeated, dropped or late frames, map error, a wrong told
 calibration, vq1 telemetry noise), and flies every shipped track on N seeds with the vision pipeline,
 the PID pilot and the map prior. It prints a Markdown table: successes per track, the median lap, and
 the estimator's position error (the median over seeds of each race's p95; IMU-only hosts).
@@ -52,6 +52,7 @@ CONDITIONS = [
     ("10 % duplicated frames", {"transport": {"repeated_frame_probability": 0.1}}),
     ("10 % dropped frames", {"transport": {"dropped_frame_probability": 0.1}}),
 ]
+LATE_FRAMES = {"transport": {"late_frame_probability": 0.3, "late_frame_max_delay_s": 0.06}}
 # (label, base file, change): VQ2 host rows, then VQ1 host rows, then a few more.
 ROWS = [("vq2: " + label, VQ2, change) for label, change in CONDITIONS] + \
        [("vq1: " + label, VQ1, change) for label, change in CONDITIONS] + [
@@ -60,6 +61,11 @@ ROWS = [("vq2: " + label, VQ2, change) for label, change in CONDITIONS] + \
     ("vq2: all of vq2_qualifier_degraded.json", "vq2_qualifier_degraded.json", {}),
     ("vq1: telemetry noise 0.1 m, 0.1 m/s, 0.01 rad", VQ1,
      {"telemetry": {"position_noise_std_m": 0.1, "velocity_noise_std_mps": 0.1, "attitude_noise_std_rad": 0.01}}),
+    # Transport jitter: a late frame shows the scene (and carries the capture time) of up to 60 ms
+    # before its step; the ESKF takes its fix at the capture time. Last, so the rows above keep
+    # their numbers (--rows).
+    ("vq2: 30 % of frames late by up to 60 ms", VQ2, LATE_FRAMES),
+    ("vq1: 30 % of frames late by up to 60 ms", VQ1, LATE_FRAMES),
 ]
 
 SUMMARY = re.compile(r"success (\d+)/(\d+), median lap ([0-9.]+|-+|n/a)")
