@@ -83,7 +83,12 @@ int main(int argc, char** argv) {
         lap_times.push_back(r.lap_time_s);
       }
     }
-    if (o.seeds > 1) print_seeds_summary(o, track, successes, lap_times, controllers.vehicle.quad);
+    if (o.seeds > 1) {
+      TrajectoryPilotConfig pilot = controllers.trajectory;
+      pilot.vehicle = trajectory_vehicle(controllers.vehicle.quad);
+      print_seeds_summary(o, track, successes, lap_times, controllers.vehicle.quad,
+                          o.controller == "trajectory" ? &pilot : nullptr);
+    }
     return log_incomplete ? 4 : 0;
   } catch (const std::exception& e) {
     std::cerr << "race_sim: " << e.what() << "\n";

@@ -82,7 +82,8 @@ bool print_log_report(const LogReport& r) {
 }
 
 void print_seeds_summary(const Options& o, const sim::Track& track, int successes,
-                         std::vector<double> lap_times_s, const sim::QuadConfig& quad) {
+                         std::vector<double> lap_times_s, const sim::QuadConfig& quad,
+                         const TrajectoryPilotConfig* pilot) {
   std::sort(lap_times_s.begin(), lap_times_s.end());
   const double median = lap_times_s.empty() ? -1.0 : lap_times_s[lap_times_s.size() / 2];
   const sim::PointMassBound b = sim::point_mass_bound(track, quad);
@@ -96,9 +97,16 @@ void print_seeds_summary(const Options& o, const sim::Track& track, int successe
       b.path_length_m / std::max(1, track.laps), b.v_max_mps, b.a_max_mps2,
       median > 0.0 ? median / bound_lap : -1.0);
   const planning::MinTimeReference ref = planning::min_time_reference(track, sim::point_mass_limits(quad));
-  std::printf("  time-optimal point-mass reference %.2f s/lap (through the openings, %s), ratio %.2f\n",
+  std::printf("  time-optimal point-mass reference %.2f s/lap (through the openings, %s), ratio %.2f",
               ref.lap_time_s, ref.complete ? "every gate" : "truncated",
               median > 0.0 ? median / ref.lap_time_s : -1.0);
+  if (pilot != nullptr) {
+    const planning::MinTimeReference own =
+        planning::min_time_reference(track, pilot->limits(), pilot->planner());
+    std::printf("; the pilot's own limits and margins, planned over the race %.2f s/lap, ratio %.2f",
+                own.lap_time_s, median > 0.0 ? median / own.lap_time_s : -1.0);
+  }
+  std::printf("\n");
 }
 
 }  // namespace racetick::race_sim

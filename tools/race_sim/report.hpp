@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
 #include "racetick/log/async_logger.hpp"
@@ -37,8 +38,12 @@ void print_latency(const harness::RaceResult& r);
 bool print_log_report(const LogReport& r);
 /// `lap_times_s`: of the successful races.
 /// Also prints, on a line of its own, the time-optimal point-mass reference of the track for `quad`
-/// (planning/min_time_reference.hpp) and the median lap's ratio to it.
+/// (planning/min_time_reference.hpp) and the median lap's ratio to it; with `pilot` (the trajectory
+/// pilot's config, its vehicle that of `quad`), on the same line, the same planner over the whole
+/// race under the pilot's own limits and margins: the lap it would fly if it tracked its plan
+/// perfectly, so the ratio splits the lap time into what the limits cost and what tracking costs.
 void print_seeds_summary(const Options& o, const sim::Track& track, int successes,
-                         std::vector<double> lap_times_s, const sim::QuadConfig& quad = {});
+                         std::vector<double> lap_times_s, const sim::QuadConfig& quad = {},
+                         const TrajectoryPilotConfig* pilot = nullptr);
 
 }  // namespace racetick::race_sim
