@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include "gate_scenario.hpp"
 #include "racetick/core/camera.hpp"
@@ -356,4 +357,70 @@ TEST_CASE("ESKF: a filter sure of a wrong position relocalises on the gate the r
   const EskfEstimator wrong_hint = run(EskfConfig{}, 1);
   CHECK(wrong_hint.relocalisations() == 0);
   CHECK(wrong_hint.state().fixes_accepted == 0);
+}
+
+TEST_CASE("ESKF: the pruned gate association picks what trying every gate and side picks") {
+  // Brute force: gate_residual + the dense Mahalanobis distance of every map gate in front of the
+  // camera, both sides; against detail::associate_gate, which skips candidates by a rotation bound.
+  const Camera cam = Camera::ai_grand_prix();
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Eigen::Matrix3d flip = Eigen::AngleAxisd(pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  int evaluated = 0, matched = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    std::vector<TrackGate> gates;
+    for (int i = 0; i < 8; ++i)
+      gates.push_back(gate_at(i, Eigen::Vector3d(15.0 * u(rng), 15.0 * u(rng), -2.0 + 0.5 * u(rng)), pi * u(rng)));
+    // Near twins of some: close competitors, where a too eager skip would pick the wrong one.
+    for (int i = 0; i < 4; ++i) {
+      const TrackGate& g = gates[static_cast<std::size_t>(i)];
+      gates.push_back(gate_at(8 + i, g.p_world_ned_m + 0.3 * Eigen::Vector3d(u(rng), u(rng), u(rng)),
+                              g.yaw_rad + 0.1 * u(rng)));
+    }
+    const Eigen::Quaterniond q_wb(Eigen::AngleAxisd(pi * u(rng), Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(0.3 * u(rng), Eigen::Vector3d::UnitY()));
+    const Eigen::Vector3d p_wb(10.0 * u(rng), 10.0 * u(rng), -2.0);
+    // Seen: a map gate moved and turned a little (a wrong map or estimate), often flipped.
+    const TrackGate& truth = gates[static_cast<std::size_t>(trial) % gates.size()];
+    GatePose meas = seen(cam, truth, q_wb, p_wb);
+    meas.p_cam_gate_m += 0.3 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    meas.R_cam_gate = meas.R_cam_gate *
+                      Eigen::AngleAxisd(0.2 * n(rng), Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized())
+                          .toRotationMatrix() *
+                      (trial % 3 == 0 ? flip : Eigen::Matrix3d::Identity());
+    // A covariance from confident to relocalisation-wide (attitude up to ~30 deg).
+    Eigen::Matrix<double, detail::eskf_dim, detail::eskf_dim> A;
+    for (int r = 0; r < A.rows(); ++r)
+      for (int c = 0; c < A.cols(); ++c) A(r, c) = n(rng);
+    const double scale = std::pow(10.0, -3.0 + 3.0 * (0.5 + 0.5 * u(rng)));
+    detail::EskfMatrix P = scale * A * A.transpose() / detail::eskf_dim;
+    P.block<3, 3>(0, 0) += 0.25 * scale * Eigen::Matrix3d::Identity();
+    const GateFixNoise noise;
+    const Eigen::Matrix3d R_wb = q_wb.toRotationMatrix();
+
+    detail::GateFixCandidate brute, c;
+    for (std::size_t i = 0; i < gates.size(); ++i) {
+      const Eigen::Vector3d p_cam =
+          cam.T_body_cam.inverse() * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
+      if (!(p_cam.z() > 0.0)) continue;
+      for (int side = 0; side < 2; ++side) {
+        const Eigen::Matrix3d R_wg = gates[i].R_world_gate() * (side == 0 ? Eigen::Matrix3d::Identity() : flip);
+        detail::gate_residual(R_wb, p_wb, cam.T_body_cam, R_wg, gates[i].p_world_ned_m, meas, noise, c);
+        c.mahalanobis2 = detail::mahalanobis2<6>(P, c.r, c.H, c.Rn);
+        c.gate = static_cast<int>(i);
+        if (c.mahalanobis2 < brute.mahalanobis2) brute = c;
+      }
+    }
+    const detail::GateFixCandidate pruned =
+        detail::associate_gate(P, R_wb, p_wb, cam.T_body_cam, gates, meas, noise);
+    ++evaluated;
+    CHECK(pruned.gate == brute.gate);
+    if (brute.gate >= 0) {
+      CHECK(std::abs(pruned.mahalanobis2 - brute.mahalanobis2) <= 1e-9 * (1.0 + brute.mahalanobis2));
+      CHECK((pruned.r - brute.r).norm() < 1e-12);
+    }
+    matched += pruned.gate == brute.gate ? 1 : 0;
+  }
+  CHECK(matched == evaluated);
 }

@@ -9,6 +9,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numbers>
 #include <span>
@@ -98,8 +100,38 @@ inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_
       s_rot * s_rot;
 }
 
+/// Mahalanobis distance^2 of a gate residual: the Jacobian is zero outside the attitude (columns
+/// 0-2) and position (6-8) blocks, so S = H P H^T + Rn needs only that 6x6 part of P (a 6x6x6
+/// product instead of 6x15x15; the same value as mahalanobis2<6> up to rounding).
+[[nodiscard]] inline double gate_mahalanobis2(const EskfMatrix& P, const GateFixCandidate& c) noexcept {
+  Eigen::Matrix<double, 6, 6> Hs, Ps;
+  Hs << c.H.block<6, 3>(0, 0), c.H.block<6, 3>(0, 6);
+  Ps << P.block<3, 3>(0, 0), P.block<3, 3>(0, 6), P.block<3, 3>(6, 0), P.block<3, 3>(6, 6);
+  const GateNoise S = Hs * Ps * Hs.transpose() + c.Rn;
+  const Eigen::LLT<GateNoise> llt(S);
+  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  const double d2 = c.r.dot(llt.solve(c.r));
+  return std::isfinite(d2) ? d2 : std::numeric_limits<double>::infinity();
+}
+
+/// A lower bound of a candidate's Mahalanobis distance^2 from its rotation residual alone, cheap
+/// enough to try every gate and side with: a sub-vector's Mahalanobis distance is at most the
+/// whole one's, and that of the rotation part is at least |r_rot|^2 / trace(S_rot), where
+/// S_rot = A P_att A^T + sigma^2 I with A a rotation, so trace(S_rot) = trace(P_att) + 3 sigma^2.
+/// |r_rot| is the angle of R_cam^T R_meas, from its trace.
+[[nodiscard]] inline double gate_rotation_bound2(const Eigen::Matrix3d& R_cam_pred, const Eigen::Matrix3d& R_meas,
+                                                 double attitude_trace_rad2, double rotation_sigma_rad) noexcept {
+  const double c = std::clamp(0.5 * ((R_cam_pred.cwiseProduct(R_meas)).sum() - 1.0), -1.0, 1.0);
+  const double angle = std::acos(c);
+  const double denom = attitude_trace_rad2 + 3.0 * rotation_sigma_rad * rotation_sigma_rad;
+  // 0.9: room for rounding and a measured rotation a little off orthonormal (a bound, never more).
+  return denom > 0.0 && std::isfinite(denom) ? 0.9 * angle * angle / denom : 0.0;
+}
+
 /// The map gate (and side) nearest the prediction in Mahalanobis distance; gate -1 when no gate is
-/// in front of the camera.
+/// in front of the camera. Exact, but cheap on a many-gate map: the candidate of least rotation
+/// bound (gate_rotation_bound2) is evaluated first, and every other only where its bound is below
+/// the best distance so far (the far side of a gate, turned half a turn, almost never is).
 inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
                                        const Eigen::Vector3d& p_wb, const Eigen::Isometry3d& T_bc,
                                        std::span<const TrackGate> gates, const GatePose& meas,
@@ -108,18 +140,40 @@ inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3
   GateFixCandidate c;
   const Eigen::Matrix3d flip =
       Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  for (std::size_t i = 0; i < gates.size(); ++i) {
+  const Eigen::Isometry3d T_cb = T_bc.inverse();
+  const Eigen::Matrix3d R_cw = T_bc.linear().transpose() * R_wb.transpose();
+  const double att_trace = P.block<3, 3>(0, 0).trace();
+  const double sigma_rot = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0)).rotation_rad;
+  // The bound of each gate and side (infinity: behind the camera, not what it saw).
+  auto bound = [&](std::size_t i, int side) {
+    const Eigen::Vector3d p_cam = T_cb * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
+    if (!(p_cam.z() > 0.0)) return std::numeric_limits<double>::infinity();
+    const Eigen::Matrix3d R_wg = side == 0 ? gates[i].R_world_gate() : Eigen::Matrix3d(gates[i].R_world_gate() * flip);
+    return gate_rotation_bound2(R_cw * R_wg, meas.R_cam_gate, att_trace, sigma_rot);
+  };
+  auto evaluate = [&](std::size_t i, int side) {
     const Eigen::Matrix3d R_wg = gates[i].R_world_gate();
-    const Eigen::Vector3d& p_wg = gates[i].p_world_ned_m;
-    const Eigen::Vector3d p_cam = T_bc.inverse() * (R_wb.transpose() * (p_wg - p_wb));
-    if (!(p_cam.z() > 0.0)) continue;  // behind the camera: not what it saw
-    for (int side = 0; side < 2; ++side) {
-      gate_residual(R_wb, p_wb, T_bc, side == 0 ? R_wg : Eigen::Matrix3d(R_wg * flip), p_wg, meas, noise, c);
-      c.mahalanobis2 = mahalanobis2<6>(P, c.r, c.H, c.Rn);
-      c.gate = static_cast<int>(i);
-      if (c.mahalanobis2 < best.mahalanobis2) best = c;
-    }
-  }
+    gate_residual(R_wb, p_wb, T_bc, side == 0 ? R_wg : Eigen::Matrix3d(R_wg * flip), gates[i].p_world_ned_m,
+                  meas, noise, c);
+    c.mahalanobis2 = gate_mahalanobis2(P, c);
+    c.gate = static_cast<int>(i);
+    if (c.mahalanobis2 < best.mahalanobis2) best = c;
+  };
+  std::size_t first = gates.size();
+  int first_side = 0;
+  double first_bound = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < gates.size(); ++i)
+    for (int side = 0; side < 2; ++side)
+      if (const double b = bound(i, side); b < first_bound) {
+        first_bound = b;
+        first = i;
+        first_side = side;
+      }
+  if (first == gates.size()) return best;
+  evaluate(first, first_side);
+  for (std::size_t i = 0; i < gates.size(); ++i)
+    for (int side = 0; side < 2; ++side)
+      if ((i != first || side != first_side) && bound(i, side) < best.mahalanobis2) evaluate(i, side);
   return best;
 }
 
