@@ -1,8 +1,8 @@
 // EskfEstimator and late gate fixes (a frame delivered after its capture time): a fix taken at its
 // capture time, by going back and re-running the IMU since, leaves the filter where the same fix on
-// time and the same IMU would (to rounding); taken at the filter's time instead, it does not; and a
-// fix too old for the history, for max_fix_delay_s, or older than the last fix taken is dropped
-// and counted. Along the analytic flight of gate_scenario.hpp, noisy 55 Hz IMU, 30 Hz frames.
+// time and the same IMU would (to rounding), also when fixes were taken since (they are re-run);
+// taken at the filter's time instead, it does not; and a fix too old for the history or for
+// max_fix_delay_s is dropped and counted. Along the analytic flight of gate_scenario.hpp, noisy 55 Hz IMU, 30 Hz frames.
 #include <Eigen/Geometry>
 #include <cmath>
 #include <random>
@@ -163,12 +163,26 @@ TEST_CASE("ESKF late fix: taken at its capture time it equals the fix on time an
     CHECK(c.late_fixes_dropped() == 1);
     CHECK(c.state().fixes_accepted == 15);
   }
-  SECTION("older than the last fix taken it is dropped (the later fix would be lost)") {
+  SECTION("older than a fix taken since, it is taken and the later fix re-run: as if both were on time") {
     std::vector<LateFixEvent> crossed = late;
     crossed.push_back({0.58, -1});  // captured and taken on time after 0.555 s, before the delivery
+    std::vector<LateFixEvent> in_order = on_time;
+    in_order.push_back({0.58, -1});
     const EskfEstimator c = flown_late_fixes(EskfConfig{}, crossed, just_after_s);
-    CHECK(c.late_fixes_dropped() == 1);
-    CHECK(c.state().fixes_accepted == 16);
-    CHECK(c.state().last_fix_t_s == 0.58);
+    const EskfEstimator d = flown_late_fixes(EskfConfig{}, in_order, just_after_s);
+    const EskfEstimator only_later = flown_late_fixes(EskfConfig{}, [&] {
+      std::vector<LateFixEvent> v = settling_fixes();
+      v.push_back({0.58, -1});
+      return v;
+    }(), just_after_s);
+    CHECK(c.late_fixes() == 1);
+    CHECK(c.late_fixes_dropped() == 0);
+    CHECK(c.last_fix().result == GateFixInfo::Result::accepted);
+    // Counted once each: 15 settling fixes, the late one, the re-run one.
+    CHECK(c.state().fixes_accepted == 17);
+    CHECK(d.state().fixes_accepted == 17);
+    CHECK(c.state().last_fix_t_s == 0.58);  // the newest fix in time, not the last delivered
+    CHECK(state_gap(c, d) < 1e-9);
+    CHECK(state_gap(c, only_later) > 1e-4);  // the late fix counts: not the state without it
   }
 }

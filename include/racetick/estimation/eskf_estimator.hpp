@@ -6,7 +6,7 @@
 // but matched to no map gate (or flown without a map) still gives velocity: two sightings of the same
 // static object 0.4-1 s apart measure how far the drone moved (a relative update).
 // A late fix (captured before the filter's time) is taken at its capture time: back to the state
-// then, the fix, the IMU since re-run. Starts at the map's start pose, tilt from the first
+// then, the fix, the IMU and the fixes since re-run. Starts at the map's start pose, tilt from the first
 // accelerometer sample. docs/estimation.md.
 #pragma once
 
@@ -70,10 +70,10 @@ struct EskfConfig {
   double relocalise_velocity_sigma_mps = 1.5;
   double relocalise_yaw_sigma_rad = 0.15;
   /// Late fixes (a frame delivered after its capture time, GateFix::t_s older than the filter): the
-  /// filter keeps its state after each of its last history_steps propagation steps, goes back to the
-  /// capture time, takes the fix there and re-runs the IMU since. A fix older than max_fix_delay_s,
-  /// than the history or than the last fix taken is dropped (counted). <= 0: a late fix is taken at
-  /// the filter's time, as if on time.
+  /// filter keeps its state after each of its last history_steps steps (IMU samples, frame times,
+  /// fixes), goes back to the capture time, takes the fix there and re-runs the steps since, the
+  /// fixes taken since among them. A fix older than max_fix_delay_s or than the history is dropped
+  /// (counted). <= 0: a late fix is taken at the filter's time, as if on time.
   double max_fix_delay_s = 0.25;
   int history_steps = 64;
 };
@@ -131,8 +131,8 @@ class EskfEstimator {
   [[nodiscard]] std::uint64_t relative_updates() const noexcept { return relative_accepted_; }
   /// Relocalisations: fixes accepted after the uncertainty was widened (see EskfConfig).
   [[nodiscard]] std::uint64_t relocalisations() const noexcept { return relocalisations_; }
-  /// Late fixes taken at their capture time, and late fixes dropped (older than the history, than
-  /// max_fix_delay_s or than the last fix taken).
+  /// Late fixes taken at their capture time, and late fixes dropped (older than the history or than
+  /// max_fix_delay_s).
   [[nodiscard]] std::uint64_t late_fixes() const noexcept { return late_taken_; }
   [[nodiscard]] std::uint64_t late_fixes_dropped() const noexcept { return late_dropped_; }
 
@@ -157,7 +157,6 @@ class EskfEstimator {
     consecutive_rejected_ = 0;
     relocalisations_ = 0;
     history_.clear();
-    last_update_t_s_ = -std::numeric_limits<double>::infinity();
     late_taken_ = 0;
     late_dropped_ = 0;
   }
@@ -336,10 +335,11 @@ class EskfEstimator {
 
   // A fix captured before the filter's time: back to the snapshot at or before the capture time,
   // the last partial step held up to it, the fix taken there, the steps since re-run (their IMU
-  // samples; the frame times held to). docs/estimation.md, "Late gate fixes".
+  // samples, the frame times held to, the fixes taken since: each sees the state the late fix left,
+  // and is counted once). docs/estimation.md, "Late gate fixes".
   void late_gate_update(const GateFix& fix) noexcept {
     const long i = history_.empty() ? -1 : history_.find(fix.t_s);
-    if (i < 0 || fix.t_s < t_s_ - config_.max_fix_delay_s || fix.t_s < last_update_t_s_) {
+    if (i < 0 || fix.t_s < t_s_ - config_.max_fix_delay_s) {
       last_fix_.result = GateFixInfo::Result::late_dropped;
       ++late_dropped_;
       return;
@@ -349,27 +349,38 @@ class EskfEstimator {
     restore(history_.rewind(static_cast<std::size_t>(i), n, steps));
     advance_to(fix.t_s);
     after_fix(fix);
+    const GateFixInfo late = last_fix_;  // what this fix did (the re-run ones overwrite it)
     for (std::size_t k = 0; k < n; ++k) {
-      if (steps[k].kind == detail::EskfStepKind::imu) {
-        imu_step(steps[k].sample);
-      } else {
-        advance_to(steps[k].sample.t_s);
+      switch (steps[k].kind) {
+        case detail::EskfStepKind::imu: imu_step(steps[k].sample); break;
+        case detail::EskfStepKind::hold: advance_to(steps[k].sample.t_s); break;
+        case detail::EskfStepKind::fix: after_fix(steps[k].fix); break;
+        case detail::EskfStepKind::start: break;
       }
     }
+    last_fix_ = late;
     ++late_taken_;
   }
 
-  // The fix at the filter's time, then the newest snapshot is the corrected state (a later late fix
-  // may go back to it, never before it: the fixes since would be lost).
+  // The fix at the filter's time, kept in the history as a step (a late fix older than it re-runs it).
   void after_fix(const GateFix& fix) noexcept {
-    const std::uint64_t updates = accepted_ + relative_accepted_;
     fix_update(fix);
-    if (accepted_ + relative_accepted_ != updates) last_update_t_s_ = t_s_;
-    if (!history_.empty()) history_.newest() = snapshot();
+    history_.push(detail::EskfStep{detail::EskfStepKind::fix, last_, fix}, snapshot());
   }
 
   [[nodiscard]] detail::EskfSnapshot snapshot() const noexcept {
-    return detail::EskfSnapshot{t_s_, q_wb_, v_, p_, bg_, ba_, P_, last_, have_last_};
+    return detail::EskfSnapshot{t_s_,
+                                q_wb_,
+                                v_,
+                                p_,
+                                bg_,
+                                ba_,
+                                P_,
+                                last_,
+                                have_last_,
+                                detail::EskfUpdateMemory{sighting_, consecutive_rejected_, last_fix_gate_,
+                                                         last_fix_t_s_, accepted_, rejected_,
+                                                         relative_accepted_, relocalisations_}};
   }
   void restore(const detail::EskfSnapshot& x) noexcept {
     t_s_ = x.t_s;
@@ -381,6 +392,14 @@ class EskfEstimator {
     P_ = x.P;
     last_ = x.last;
     have_last_ = x.have_last;
+    sighting_ = x.memory.sighting;
+    consecutive_rejected_ = x.memory.consecutive_rejected;
+    last_fix_gate_ = x.memory.last_fix_gate;
+    last_fix_t_s_ = x.memory.last_fix_t_s;
+    accepted_ = x.memory.accepted;
+    rejected_ = x.memory.rejected;
+    relative_accepted_ = x.memory.relative_accepted;
+    relocalisations_ = x.memory.relocalisations;
   }
   void restart_history() noexcept {
     history_.clear();
@@ -489,7 +508,6 @@ class EskfEstimator {
   int consecutive_rejected_ = 0;
   std::uint64_t relocalisations_ = 0;
   detail::EskfHistory history_;
-  double last_update_t_s_ = -std::numeric_limits<double>::infinity();
   std::uint64_t late_taken_ = 0;
   std::uint64_t late_dropped_ = 0;
 };

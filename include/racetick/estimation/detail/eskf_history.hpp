@@ -1,21 +1,40 @@
 // The error-state filter's recent past, for gate fixes that arrive late (a frame delivered after its
-// capture): a fixed-capacity ring of the nominal state and covariance after each propagation step,
-// with what made the step (an IMU sample, or holding the last sample up to a frame's time), so the
-// filter can go back to a fix's capture time, take the fix there and re-run the steps since.
+// capture): a fixed-capacity ring of the filter's state (nominal state, covariance, what the
+// updates remember) after each step, with what made the step (an IMU sample, holding the last sample
+// up to a frame's time, or a gate fix), so the filter can go back to a fix's capture time, take the
+// fix there and re-run the steps since, the later fixes among them.
 // Allocated once at construction; nothing after. docs/estimation.md, "Late gate fixes".
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstddef>
+#include <cstdint>
+#include <limits>
 #include <vector>
 
+#include "racetick/concepts/state_estimator.hpp"
 #include "racetick/core/telemetry.hpp"
 #include "racetick/estimation/detail/eskf_update.hpp"
+#include "racetick/estimation/detail/gate_fix_model.hpp"
 
 namespace racetick::detail {
 
-/// The filter's state at one time: nominal state, covariance, and the IMU sample it holds.
+/// What the filter's updates remember from one fix to the next (restored with a snapshot, so that
+/// the fixes re-run after a late one see what they saw the first time, and are counted once).
+struct EskfUpdateMemory {
+  Sighting sighting{};  ///< the last sighting no map gate took (relative update)
+  int consecutive_rejected = 0;
+  int last_fix_gate = -1;
+  double last_fix_t_s = -std::numeric_limits<double>::infinity();
+  std::uint64_t accepted = 0;
+  std::uint64_t rejected = 0;
+  std::uint64_t relative_accepted = 0;
+  std::uint64_t relocalisations = 0;
+};
+
+/// The filter's state at one time: nominal state, covariance, the IMU sample it holds, and what its
+/// updates remember.
 struct EskfSnapshot {
   double t_s = 0.0;
   Eigen::Quaterniond q_wb = Eigen::Quaterniond::Identity();
@@ -26,15 +45,17 @@ struct EskfSnapshot {
   EskfMatrix P = EskfMatrix::Zero();
   ImuSample last{};
   bool have_last = false;
+  EskfUpdateMemory memory{};
 };
 
-/// What brought the filter to a snapshot: its start, an IMU sample (`sample`), or holding the last
-/// sample up to `t_s` (a frame's time).
-enum class EskfStepKind : unsigned char { start, imu, hold };
+/// What brought the filter to a snapshot: its start, an IMU sample (`sample`), holding the last
+/// sample up to `t_s` (a frame's time), or a gate fix (`fix`, at the filter's time then).
+enum class EskfStepKind : unsigned char { start, imu, hold, fix };
 
 struct EskfStep {
   EskfStepKind kind = EskfStepKind::start;
   ImuSample sample{};  ///< imu: the sample; hold: sample.t_s is the time held to
+  GateFix fix{};       ///< fix: the fix
 };
 
 class EskfHistory {

@@ -54,7 +54,7 @@ void fields(V& v, GateFixNoise& c) {
 }
 
 /// What the last gate fix did (for tests and logs). late_dropped: captured too long before the
-/// filter's time (EskfConfig::max_fix_delay_s), or before the last fix taken.
+/// filter's time (EskfConfig::max_fix_delay_s) or before the filter's history.
 struct GateFixInfo {
   enum class Result { none, accepted, rejected, invalid, late_dropped };
   Result result = Result::none;
