@@ -371,7 +371,8 @@ TEST_CASE("ESKF: the pruned gate association picks what trying every gate and si
   for (int trial = 0; trial < 400; ++trial) {
     std::vector<TrackGate> gates;
     for (int i = 0; i < 8; ++i)
-      gates.push_back(gate_at(i, Eigen::Vector3d(15.0 * u(rng), 15.0 * u(rng), -2.0 + 0.5 * u(rng)), pi * u(rng)));
+      gates.push_back(
+          gate_at(i, Eigen::Vector3d(15.0 * u(rng), 15.0 * u(rng), -2.0 + 0.5 * u(rng)), pi * u(rng)));
     // Near twins of some: close competitors, where a too eager skip would pick the wrong one.
     for (int i = 0; i < 4; ++i) {
       const TrackGate& g = gates[static_cast<std::size_t>(i)];
@@ -405,7 +406,8 @@ TEST_CASE("ESKF: the pruned gate association picks what trying every gate and si
           cam.T_body_cam.inverse() * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
       if (!(p_cam.z() > 0.0)) continue;
       for (int side = 0; side < 2; ++side) {
-        const Eigen::Matrix3d R_wg = gates[i].R_world_gate() * (side == 0 ? Eigen::Matrix3d::Identity() : flip);
+        const Eigen::Matrix3d R_wg =
+            gates[i].R_world_gate() * (side == 0 ? Eigen::Matrix3d::Identity() : flip);
         detail::gate_residual(R_wb, p_wb, cam.T_body_cam, R_wg, gates[i].p_world_ned_m, meas, noise, c);
         c.mahalanobis2 = detail::mahalanobis2<6>(P, c.r, c.H, c.Rn);
         c.gate = static_cast<int>(i);

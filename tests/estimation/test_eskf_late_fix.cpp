@@ -2,7 +2,8 @@
 // capture time, by going back and re-running the IMU since, leaves the filter where the same fix on
 // time and the same IMU would (to rounding), also when fixes were taken since (they are re-run);
 // taken at the filter's time instead, it does not; and a fix too old for the history or for
-// max_fix_delay_s is dropped and counted. Along the analytic flight of gate_scenario.hpp, noisy 55 Hz IMU, 30 Hz frames.
+// max_fix_delay_s is dropped and counted. Along the analytic flight of gate_scenario.hpp, noisy
+// 55 Hz IMU, 30 Hz frames.
 #include <Eigen/Geometry>
 #include <cmath>
 #include <random>
@@ -170,11 +171,14 @@ TEST_CASE("ESKF late fix: taken at its capture time it equals the fix on time an
     in_order.push_back({0.58, -1});
     const EskfEstimator c = flown_late_fixes(EskfConfig{}, crossed, just_after_s);
     const EskfEstimator d = flown_late_fixes(EskfConfig{}, in_order, just_after_s);
-    const EskfEstimator only_later = flown_late_fixes(EskfConfig{}, [&] {
-      std::vector<LateFixEvent> v = settling_fixes();
-      v.push_back({0.58, -1});
-      return v;
-    }(), just_after_s);
+    const EskfEstimator only_later = flown_late_fixes(
+        EskfConfig{},
+        [&] {
+          std::vector<LateFixEvent> v = settling_fixes();
+          v.push_back({0.58, -1});
+          return v;
+        }(),
+        just_after_s);
     CHECK(c.late_fixes() == 1);
     CHECK(c.late_fixes_dropped() == 0);
     CHECK(c.last_fix().result == GateFixInfo::Result::accepted);

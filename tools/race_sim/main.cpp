@@ -41,6 +41,8 @@ int main(int argc, char** argv) {
     if (o.controller == "trajectory")
       controllers.trajectory = TrajectoryPilotConfig::from_json(o.trajectory_config);
     if (!o.vehicle.empty()) controllers.vehicle = sim::VehiclePreset::from_json(vehicle_path(o.vehicle));
+    // The pilot models the simulated airframe, not its config's vehicle section.
+    controllers.trajectory.vehicle = trajectory_vehicle(controllers.vehicle.quad);
     if (o.controller == "policy" || o.controller == "ppo") {
       controllers.policy.emplace(MlpPolicy::from_json(o.weights));
       // `ppo` promises a reinforcement-learned policy: refuse weights that say they are something else.
@@ -83,12 +85,9 @@ int main(int argc, char** argv) {
         lap_times.push_back(r.lap_time_s);
       }
     }
-    if (o.seeds > 1) {
-      TrajectoryPilotConfig pilot = controllers.trajectory;
-      pilot.vehicle = trajectory_vehicle(controllers.vehicle.quad);
+    if (o.seeds > 1)
       print_seeds_summary(o, track, successes, lap_times, controllers.vehicle.quad,
-                          o.controller == "trajectory" ? &pilot : nullptr);
-    }
+                          o.controller == "trajectory" ? &controllers.trajectory : nullptr);
     return log_incomplete ? 4 : 0;
   } catch (const std::exception& e) {
     std::cerr << "race_sim: " << e.what() << "\n";

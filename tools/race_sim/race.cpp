@@ -163,9 +163,8 @@ harness::RaceResult fly_race(const Options& o, const sim::Track& track, const st
   };
   if (o.controller == "pid") return fly_controller(PidPilot(c));
   if (o.controller == "trajectory") {
-    TrajectoryPilotConfig tc = controllers.trajectory;
-    tc.vehicle = trajectory_vehicle(controllers.vehicle.quad);
-    return fly_controller(TrajectoryPilot(tc, o.map ? std::optional<sim::Track>(map_given) : std::nullopt,
+    return fly_controller(TrajectoryPilot(controllers.trajectory,
+                                          o.map ? std::optional<sim::Track>(map_given) : std::nullopt,
                                           controllers.vehicle.limits, PidPilot(c)));
   }
   PolicyControllerConfig pc;

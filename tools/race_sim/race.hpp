@@ -23,7 +23,8 @@ struct LogReport;
 
 /// The controller the race flies: `pilot` for --controller pid (and the trajectory pilot's
 /// fallback), `policy` for --controller policy|ppo (the weights, loaded already), `trajectory` for
-/// --controller trajectory; `vehicle`: the simulated airframe and its command limits.
+/// --controller trajectory (its `vehicle` set from `vehicle.quad`, the airframe the pilot models);
+/// `vehicle`: the simulated airframe and its command limits.
 struct Controllers {
   PidPilotConfig pilot;
   std::optional<MlpPolicy> policy;

@@ -21,12 +21,12 @@
 #include "racetick/core/drone_state.hpp"
 #include "racetick/core/telemetry.hpp"
 #include "racetick/core/track_map.hpp"
-#include "racetick/estimation/eskf_config.hpp"
 #include "racetick/estimation/detail/eskf_history.hpp"
 #include "racetick/estimation/detail/eskf_propagation.hpp"
 #include "racetick/estimation/detail/eskf_update.hpp"
 #include "racetick/estimation/detail/gate_fix_model.hpp"
 #include "racetick/estimation/detail/so3.hpp"
+#include "racetick/estimation/eskf_config.hpp"
 
 namespace racetick {
 
@@ -49,9 +49,9 @@ class EskfEstimator {
   [[nodiscard]] const detail::EskfMatrix& covariance() const noexcept { return P_; }
   [[nodiscard]] bool initialised() const noexcept { return initialised_; }
   /// Relative (velocity) updates taken from fixes no map gate took.
-  [[nodiscard]] std::uint64_t relative_updates() const noexcept { return relative_accepted_; }
+  [[nodiscard]] std::uint64_t relative_updates() const noexcept { return memory_.relative_accepted; }
   /// Relocalisations: fixes accepted after the uncertainty was widened (see EskfConfig).
-  [[nodiscard]] std::uint64_t relocalisations() const noexcept { return relocalisations_; }
+  [[nodiscard]] std::uint64_t relocalisations() const noexcept { return memory_.relocalisations; }
   /// Late fixes taken at their capture time, and late fixes dropped (older than the history or than
   /// max_fix_delay_s).
   [[nodiscard]] std::uint64_t late_fixes() const noexcept { return late_taken_; }
@@ -69,14 +69,7 @@ class EskfEstimator {
     last_ = ImuSample{};
     have_last_ = false;
     last_fix_ = GateFixInfo{};
-    last_fix_gate_ = -1;
-    last_fix_t_s_ = -std::numeric_limits<double>::infinity();
-    accepted_ = 0;
-    rejected_ = 0;
-    sighting_ = detail::Sighting{};
-    relative_accepted_ = 0;
-    consecutive_rejected_ = 0;
-    relocalisations_ = 0;
+    memory_ = detail::EskfUpdateMemory{};
     history_.clear();
     late_taken_ = 0;
     late_dropped_ = 0;
@@ -182,10 +175,10 @@ class EskfEstimator {
     s.attitude_sigma_rad = std::sqrt(std::max(0.0, P_.block<3, 3>(0, 0).trace() / 3.0));
     s.velocity_sigma_mps = std::sqrt(std::max(0.0, P_.block<3, 3>(3, 3).trace() / 3.0));
     s.position_sigma_m = std::sqrt(std::max(0.0, P_.block<3, 3>(6, 6).trace() / 3.0));
-    s.last_fix_gate = last_fix_gate_;
-    s.last_fix_t_s = last_fix_t_s_;
-    s.fixes_accepted = accepted_;
-    s.fixes_rejected = rejected_;
+    s.last_fix_gate = memory_.last_fix_gate;
+    s.last_fix_t_s = memory_.last_fix_t_s;
+    s.fixes_accepted = memory_.accepted;
+    s.fixes_rejected = memory_.rejected;
     return s;
   }
 
@@ -217,7 +210,7 @@ class EskfEstimator {
         detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
     if ((c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) && fix.expected_gate >= 0 &&
         config_.relocalise_after_rejections > 0 &&
-        consecutive_rejected_ + 1 >= config_.relocalise_after_rejections) {
+        memory_.consecutive_rejected + 1 >= config_.relocalise_after_rejections) {
       // Lost: widen what a wrong map, calibration or divergence would have made wrong and retry, but
       // only the gate the race flies next may take the fix (a wide filter would match any gate).
       const detail::EskfMatrix P_kept = P_;
@@ -226,22 +219,22 @@ class EskfEstimator {
           detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
       if (w.gate == fix.expected_gate && w.mahalanobis2 < config_.fix_gate_chi2) {
         c = w;
-        ++relocalisations_;
+        ++memory_.relocalisations;
       } else {
         P_ = P_kept;
       }
-      consecutive_rejected_ = 0;  // widen again only after as many rejections more
+      memory_.consecutive_rejected = 0;  // widen again only after as many rejections more
     }
     last_fix_.gate = c.gate;
     last_fix_.mahalanobis2 = c.mahalanobis2;
     if (c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) {
       last_fix_.result = GateFixInfo::Result::rejected;
-      ++rejected_;
-      ++consecutive_rejected_;
+      ++memory_.rejected;
+      ++memory_.consecutive_rejected;
       relative_update(fix);
       return;
     }
-    consecutive_rejected_ = 0;
+    memory_.consecutive_rejected = 0;
     detail::EskfVector dx;
     if (!detail::eskf_update<6>(P_, c.r, c.H, c.Rn, dx)) {
       last_fix_.result = GateFixInfo::Result::invalid;
@@ -249,9 +242,9 @@ class EskfEstimator {
     }
     inject(dx);
     last_fix_.result = GateFixInfo::Result::accepted;
-    last_fix_gate_ = c.gate;
-    last_fix_t_s_ = fix.t_s;
-    ++accepted_;
+    memory_.last_fix_gate = c.gate;
+    memory_.last_fix_t_s = fix.t_s;
+    ++memory_.accepted;
   }
 
   // A fix captured before the filter's time: back to the snapshot at or before the capture time,
@@ -290,18 +283,7 @@ class EskfEstimator {
   }
 
   [[nodiscard]] detail::EskfSnapshot snapshot() const noexcept {
-    return detail::EskfSnapshot{t_s_,
-                                q_wb_,
-                                v_,
-                                p_,
-                                bg_,
-                                ba_,
-                                P_,
-                                last_,
-                                have_last_,
-                                detail::EskfUpdateMemory{sighting_, consecutive_rejected_, last_fix_gate_,
-                                                         last_fix_t_s_, accepted_, rejected_,
-                                                         relative_accepted_, relocalisations_}};
+    return detail::EskfSnapshot{t_s_, q_wb_, v_, p_, bg_, ba_, P_, last_, have_last_, memory_};
   }
   void restore(const detail::EskfSnapshot& x) noexcept {
     t_s_ = x.t_s;
@@ -313,14 +295,7 @@ class EskfEstimator {
     P_ = x.P;
     last_ = x.last;
     have_last_ = x.have_last;
-    sighting_ = x.memory.sighting;
-    consecutive_rejected_ = x.memory.consecutive_rejected;
-    last_fix_gate_ = x.memory.last_fix_gate;
-    last_fix_t_s_ = x.memory.last_fix_t_s;
-    accepted_ = x.memory.accepted;
-    rejected_ = x.memory.rejected;
-    relative_accepted_ = x.memory.relative_accepted;
-    relocalisations_ = x.memory.relocalisations;
+    memory_ = x.memory;
   }
   void restart_history() noexcept {
     history_.clear();
@@ -369,25 +344,26 @@ class EskfEstimator {
     if (!(config_.relative_chi2 > 0.0)) return;
     const detail::Sighting now =
         detail::sighting_of(fix.pose_cam, fix.T_body_cam, fix.t_s, q_wb_, p_, v_, P_, config_.fix);
-    const double dt = now.t_s - sighting_.t_s;
-    const bool same = sighting_.valid && dt >= 0.0 && dt <= config_.relative_max_baseline_s &&
-                      (now.g_world_m - sighting_.g_world_m).norm() <= config_.relative_match_m;
+    const double dt = now.t_s - memory_.sighting.t_s;
+    const bool same = memory_.sighting.valid && dt >= 0.0 && dt <= config_.relative_max_baseline_s &&
+                      (now.g_world_m - memory_.sighting.g_world_m).norm() <= config_.relative_match_m;
     if (!same) {
-      sighting_ = now;
+      memory_.sighting = now;
       return;
     }
     if (dt < config_.relative_min_baseline_s) return;  // wait for a baseline the noise allows
-    const Vec3 r = (sighting_.w_world_m - now.w_world_m) / dt - 0.5 * (sighting_.v_world_mps + v_);
+    const Vec3 r =
+        (memory_.sighting.w_world_m - now.w_world_m) / dt - 0.5 * (memory_.sighting.v_world_mps + v_);
     Eigen::Matrix<double, 3, detail::eskf_dim> H = Eigen::Matrix<double, 3, detail::eskf_dim>::Zero();
     H.block<3, 3>(0, 3) = Mat3::Identity();
-    const Mat3 Rn = (sighting_.C_m2 + now.C_m2) / (dt * dt);
-    sighting_ = now;
+    const Mat3 Rn = (memory_.sighting.C_m2 + now.C_m2) / (dt * dt);
+    memory_.sighting = now;
     if (!(detail::mahalanobis2<3>(P_, r, H, Rn) < config_.relative_chi2)) return;
     detail::EskfVector dx;
     if (!detail::eskf_update<3>(P_, r, H, Rn, dx)) return;
     inject(dx);
-    sighting_.v_world_mps = v_;
-    ++relative_accepted_;
+    memory_.sighting.v_world_mps = v_;
+    ++memory_.relative_accepted;
   }
 
   void widen_for_relocalisation(const Mat3& R_wb) noexcept {
@@ -420,14 +396,8 @@ class EskfEstimator {
   ImuSample last_{};
   bool have_last_ = false;
   GateFixInfo last_fix_{};
-  int last_fix_gate_ = -1;
-  double last_fix_t_s_ = -std::numeric_limits<double>::infinity();
-  std::uint64_t accepted_ = 0;
-  std::uint64_t rejected_ = 0;
-  detail::Sighting sighting_{};
-  std::uint64_t relative_accepted_ = 0;
-  int consecutive_rejected_ = 0;
-  std::uint64_t relocalisations_ = 0;
+  /// The updates' memory: last sighting, rejection streak, last fix, counters (kept in snapshots).
+  detail::EskfUpdateMemory memory_{};
   detail::EskfHistory history_;
   std::uint64_t late_taken_ = 0;
   std::uint64_t late_dropped_ = 0;

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -107,11 +108,7 @@ inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_
   Eigen::Matrix<double, 6, 6> Hs, Ps;
   Hs << c.H.block<6, 3>(0, 0), c.H.block<6, 3>(0, 6);
   Ps << P.block<3, 3>(0, 0), P.block<3, 3>(0, 6), P.block<3, 3>(6, 0), P.block<3, 3>(6, 6);
-  const GateNoise S = Hs * Ps * Hs.transpose() + c.Rn;
-  const Eigen::LLT<GateNoise> llt(S);
-  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
-  const double d2 = c.r.dot(llt.solve(c.r));
-  return std::isfinite(d2) ? d2 : std::numeric_limits<double>::infinity();
+  return mahalanobis2_of<6>(Hs * Ps * Hs.transpose() + c.Rn, c.r);
 }
 
 /// A lower bound of a candidate's Mahalanobis distance^2 from its rotation residual alone, cheap
@@ -119,8 +116,9 @@ inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_
 /// whole one's, and that of the rotation part is at least |r_rot|^2 / trace(S_rot), where
 /// S_rot = A P_att A^T + sigma^2 I with A a rotation, so trace(S_rot) = trace(P_att) + 3 sigma^2.
 /// |r_rot| is the angle of R_cam^T R_meas, from its trace.
-[[nodiscard]] inline double gate_rotation_bound2(const Eigen::Matrix3d& R_cam_pred, const Eigen::Matrix3d& R_meas,
-                                                 double attitude_trace_rad2, double rotation_sigma_rad) noexcept {
+[[nodiscard]] inline double gate_rotation_bound2(const Eigen::Matrix3d& R_cam_pred,
+                                                 const Eigen::Matrix3d& R_meas, double attitude_trace_rad2,
+                                                 double rotation_sigma_rad) noexcept {
   const double c = std::clamp(0.5 * ((R_cam_pred.cwiseProduct(R_meas)).sum() - 1.0), -1.0, 1.0);
   const double angle = std::acos(c);
   const double denom = attitude_trace_rad2 + 3.0 * rotation_sigma_rad * rotation_sigma_rad;
@@ -144,12 +142,16 @@ inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3
   const Eigen::Matrix3d R_cw = T_bc.linear().transpose() * R_wb.transpose();
   const double att_trace = P.block<3, 3>(0, 0).trace();
   const double sigma_rot = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0)).rotation_rad;
-  // The bound of each gate and side (infinity: behind the camera, not what it saw).
-  auto bound = [&](std::size_t i, int side) {
+  // The bounds of gate i's two sides (infinity: behind the camera, not what it saw). The far side
+  // is the gate turned half about its y axis: R_wg flip negates R_wg's x and z columns.
+  auto bounds = [&](std::size_t i) {
+    std::array<double, 2> b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
     const Eigen::Vector3d p_cam = T_cb * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
-    if (!(p_cam.z() > 0.0)) return std::numeric_limits<double>::infinity();
-    const Eigen::Matrix3d R_wg = side == 0 ? gates[i].R_world_gate() : Eigen::Matrix3d(gates[i].R_world_gate() * flip);
-    return gate_rotation_bound2(R_cw * R_wg, meas.R_cam_gate, att_trace, sigma_rot);
+    if (!(p_cam.z() > 0.0)) return b;
+    const Eigen::Matrix3d R_cam = R_cw * gates[i].R_world_gate();
+    b[0] = gate_rotation_bound2(R_cam, meas.R_cam_gate, att_trace, sigma_rot);
+    b[1] = gate_rotation_bound2(R_cam * flip, meas.R_cam_gate, att_trace, sigma_rot);
+    return b;
   };
   auto evaluate = [&](std::size_t i, int side) {
     const Eigen::Matrix3d R_wg = gates[i].R_world_gate();
@@ -162,18 +164,23 @@ inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3
   std::size_t first = gates.size();
   int first_side = 0;
   double first_bound = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < gates.size(); ++i)
+  for (std::size_t i = 0; i < gates.size(); ++i) {
+    const std::array<double, 2> b = bounds(i);
     for (int side = 0; side < 2; ++side)
-      if (const double b = bound(i, side); b < first_bound) {
-        first_bound = b;
+      if (b[static_cast<std::size_t>(side)] < first_bound) {
+        first_bound = b[static_cast<std::size_t>(side)];
         first = i;
         first_side = side;
       }
+  }
   if (first == gates.size()) return best;
   evaluate(first, first_side);
-  for (std::size_t i = 0; i < gates.size(); ++i)
+  for (std::size_t i = 0; i < gates.size(); ++i) {
+    const std::array<double, 2> b = bounds(i);
     for (int side = 0; side < 2; ++side)
-      if ((i != first || side != first_side) && bound(i, side) < best.mahalanobis2) evaluate(i, side);
+      if ((i != first || side != first_side) && b[static_cast<std::size_t>(side)] < best.mahalanobis2)
+        evaluate(i, side);
+  }
   return best;
 }
 
