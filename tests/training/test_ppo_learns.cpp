@@ -34,7 +34,10 @@ TEST_CASE("ppo_trainer: rollouts and updates are the same on one thread and on t
   CHECK(a.moments().mean == b.moments().mean);
 }
 
-TEST_CASE("ppo_trainer: learns to fly through one gate ahead within 40 iterations (41k env steps), seed 1") {
+// 60 iterations: since an episode also ends where the runtime's state machine would take over (tilt
+// beyond 80 deg, a specific-force spike), the untrained policy's early crashes come sooner and 40
+// iterations gave 9/20 (seed 1); 60 give 20/20 with the CLI's evaluation seeds.
+TEST_CASE("ppo_trainer: learns to fly through one gate ahead within 60 iterations (61k env steps), seed 1") {
   PpoConfig c = small_config(2);
   c.envs = 16;
   c.learning_rate = 1e-3;
@@ -43,13 +46,13 @@ TEST_CASE("ppo_trainer: learns to fly through one gate ahead within 40 iteration
   PpoTrainer t(c, e, {}, 1);
   const PpoTrainer::Evaluation before = t.evaluate(20, 500);
   IterationStats last;
-  while (t.iteration() < 40) last = t.iterate();
+  while (t.iteration() < 60) last = t.iterate();
   const PpoTrainer::Evaluation after = t.evaluate(20, 500);
   INFO("before: finished " << before.finished << "/20, crashed " << before.crashed << "; after: finished "
                            << after.finished << "/20, crashed " << after.crashed << ", passes "
                            << after.mean_passes << ", finish " << after.mean_finish_s
                            << " s; last iteration success " << last.success_rate);
-  CHECK(t.env_steps() == 40L * 16 * 64);
+  CHECK(t.env_steps() == 60L * 16 * 64);
   CHECK(before.finished <= 4);
   CHECK(after.finished >= 15);
   CHECK(after.mean_finish_s < 4.0);

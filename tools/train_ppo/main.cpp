@@ -21,10 +21,23 @@ using namespace racetick::train_ppo;
 
 namespace {
 
+// Difficulty d in [0, 1]. At d = 1 the random tracks span the shipped ones' geometry: height_turns'
+// gates face 33-40 deg off their leg and climb 2.5 m in 11 m; split_s' legs are as short as 4 m.
 void curriculum(EnvConfig& e, double d) {
   e.random.gates = 2 + static_cast<int>(3.0 * d);
-  e.random.max_turn_rad = 0.2 + 1.0 * d;
+  e.random.max_turn_rad = 0.2 + 1.3 * d;
+  e.random.max_gate_yaw_rad = 0.1 + 0.6 * d;
+  e.random.min_spacing_m = 6.0 - 2.0 * d;
+  e.random.max_climb_m = 1.0 + 2.0 * d;
   e.shipped_track_probability = 0.2 + 0.4 * d;
+  // Perception gets worse as the tracks get harder. The vision pipeline at 10-17 m/s gives the
+  // target's corners on only a few frames of an approach (traced on circuit), and its fused gate is
+  // off by 0.5-1 m where the truth stages' is exact: at d = 1 an episode misses up to 95 % of the
+  // frames, in bursts, and the fused gate's bias is 0.3 m + 6 % of the range (1 sigma).
+  e.frame_miss_probability = 0.1 + 0.85 * d;
+  e.frame_miss_burst_probability = 0.8 * d;
+  e.gate_bias_m = 0.05 + 0.25 * d;
+  e.gate_bias_per_m = 0.03 + 0.03 * d;
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include "racetick/sim/gate_projection.hpp"
 #include "racetick/sim/random.hpp"
 #include "racetick/sim/simulator.hpp"
+#include "racetick/state/race_state_machine.hpp"
 #include "random_track.hpp"
 
 namespace racetick::train_ppo {
@@ -38,7 +39,12 @@ struct EnvConfig {
   double mass_spread = 0.1, thrust_spread = 0.1, drag_spread = 0.3, motor_lag_spread = 0.3;
   double max_command_latency_s = 0.02;
   // Perception synthesised from truth.
-  double frame_miss_probability = 0.1, corner_drop_probability = 0.05, corner_noise_px = 1.0;
+  /// Each episode misses frames (no detection, no corners) with a probability drawn uniformly in
+  /// [0, frame_miss_probability]; a missed frame is followed by another with frame_miss_burst_probability
+  /// at least. The vision pipeline loses the corners for several frames at a time at speed and near a
+  /// gate, where the truth projection still has them: a policy that leans on the corners crashes there.
+  double frame_miss_probability = 0.1, frame_miss_burst_probability = 0.0;
+  double corner_drop_probability = 0.05, corner_noise_px = 1.0;
   double gate_bias_m = 0.05, gate_bias_per_m = 0.03;  ///< fused-gate bias (per target), 1 sigma
   double gate_jitter_m = 0.02, velocity_noise_mps = 0.1, attitude_noise_rad = 0.01;
   // Reward.
@@ -48,6 +54,11 @@ struct EnvConfig {
   double perception_weight = 0.02;  ///< * exp(-angle^4), angle between optical axis and the gate
   double lost_distance_m = 30.0;    ///< farther than this from the next gate: a crash
   double min_altitude_m = 0.2;
+  /// The runtime's state machine takes a tilt or a specific-force spike beyond its RECOVER triggers
+  /// (RaceStateConfig) as a crash and levels off, whatever the policy commands: in training they end
+  /// the episode as a crash, so the policy learns to race inside the envelope it is deployed in.
+  double max_tilt_rad = RaceStateConfig{}.crash_tilt_rad;
+  double max_specific_force_mps2 = RaceStateConfig{}.crash_accel_mps2;
 };
 
 template <class V>
@@ -69,6 +80,7 @@ void fields(V& v, EnvConfig& c) {
   v.field("motor_lag_spread", c.motor_lag_spread, 0.0, 0.9);
   v.field("max_command_latency_s", c.max_command_latency_s, 0.0, 0.2);
   v.field("frame_miss_probability", c.frame_miss_probability, 0.0, 1.0);
+  v.field("frame_miss_burst_probability", c.frame_miss_burst_probability, 0.0, 1.0);
   v.field("corner_drop_probability", c.corner_drop_probability, 0.0, 1.0);
   v.field("corner_noise_px", c.corner_noise_px, 0.0, 50.0);
   v.field("gate_bias_m", c.gate_bias_m, 0.0, 5.0);
@@ -84,6 +96,8 @@ void fields(V& v, EnvConfig& c) {
   v.field("perception_weight", c.perception_weight, 0.0, 10.0);
   v.field("lost_distance_m", c.lost_distance_m, 1.0, 1000.0);
   v.field("min_altitude_m", c.min_altitude_m, 0.0, 10.0);
+  v.field("max_tilt_rad", c.max_tilt_rad, 0.0, 3.2);
+  v.field("max_specific_force_mps2", c.max_specific_force_mps2, 0.0, 1000.0);
 }
 
 /// The quick task (tests, `train_ppo --task gate`): one gate 3-6 m ahead on a random straight track,
@@ -177,6 +191,8 @@ class RaceEnv {
     sim_->set_gates_passed(first);
     sim_->set_state(s);
     gates_to_fly_ = total - first;
+    frame_miss_p_ = rng_.uniform(0.0, config_.frame_miss_probability);
+    missed_last_frame_ = false;
     time_limit_s_ = std::min(config_.max_episode_s, config_.seconds_per_gate * gates_to_fly_ + 1.0);
     telemetry_ = sim_->last().telemetry;
     last_command_ = Command{sim_->hover_throttle(), 0.0, 0.0, 0.0, CommandMode::rate};
@@ -210,7 +226,9 @@ class RaceEnv {
     out.finished = s.finished;
     out.crashed =
         !s.finished && (s.collided_this_step || -s.state.p_world_ned_m.z() < config_.min_altitude_m ||
-                        distance_ > config_.lost_distance_m || !s.state.p_world_ned_m.allFinite());
+                        distance_ > config_.lost_distance_m || !s.state.p_world_ned_m.allFinite() ||
+                        tilt_rad(s.state.q_wb) > config_.max_tilt_rad ||
+                        s.telemetry.accel_frd_mps2.norm() > config_.max_specific_force_mps2);
     if (out.crashed) r -= config_.crash_penalty;
     out.done = out.crashed || out.finished;
     out.truncated = !out.done && s.t_s >= time_limit_s_;
@@ -271,7 +289,11 @@ class RaceEnv {
     const sim::GateProjection p = sim::project_gate(cam, sm.config().gate, T_cam_world * T_wg, 0.3);
     corners_.reset();
     detected_ = false;
-    if (p.all_in_front && p.facing && rng_.uniform() >= config_.frame_miss_probability) {
+    const double miss_p =
+        missed_last_frame_ ? std::max(frame_miss_p_, config_.frame_miss_burst_probability) : frame_miss_p_;
+    const bool missed = rng_.uniform() < miss_p;
+    missed_last_frame_ = missed;
+    if (p.all_in_front && p.facing && !missed) {
       GateCorners c;
       int seen = 0;
       for (std::size_t k = 0; k < corner_count; ++k) {
@@ -334,6 +356,8 @@ class RaceEnv {
   bool detected_ = false, transit_ = false;
   Eigen::Vector3d gate_bias_unit_ = Eigen::Vector3d::Zero();
   double distance_ = 0.0, closest_ = 1e9, time_limit_s_ = 10.0;
+  double frame_miss_p_ = 0.0;  ///< this episode's
+  bool missed_last_frame_ = false;
   int gates_to_fly_ = 1;
   std::array<double, privileged_size> priv_{};
 };
