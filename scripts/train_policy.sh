@@ -26,11 +26,12 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-iterations=(--iterations 400)
-[ "$task" = gate ] && iterations=(--iterations 100)
+# The tracks task as docs/training.md's run 4 (about 25 min on 2 free cores); the gate task is quick.
+iterations=(--iterations 5000 --envs 64 --minibatch 2048 --lr 5e-4 --curriculum 2000)
+[ "$task" = gate ] && iterations=(--iterations 100 --envs 32)
 
 log "PPO on the simulator's dynamics, task $task (progress per iteration below)"
-build/demo/tools/train_ppo --task "$task" "${iterations[@]}" --threads 2 --envs 32 --steps 128 \
+build/demo/tools/train_ppo --task "$task" "${iterations[@]}" --threads 2 --steps 128 \
   --csv "$out_dir/curve.csv" --checkpoint "$out_dir/checkpoint.json" --out "$out_dir/ppo_policy.json" \
   "${resume[@]}" "${args[@]}"
 if python3 -c "import matplotlib" >/dev/null 2>&1; then
