@@ -147,6 +147,13 @@ TEST_CASE("gate net layout: boxes in frame pixels, NMS, the target's corners fro
   Detection elsewhere = d[0];
   elsewhere.bbox.cx = 0.1;
   CHECK_FALSE(keypoints.locate(gate_net_view(img, 8), elsewhere));
+  // min_box_px drops boxes by their longer side in frame pixels (this one is 80 x 80).
+  for (const auto& [min_box_px, expected] :
+       {std::pair{79.0, std::size_t{1}}, std::pair{81.0, std::size_t{0}}}) {
+    auto [small_cut, unused] = dnn::make_gate_net(
+        {.model_path = write_gate_net_model("gate_net_const.onnx", rows), .min_box_px = min_box_px});
+    CHECK(small_cut.detect(gate_net_view(img, 9)).size() == expected);
+  }
 }
 
 TEST_CASE("gate net layout: a model of another layout is rejected at load time") {

@@ -31,6 +31,12 @@ struct GateNetConfig {
   int input_width = 320;  ///< the export's input size (the shipped model: 320 x 192)
   int input_height = 192;
   float confidence_threshold = 0.4f;
+  /// Boxes whose longer side is below this (frame pixels) are dropped; 0: none. The shipped model's
+  /// false boxes are mostly small (median 14 px against 32 px for true ones), so 20 px, the recall
+  /// target's smallest opening, raises held-out precision from 0.65 to 0.80 at the same recall; off
+  /// by default because no operating point flew the vq2 look better (docs/perception.md, "Operating
+  /// points").
+  double min_box_px = 0.0;
   float nms_iou_threshold = 0.45f;
   float keypoint_visibility_threshold = 0.5f;
   double min_box_iou = 0.3;  ///< keypoints: the candidate's box against the target's
@@ -146,7 +152,7 @@ class GateNet {
       const cv::Rect2d& b = boxes_[kk];
       const double x0 = std::clamp(b.x, 0.0, W), x1 = std::clamp(b.x + b.width, 0.0, W);
       const double y0 = std::clamp(b.y, 0.0, H), y1 = std::clamp(b.y + b.height, 0.0, H);
-      if (x1 <= x0 || y1 <= y0) continue;
+      if (x1 <= x0 || y1 <= y0 || std::max(b.width, b.height) < config_.min_box_px) continue;
       Candidate& c = candidates_[count_];
       c.detection = Detection{};
       c.detection.bbox = BBoxNorm{0.5 * (x0 + x1) / W, 0.5 * (y0 + y1) / H, (x1 - x0) / W, (y1 - y0) / H};
