@@ -20,6 +20,7 @@
 
 #include "racetick/concepts/controller.hpp"
 #include "racetick/control/detail/flatness.hpp"
+#include "racetick/control/map_gate_target.hpp"
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/core/command.hpp"
 #include "racetick/core/track_map.hpp"
@@ -109,9 +110,6 @@ struct TrajectoryPilotConfig {
 };
 
 inline constexpr int trajectory_max_horizon = 6;
-/// A gate the state machine counted stays the target while the estimate is less than this before
-/// its plane (m), inside its opening grown by 1 m (the pass rule counts within 2.5 m).
-inline constexpr double counted_gate_hold_m = 4.0;
 
 template <class V>
 void fields(V& v, TrajectoryPilotConfig& c) {
@@ -178,8 +176,8 @@ class TrajectoryPilot {
         planner_(config.planner(), config.limits()) {
     config_.horizon_gates = std::clamp(config_.horizon_gates, 1, trajectory_max_horizon);
     if (map && !map->gates.empty()) {
-      planning::openings_of(*map, 1, [&](const planning::GateOpening& g) { gates_.push_back(g); });
-      total_gates_ = map->gate_count_total();
+      target_ = MapGateTarget(*map, config_.opening_half_m);
+      total_gates_ = target_.total_gates();
     }
   }
 
@@ -199,7 +197,7 @@ class TrajectoryPilot {
   Command compute(const ControlInput& in) noexcept {
     debug_ = TrajectoryPilotDebug{};
     const DroneState& d = in.drone;
-    if (gates_.empty() || !d.position_valid || !d.velocity_valid || !d.p_world_ned_m.allFinite() ||
+    if (target_.empty() || !d.position_valid || !d.velocity_valid || !d.p_world_ned_m.allFinite() ||
         !d.v_world_ned_mps.allFinite() || !d.q_wb.coeffs().allFinite()) {
       debug_.fallback = true;
       ++fallback_ticks_;
@@ -211,18 +209,17 @@ class TrajectoryPilot {
     const Eigen::Matrix3d R = d.q_wb.normalized().toRotationMatrix();
     const double dt = std::isfinite(in.dt_s) && in.dt_s > 0.0 ? std::min(in.dt_s, 0.25) : 1.0 / 30.0;
 
-    const int target = update_target(in.gates_passed, p);
+    const int target = target_.update(in.gates_passed, p);
     debug_.target_gate = target;
     if (target >= total_gates_) return hold(R, v);
 
     // The next gates of the race, in order, each behind an approach opening on its axis (a tunnel:
     // the point mass may not curve into the frame just before the plane).
     const int gates_ahead = std::min(config_.horizon_gates, total_gates_ - target);
-    const auto count = gates_.size();
     const bool tunnel = config_.approach_distance_m > 0.0;
     std::size_t n = 0;
     for (int i = 0; i < gates_ahead; ++i) {
-      const planning::GateOpening& g = gates_[static_cast<std::size_t>(target + i) % count];
+      const planning::GateOpening& g = target_.gate(target + i);
       const Eigen::Vector3d before =
           g.centre_world_ned_m - config_.approach_distance_m * g.R_world_gate.col(2);
       // The approach opening only while the drone is still before it.
@@ -284,7 +281,7 @@ class TrajectoryPilot {
 
     // Nose (and camera) towards the target gate's centre; within yaw_axis_distance_m of it (where
     // the bearing swings), along the gate's through-axis.
-    const planning::GateOpening& tg = gates_[static_cast<std::size_t>(target) % gates_.size()];
+    const planning::GateOpening& tg = target_.gate(target);
     const Eigen::Vector3d to_gate = tg.centre_world_ned_m - p;
     const Eigen::Vector3d axis = tg.R_world_gate.col(2);
     const double yaw_des = std::hypot(to_gate.x(), to_gate.y()) > config_.yaw_axis_distance_m
@@ -294,44 +291,8 @@ class TrajectoryPilot {
   }
 
  private:
-  /// The race-order index of the gate to fly to: the state machine's count, moved on when the
-  /// estimate crossed the target's plane inside (about) its opening before the machine counted it.
-  int update_target(int gates_passed, const Eigen::Vector3d& p) noexcept {
-    if (gates_passed != last_gates_passed_) {
-      ahead_ = std::max(0, ahead_ - (gates_passed - last_gates_passed_));
-      last_gates_passed_ = gates_passed;
-      side_valid_ = false;
-    }
-    const int target = gates_passed + ahead_;
-    // The state machine counts a pass up to ~2.5 m before the gate's plane (the seed's rule): until
-    // the estimate crosses that plane the counted gate stays the target, since a plan to the next
-    // gate from there cuts through its frame.
-    if (ahead_ == 0 && target > 0 && target <= total_gates_) {
-      const planning::GateOpening& c = gates_[static_cast<std::size_t>(target - 1) % gates_.size()];
-      const Eigen::Vector3d q = c.R_world_gate.transpose() * (p - c.centre_world_ned_m);
-      const double lateral = config_.opening_half_m + 1.0;
-      if (q.z() < 0.0 && q.z() > -counted_gate_hold_m && std::abs(q.x()) < lateral &&
-          std::abs(q.y()) < lateral)
-        return target - 1;
-    }
-    if (target >= total_gates_) return target;
-    const planning::GateOpening& g = gates_[static_cast<std::size_t>(target) % gates_.size()];
-    const Eigen::Vector3d q = g.R_world_gate.transpose() * (p - g.centre_world_ned_m);
-    const bool near =
-        std::abs(q.x()) < config_.opening_half_m + 1.0 && std::abs(q.y()) < config_.opening_half_m + 1.0;
-    if (side_valid_ && target == side_target_ && last_side_z_ < 0.0 && q.z() >= 0.0 && near && ahead_ < 2) {
-      ++ahead_;
-      side_valid_ = false;
-      return gates_passed + ahead_;
-    }
-    side_target_ = target;
-    last_side_z_ = q.z();
-    side_valid_ = true;
-    return target;
-  }
-
   [[nodiscard]] const Eigen::Vector3d& g_first(int target) const noexcept {
-    return gates_[static_cast<std::size_t>(target) % gates_.size()].centre_world_ned_m;
+    return target_.gate(target).centre_world_ned_m;
   }
 
   [[nodiscard]] Eigen::Vector3d drag_accel(const Eigen::Matrix3d& R,
@@ -380,18 +341,13 @@ class TrajectoryPilot {
   CommandLimits limits_;
   PidPilot fallback_;
   planning::GateSequencePlanner<2 * trajectory_max_horizon> planner_;
-  std::vector<planning::GateOpening> gates_;  ///< one lap, race order
+  MapGateTarget target_;  ///< the map's gates and which one to fly to
   std::array<planning::GateOpening, 2 * trajectory_max_horizon> horizon_{};
   int total_gates_ = 0;
   int planned_target_ = -10;
   std::size_t planned_n_ = 0;
   std::size_t planned_front_ = 1;  ///< waypoints of the first gate in the last plan (approach + gate)
   bool have_plan_ = false;
-  int ahead_ = 0;
-  int last_gates_passed_ = 0;
-  int side_target_ = -1;
-  double last_side_z_ = 0.0;
-  bool side_valid_ = false;
   Eigen::Vector3d integral_ = Eigen::Vector3d::Zero();
   TrajectoryPilotDebug debug_{};
   std::uint64_t fallback_ticks_ = 0;
