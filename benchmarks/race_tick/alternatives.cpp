@@ -220,17 +220,22 @@ std::vector<Alternative> bench_pnp(const std::vector<Scene>& scenes, int reps, c
   return alts;
 }
 
-/// PID pilot vs the policy controller on the same inputs: the fused estimate a perfect fuser would
-/// give (from the renderer's truth) in APPROACH.
+/// PID pilot vs the policy controllers (the --policy file and the shipped PPO one) on the same inputs: the
+/// fused estimate a perfect fuser would give (from the renderer's truth) in APPROACH.
 std::vector<Alternative> bench_controllers(const std::vector<Scene>& scenes, int reps, const Camera& camera,
                                            const Setup& su, const std::string& policy_name,
                                            RtThrottleGuard& guard) {
   PidPilot pid(su.pilot);
   PolicyController policy(MlpPolicy(su.policy_weights), su.policy_config);
-  std::vector<Alternative> alts(2);
+  // The shipped PPO policy: its gate and the one after it from the map and the drone state
+  // (racetick.obs.v2, gate source "map"), so it also pays for the map target's bookkeeping.
+  PolicyController ppo(MlpPolicy::from_json(std::string(RACETICK_DATA_DIR) + "/weights/ppo_policy.json"),
+                       su.policy_config, su.tick_config.track_map);
+  std::vector<Alternative> alts(3);
   alts[0].name = "PID pilot (pid_pilot.json)";
   alts[1].name = "policy (" + policy_name + ")";
-  Command last_pid{}, last_policy{};
+  alts[2].name = "PPO policy (ppo_policy.json, map)";
+  Command last_pid{}, last_policy{}, last_ppo{};
   const std::optional<GateCorners> no_corners;
   for (int rep = 0; rep < reps; ++rep) {
     for (const Scene& s : scenes) {
@@ -262,6 +267,12 @@ std::vector<Alternative> bench_controllers(const std::vector<Scene>& scenes, int
         alts[1].h.record(time_s([&] { last_policy = policy.compute(in_policy); }));
         ++alts[1].runs;
         alts[1].ok += std::isfinite(last_policy.throttle) ? 1 : 0;
+        const ControlInput in_ppo{
+            s.telemetry[k],      drone,        fused, no_corners,          camera, last_ppo,
+            RaceState::approach, g != nullptr, 0,     1.0 / camera.rate_hz};
+        alts[2].h.record(time_s([&] { last_ppo = ppo.compute(in_ppo); }));
+        ++alts[2].runs;
+        alts[2].ok += std::isfinite(last_ppo.throttle) ? 1 : 0;
       }
     }
   }

@@ -238,7 +238,11 @@ TEST_CASE("mlp_policy: malformed weights files are rejected with the field named
                           "m14.json: field 'extra': expected no such field");
   RACETICK_CHECK_CONTAINS(load_error("m15.json", with([](json& j) { j["action"]["low"][0] = -0.5; })),
                           "m15.json: field 'action.low[0]': expected a value in [0, 1]");
+  RACETICK_CHECK_CONTAINS(
+      load_error("m16.json", with([](json& j) { j["observation"]["gate_source"] = "lidar"; })),
+      "m16.json: field 'observation.gate_source': expected \"fused\" or \"map\", got string \"lidar\"");
   CHECK(load_error("ok.json", good) == "<no error>");
+  CHECK(MlpWeights::from_json(good, "mem").observation_gate_source == "fused");  // absent: fused
 }
 
 TEST_CASE("mlp_policy: to_json round-trips exactly") {
@@ -253,4 +257,9 @@ TEST_CASE("mlp_policy: to_json round-trips exactly") {
   }
   CHECK(back.obs_mean == w.obs_mean);
   CHECK(back.action_high == w.action_high);
+  CHECK(back.observation_gate_source == "fused");
+  CHECK_FALSE(w.to_json()["observation"].contains("gate_source"));  // files of the fused kind unchanged
+  MlpWeights m = w;
+  m.observation_gate_source = "map";
+  CHECK(MlpWeights::from_json(m.to_json(), "mem").observation_gate_source == "map");
 }

@@ -4,7 +4,9 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <string>
 
+#include "racetick/control/map_gate_target.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
 #include "racetick/core/command_guard.hpp"
 #include "support/catch.hpp"
@@ -53,8 +55,9 @@ TEST_CASE("observation: layout indices match the documented blocks and the value
   for (const auto& b : obs::blocks) {
     CHECK(b.offset == next);
     next = b.offset + b.length;
+    if (std::string(b.name) == "state_one_hot") CHECK(next == obs::size);  // v1 ends here
   }
-  CHECK(next == obs::size);
+  CHECK(next == obs::size_v2);
 
   PolicyRig rig;
   rig.gate.valid = true;
@@ -184,5 +187,111 @@ TEST_CASE("policy_controller: a policy for another observation layout is refused
   w.observation_layout = "someone.else.v3";
   CHECK_THROWS_WITH(PolicyController(MlpPolicy(w)),
                     "PolicyController: the policy's observation.layout is \"someone.else.v3\", expected "
-                    "\"racetick.obs.v1\"");
+                    "\"racetick.obs.v1\" or \"racetick.obs.v2\"");
+  MlpWeights v2 = random_policy_weights(rng, 1.0);  // 42 inputs
+  v2.observation_layout = "racetick.obs.v2";
+  CHECK_THROWS_WITH(PolicyController(MlpPolicy(v2)),
+                    "PolicyController: the policy's observation.size is 42, expected 49 (racetick.obs.v2)");
+}
+
+namespace {
+
+TrackMap two_gate_track() {
+  TrackMap t;
+  t.name = "two";
+  t.start_p_world_ned_m = {0.0, 0.0, -2.0};
+  for (int i = 0; i < 2; ++i) {
+    TrackGate g;
+    g.id = i;
+    g.p_world_ned_m = {10.0 * (i + 1), 3.0 * i, -2.0};
+    t.gates.push_back(g);
+  }
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("policy_controller: a map-source policy needs the map, and is refused without it") {
+  std::mt19937 rng(4);
+  MlpWeights w = random_policy_weights(rng, 1.0);
+  w.observation_gate_source = "map";
+  CHECK_THROWS_WITH(PolicyController(MlpPolicy(w)),
+                    "PolicyController: the policy's observation.gate_source is \"map\": it needs the track "
+                    "map (race_sim: without --no-map)");
+  const PolicyController pc(MlpPolicy(w), {}, two_gate_track());
+  CHECK(pc.map_gate_source());
+}
+
+TEST_CASE(
+    "policy_controller: a map-source policy observes the map's target gate from the estimate, not the "
+    "fused gate, and no corners") {
+  std::mt19937 rng(5);
+  MlpWeights w = random_policy_weights(rng, 1.0);
+  w.observation_gate_source = "map";
+  PolicyController pc(MlpPolicy(w), {}, two_gate_track());
+  PolicyRig rig;
+  rig.telemetry.q_wb = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()));  // yawed right
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(4.0, 1.0, -2.5);
+  rig.telemetry.v_world_ned_mps = Eigen::Vector3d(3.0, 0.0, 0.0);
+  rig.gate.valid = true;
+  rig.gate.p_body_gate_m = {30.0, -7.0, 2.0};  // perception's (wrong) gate: not what the policy sees
+  GateCorners c;
+  c.visible = {true, true, true, true};
+  rig.corners = c;
+  (void)pc.compute(rig.input());
+  const obs::Vector& o = pc.observation_builder().observation();
+  const Eigen::Matrix3d R_bw = rig.telemetry.q_wb->toRotationMatrix().transpose();
+  const Eigen::Vector3d p = R_bw * (Eigen::Vector3d(10.0, 0.0, -2.0) - Eigen::Vector3d(4.0, 1.0, -2.5));
+  const Eigen::Vector3d v = R_bw * Eigen::Vector3d(3.0, 0.0, 0.0);
+  for (int k = 0; k < 3; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    CHECK(o[obs::gate_position + i] == Approx(p[k] / obs::position_scale_m).margin(1e-12));
+    CHECK(o[obs::gate_axis + i] == Approx(R_bw(k, 0)).margin(1e-12));  // gate 0 faces +x (north)
+    CHECK(o[obs::velocity + i] == Approx(v[k] / obs::velocity_scale_mps).margin(1e-12));
+  }
+  CHECK(o[obs::gate_valid] == 1.0);
+  CHECK(o[obs::detected] == 0.0);
+  for (std::size_t i = 0; i < 12; ++i) CHECK(o[obs::corner_bearings + i] == 0.0);
+  CHECK(o[obs::next_gate_valid] == 0.0);  // a v1 policy: no gate after the target
+  CHECK(pc.map_target() == 0);
+  // Across gate 0's plane before the state machine counts it: the target moves on to gate 1.
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(10.3, 0.2, -2.0);
+  (void)pc.compute(rig.input());
+  CHECK(pc.map_target() == 1);
+  // No position estimate (VQ1 telemetry without position): the fused gate, counted.
+  rig.telemetry.p_world_ned_m.reset();
+  (void)pc.compute(rig.input());
+  CHECK(pc.map_fallbacks() == 1);
+  CHECK(pc.observation_builder().observation()[obs::gate_position] == Approx(3.0));
+  CHECK(pc.observation_builder().observation()[obs::detected] == 0.0);
+}
+
+TEST_CASE("policy_controller: a racetick.obs.v2 policy also sees the gate after its target, from the map") {
+  std::mt19937 rng(6);
+  MlpWeights w = random_policy_weights(rng, 1.0);
+  w.observation_layout = obs::layout_v2_name;
+  w.observation_size = static_cast<int>(obs::size_v2);
+  w.obs_mean = Eigen::VectorXd::Zero(w.observation_size);
+  w.obs_var = Eigen::VectorXd::Ones(w.observation_size);
+  w.layers[0].weight = Eigen::MatrixXd::Constant(w.layers[0].weight.rows(), w.observation_size, 0.01);
+  w.observation_gate_source = "map";
+  PolicyController pc(MlpPolicy(w), {}, two_gate_track());
+  PolicyRig rig;
+  rig.telemetry.q_wb = Eigen::Quaterniond::Identity();
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(4.0, 1.0, -2.5);
+  rig.telemetry.v_world_ned_mps = Eigen::Vector3d(3.0, 0.0, 0.0);
+  const Command c = pc.compute(rig.input());
+  CHECK(std::isfinite(c.throttle));
+  const obs::Vector& o = pc.observation_builder().observation();
+  CHECK(o[obs::next_gate_valid] == 1.0);  // gate 1 at (20, 3, -2)
+  CHECK(o[obs::next_gate_position + 0] == Approx(1.6));
+  CHECK(o[obs::next_gate_position + 1] == Approx(0.2));
+  CHECK(o[obs::next_gate_position + 2] == Approx(0.05));
+  CHECK(o[obs::next_gate_axis + 0] == Approx(1.0));
+  // Past gate 0's plane the target is gate 1, the last: no gate after it.
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(10.3, 0.2, -2.0);
+  (void)pc.compute(rig.input());
+  CHECK(pc.map_target() == 1);
+  CHECK(pc.observation_builder().observation()[obs::next_gate_valid] == 0.0);
+  CHECK(pc.observation_builder().observation()[obs::gate_position] == Approx(0.97));
 }

@@ -53,6 +53,11 @@ int main(int argc, char** argv) {
             "these are \"" + training + "\"; the shipped policy is distilled from the PID " +
             "pilot: --controller policy");
       }
+      if (controllers.policy->weights().observation_gate_source == "map" && !o.map) {
+        throw std::runtime_error(o.weights +
+                                 ": field 'observation.gate_source' is \"map\": the policy flies to the "
+                                 "map's gates from the drone state estimate, so --no-map cannot fly it");
+      }
     }
 
     if (!o.replay.empty()) return replay_run(o);

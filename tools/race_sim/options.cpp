@@ -29,6 +29,7 @@ namespace {
 Options parse_options(int argc, char** argv) {
   Options o;
   bool host_flags = false;  // --telemetry, --imu-rate, --repeated-frames: what a sim config also sets
+  bool weights_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -65,6 +66,7 @@ Options parse_options(int argc, char** argv) {
       o.out = value();
     } else if (a == "--weights") {
       o.weights = value();
+      weights_given = true;
     } else if (a == "--pilot-config") {
       o.pilot_config = value();
     } else if (a == "--trajectory-config") {
@@ -113,6 +115,9 @@ Options parse_options(int argc, char** argv) {
       o.vehicle = o.host->vehicle;
     }
   }
+  // `ppo` without --weights: the shipped PPO policy (`policy` keeps the distilled one's default).
+  if (o.controller == "ppo" && !weights_given)
+    o.weights = std::string(RACETICK_DATA_DIR) + "/weights/ppo_policy.json";
   return o;
 }
 

@@ -169,7 +169,9 @@ harness::RaceResult fly_race(const Options& o, const sim::Track& track, const st
   }
   PolicyControllerConfig pc;
   pc.hover_throttle = hover;
-  return fly_controller(PolicyController(*controllers.policy, pc));
+  // A policy whose gate source is the map needs it (the constructor says so when --no-map took it).
+  return fly_controller(
+      PolicyController(*controllers.policy, pc, o.map ? std::optional<TrackMap>(map_given) : std::nullopt));
 }
 
 TrajectoryVehicle trajectory_vehicle(const sim::QuadConfig& quad) {

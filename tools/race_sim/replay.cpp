@@ -49,7 +49,7 @@ int replay_run(const Options& o) {
     PolicyControllerConfig pc;
     pc.hover_throttle = hover;
     const MlpPolicy policy = MlpPolicy::from_json(c.at("weights").get<std::string>());
-    r = run(PolicyController(policy, pc));
+    r = run(PolicyController(policy, pc, cfg.track_map));
   }
   std::printf(
       "pipeline: full (%s, square PnP, SAMD, IGPP, state machine, %s) on "

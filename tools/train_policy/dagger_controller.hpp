@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <optional>
+#include <span>
 
 #include "mlp_trainer.hpp"
 #include "racetick/control/pid_pilot.hpp"
@@ -60,7 +61,9 @@ class DaggerController {
     }
     if (policy_) {
       std::array<double, 4> a{};
-      if (policy_->forward(o, a)) return Command{a[0], a[1], a[2], a[3], CommandMode::rate};
+      // The distilled policy is racetick.obs.v1: the first obs::size numbers.
+      if (policy_->forward(std::span<const double>(o.data(), obs::size), a))
+        return Command{a[0], a[1], a[2], a[3], CommandMode::rate};
     }
     return expert;
   }

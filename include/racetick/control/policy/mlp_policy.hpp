@@ -47,6 +47,10 @@ struct MlpWeights {
 
   std::string observation_layout = "racetick.obs.v1";
   int observation_size = 0;
+  /// Where the observation's gate blocks (gate_position, gate_axis, gate_valid, velocity) come from:
+  /// "fused" (the fused estimate, perception) or "map" (the map's target gate seen from the drone
+  /// state estimate; the corner blocks are then zero: PolicyController, docs/training.md).
+  std::string observation_gate_source = "fused";
   Eigen::VectorXd obs_mean;
   Eigen::VectorXd obs_var;
   double obs_clip = 10.0;
@@ -82,9 +86,14 @@ struct MlpWeights {
     }
 
     const auto& o = jf::object(jf::member(j, file, "", "observation"), file, "observation");
-    jf::only_keys(o, file, "observation", {"layout", "size"});
+    jf::only_keys(o, file, "observation", {"layout", "size", "gate_source"});
     w.observation_layout =
         jf::string(jf::member(o, file, "observation", "layout"), file, "observation.layout");
+    if (o.contains("gate_source")) {
+      w.observation_gate_source = jf::string(o["gate_source"], file, "observation.gate_source");
+      if (w.observation_gate_source != "fused" && w.observation_gate_source != "map")
+        jf::fail(file, "observation.gate_source", "\"fused\" or \"map\"", jf::describe(o["gate_source"]));
+    }
     w.observation_size =
         jf::integer(jf::member(o, file, "observation", "size"), file, "observation.size", 1, max_width);
 
@@ -187,10 +196,12 @@ struct MlpWeights {
                         {"weight", rows},
                         {"bias", vec(l.bias)}});
     }
+    json observation{{"layout", observation_layout}, {"size", observation_size}};
+    if (observation_gate_source != "fused") observation["gate_source"] = observation_gate_source;
     return json{
         {"format", format_name},
         {"version", format_version},
-        {"observation", {{"layout", observation_layout}, {"size", observation_size}}},
+        {"observation", observation},
         {"normalization",
          {{"mean", vec(obs_mean)}, {"var", vec(obs_var)}, {"clip", obs_clip}, {"epsilon", obs_epsilon}}},
         {"layers", ls},

@@ -1,7 +1,9 @@
-// ObservationBuilder: the VQ2 policy's observation vector, layout "racetick.obs.v1" (42 numbers).
-// Any trainer builds its observations with this class, unchanged, so a policy trained offline sees
-// exactly what it sees in flight. The layout is below as constexpr indices and in docs/racing.md.
-// Allocation-free and noexcept (hot path); non-finite inputs become 0 and are counted.
+// ObservationBuilder: the VQ2 policy's observation vector, layout "racetick.obs.v1" (42 numbers) or
+// "racetick.obs.v2" (49: v1's 42, then the gate after the target, which a racing policy needs to set
+// up a sharp turn before the pass; from the map). Any trainer builds its observations with this
+// class, unchanged, so a policy trained offline sees exactly what it sees in flight. The layout is
+// below as constexpr indices and in docs/racing.md. Allocation-free and noexcept (hot path);
+// non-finite inputs become 0 and are counted.
 #pragma once
 
 #include <Eigen/Core>
@@ -34,15 +36,25 @@ inline constexpr std::size_t omega = 26;        ///< 3: gyro / omega_scale_radps
 inline constexpr std::size_t accel = 29;        ///< 3: specific force / g
 inline constexpr std::size_t last_action = 32;  ///< 4: previous guarded command (throttle, roll, pitch, yaw)
 inline constexpr std::size_t state_one_hot = 36;  ///< 6: IDLE SEEK APPROACH TRANSIT RECOVER DONE
-inline constexpr std::size_t size = 42;
+inline constexpr std::size_t size = 42;           ///< racetick.obs.v1 ends here
+
+// racetick.obs.v2: v1, then the gate after the target (race order), from the map and the drone
+// state estimate; 0 when there is none (the last gate, no map, no estimate).
+inline constexpr const char* layout_v2_name = "racetick.obs.v2";
+inline constexpr std::size_t next_gate_position = 42;  ///< 3: its centre, body FRD / position_scale_m
+inline constexpr std::size_t next_gate_axis = 45;      ///< 3: its through-axis (unit), body FRD
+inline constexpr std::size_t next_gate_valid = 48;     ///< 1: 1 when there is one
+inline constexpr std::size_t size_v2 = 49;
 
 inline constexpr double position_scale_m = 10.0;
 inline constexpr double velocity_scale_mps = 10.0;
 inline constexpr double omega_scale_radps = 10.0;
 
 static_assert(state_one_hot + race_state_count == size, "observation layout must be contiguous");
+static_assert(next_gate_valid + 1 == size_v2, "observation layout v2 must be contiguous");
 
-using Vector = std::array<double, size>;
+/// Room for the longest layout (v2); a v1 policy reads the first `size` numbers.
+using Vector = std::array<double, size_v2>;
 
 /// One named block of the layout (for the docs table and for trainers that print it).
 struct Block {
@@ -51,7 +63,8 @@ struct Block {
   std::size_t length;
   const char* meaning;
 };
-inline constexpr std::array<Block, 11> blocks{{
+/// v1's 11 blocks, then v2's 3.
+inline constexpr std::array<Block, 14> blocks{{
     {"gate_position", gate_position, 3,
      "fused gate centre, body FRD, / 10 m; 0 when the estimate is invalid"},
     {"gate_axis", gate_axis, 3,
@@ -66,6 +79,10 @@ inline constexpr std::array<Block, 11> blocks{{
     {"accel", accel, 3, "specific force, body FRD, / 9.80665 m/s^2 (about (0, 0, -1) at rest)"},
     {"last_action", last_action, 4, "previous guarded command: throttle, roll, pitch, yaw (normalised)"},
     {"state_one_hot", state_one_hot, 6, "race state one-hot: IDLE SEEK APPROACH TRANSIT RECOVER DONE"},
+    {"next_gate_position", next_gate_position, 3,
+     "v2: the gate after the target (map, drone state estimate), body FRD, / 10 m; 0 if none"},
+    {"next_gate_axis", next_gate_axis, 3, "v2: its through-axis (unit), body FRD; 0 if none"},
+    {"next_gate_valid", next_gate_valid, 1, "v2: 1 when there is a gate after the target"},
 }};
 
 }  // namespace racetick::obs
@@ -93,9 +110,16 @@ inline Eigen::Vector2d undistort_normalised(const Camera& camera, const Eigen::V
 
 class ObservationBuilder {
  public:
-  /// Builds the observation of one tick. Never allocates, never throws.
-  const obs::Vector& build(const ControlInput& in) noexcept {
+  /// Builds the observation of one tick: v1's blocks from `in`, v2's from `next_gate` (the gate
+  /// after the target in body FRD; nullptr or invalid: zero). Never allocates, never throws.
+  const obs::Vector& build(const ControlInput& in, const FusedGate* next_gate = nullptr) noexcept {
     obs_.fill(0.0);
+    if (next_gate != nullptr && next_gate->valid && next_gate->p_body_gate_m.allFinite() &&
+        next_gate->n_body_gate.allFinite() && next_gate->n_body_gate.norm() > 1e-6) {
+      put(obs::next_gate_position, next_gate->p_body_gate_m / obs::position_scale_m);
+      put(obs::next_gate_axis, next_gate->n_body_gate.normalized());
+      obs_[obs::next_gate_valid] = 1.0;
+    }
     const Eigen::Quaterniond q = finite_unit(in.drone.q_wb);
     const FusedGate& g = in.gate;
     if (g.valid && g.p_body_gate_m.allFinite()) {
