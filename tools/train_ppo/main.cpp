@@ -3,9 +3,11 @@
 //
 //   train_ppo [--task gate|tracks] [--iterations K] [--envs N] [--threads T] [--steps S] [--seed X]
 //             [--out FILE] [--checkpoint FILE] [--resume FILE] [--csv FILE] [--eval-episodes E]
-//             [--curriculum K] [--bench K]
+//             [--curriculum K] [--gate-source fused|map] [--shipped-probability P] [--bench K]
 // gate: one gate ahead on a random straight track (the quick task the tests learn); tracks: the
 // shipped tracks and random ones, with a curriculum on the random tracks' turns over K iterations.
+// --gate-source map: the policy sees the map's gate from the drone state estimate, no corners
+// (EnvConfig::gate_from_map); fused (default): the fused gate and the corners, as perception gives.
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -23,13 +25,26 @@ namespace {
 
 // Difficulty d in [0, 1]. At d = 1 the random tracks span the shipped ones' geometry: height_turns'
 // gates face 33-40 deg off their leg and climb 2.5 m in 11 m; split_s' legs are as short as 4 m.
-void curriculum(EnvConfig& e, double d) {
+// `shipped_at_end`: the share of episodes on the shipped tracks at d = 1 (it grows from 0.2); the
+// rest fly random tracks, which is what makes a policy fly tracks it never trained on.
+void curriculum(EnvConfig& e, double d, double shipped_at_end) {
   e.random.gates = 2 + static_cast<int>(3.0 * d);
   e.random.max_turn_rad = 0.2 + 1.3 * d;
   e.random.max_gate_yaw_rad = 0.1 + 0.6 * d;
   e.random.min_spacing_m = 6.0 - 2.0 * d;
   e.random.max_climb_m = 1.0 + 2.0 * d;
-  e.shipped_track_probability = 0.2 + 0.4 * d;
+  e.shipped_track_probability = 0.2 + (shipped_at_end - 0.2) * d;
+  if (e.gate_from_map) {
+    // The gate comes from the map and the drone state estimate: its errors are the estimator's
+    // (docs/estimation.md, VQ2 telemetry, worst seed: position p95 0.2 m, velocity p95 0.3 m/s,
+    // attitude p95 2 deg), grown a little beyond them; no corners, so no frame losses to model.
+    e.gate_bias_m = 0.05 + 0.2 * d;
+    e.gate_bias_per_m = 0.0;
+    e.gate_jitter_m = 0.02 + 0.03 * d;
+    e.velocity_noise_mps = 0.1 + 0.2 * d;
+    e.attitude_noise_rad = 0.01 + 0.02 * d;
+    return;
+  }
   // Perception gets worse as the tracks get harder. The vision pipeline at 10-17 m/s gives the
   // target's corners on only a few frames of an approach (traced on circuit), and its fused gate is
   // off by 0.5-1 m where the truth stages' is exact: at d = 1 an episode misses up to 95 % of the
@@ -43,8 +58,9 @@ void curriculum(EnvConfig& e, double d) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string task = "gate", out, checkpoint, resume, csv;
+  std::string task = "gate", out, checkpoint, resume, csv, gate_source = "fused";
   int iterations = 50, eval_episodes = 20, bench = 0, curriculum_iterations = 200;
+  double shipped_at_end = 0.6;
   std::uint64_t seed = 1;
   PpoConfig pc;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -69,6 +85,10 @@ int main(int argc, char** argv) {
       resume = v;
     else if (a == "--csv")
       csv = v;
+    else if (a == "--shipped-probability")
+      shipped_at_end = std::stod(v);
+    else if (a == "--gate-source")
+      gate_source = v;
     else if (a == "--eval-episodes")
       eval_episodes = std::stoi(v);
     else if (a == "--curriculum")
@@ -94,6 +114,10 @@ int main(int argc, char** argv) {
     std::cerr << "train_ppo: --task is gate or tracks, got " << task << "\n";
     return 2;
   }
+  if (gate_source != "fused" && gate_source != "map") {
+    std::cerr << "train_ppo: --gate-source is fused or map, got " << gate_source << "\n";
+    return 2;
+  }
   try {
     std::vector<sim::Track> shipped;
     EnvConfig env = one_gate_task();
@@ -101,8 +125,13 @@ int main(int argc, char** argv) {
       env = EnvConfig{};
       for (const char* n : {"circuit", "height_turns", "split_s"})
         shipped.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + n + ".json"));
-      curriculum(env, 0.0);
     }
+    env.gate_from_map = gate_source == "map";
+    if (!(shipped_at_end >= 0.0 && shipped_at_end <= 1.0)) {
+      std::cerr << "train_ppo: --shipped-probability is in [0, 1], got " << shipped_at_end << "\n";
+      return 2;
+    }
+    if (task == "tracks") curriculum(env, 0.0, shipped_at_end);
     PpoTrainer trainer(pc, env, shipped, seed);
     if (bench > 0) {
       const double sps = trainer.bench(bench);
@@ -110,7 +139,7 @@ int main(int argc, char** argv) {
                   pc.threads, pc.steps_per_env, bench, sps);
       // The network costs behind the libtorch argument (docs/training.md), one thread.
       nn::Mlp actor = trainer.actor();
-      std::vector<double> x(obs::size, 0.1);
+      std::vector<double> x(PpoTrainer::obs_size, 0.1);
       double sink = 0.0;
       auto t0 = std::chrono::steady_clock::now();
       const int calls = 20000;
@@ -138,9 +167,10 @@ int main(int argc, char** argv) {
       const double grad_ms =
           1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
       std::printf(
-          "actor forward (one sample, 42-%d-%d-4): %.2f us; PPO loss + gradients (actor + critic, "
+          "actor forward (one sample, %d-%d-%d-4): %.2f us; PPO loss + gradients (actor + critic, "
           "minibatch %d): %.2f ms (%.1f us per sample)%s\n",
-          pc.hidden, pc.hidden, fwd_us, B, grad_ms, 1e3 * grad_ms / B, sink == 12345.0 ? " " : "");
+          PpoTrainer::obs_size, pc.hidden, pc.hidden, fwd_us, B, grad_ms, 1e3 * grad_ms / B,
+          sink == 12345.0 ? " " : "");
       return 0;
     }
     if (!resume.empty()) {
@@ -159,7 +189,7 @@ int main(int argc, char** argv) {
     while (trainer.iteration() < iterations) {
       if (task == "tracks") {
         const double d = std::min(1.0, static_cast<double>(trainer.iteration()) / curriculum_iterations);
-        trainer.edit_env_config([&](EnvConfig& e) { curriculum(e, d); });
+        trainer.edit_env_config([&](EnvConfig& e) { curriculum(e, d, shipped_at_end); });
       }
       const IterationStats s = trainer.iterate();
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -192,6 +222,8 @@ int main(int argc, char** argv) {
           {"trainer", "tools/train_ppo"},
           {"command", cmd.str()},
           {"task", task},
+          {"gate_source", gate_source},
+          {"shipped_probability", shipped_at_end},
           {"seed", seed},
           {"iterations", trainer.iteration()},
           {"env_steps", trainer.env_steps()},

@@ -100,7 +100,7 @@ struct IterationStats {
 class PpoTrainer {
  public:
   static constexpr int action_size = 4;
-  static constexpr int obs_size = static_cast<int>(obs::size);
+  static constexpr int obs_size = static_cast<int>(obs::size_v2);  ///< racetick.obs.v2
   static constexpr int critic_size = obs_size + RaceEnv::privileged_size;
 
   PpoTrainer(PpoConfig config, EnvConfig env, std::vector<sim::Track> shipped, std::uint64_t seed)
@@ -163,12 +163,13 @@ class PpoTrainer {
   /// The actor as the runtime runs it: normalisation, layers, tanh squash into the command ranges.
   [[nodiscard]] MlpWeights weights(const nlohmann::json& meta) const {
     MlpWeights w;
-    w.observation_layout = obs::layout_name;
+    w.observation_layout = obs::layout_v2_name;
     w.observation_size = obs_size;
     w.obs_mean = moments_.mean;
     w.obs_var = moments_.var;
     w.obs_clip = config_.obs_clip;
     w.obs_epsilon = config_.obs_epsilon;
+    w.observation_gate_source = env_config_.gate_from_map ? "map" : "fused";
     w.layers = actor_.export_layers();
     w.meta = meta;
     return w;
@@ -189,7 +190,8 @@ class PpoTrainer {
                   sim::hash_words(seed, 0x6576616cull, static_cast<std::uint64_t>(i)));
       for (;;) {
         std::array<double, MlpWeights::action_size> a{};
-        if (!policy.forward(env.observation(), a)) a = {env.hover_throttle(), 0.0, 0.0, 0.0};
+        if (!policy.forward(env.observation(), a))  // obs::Vector is the v2 layout, the trainer's
+          a = {env.hover_throttle(), 0.0, 0.0, 0.0};
         const EnvStep s = env.step(a);
         ev.mean_return += s.reward;
         ev.mean_passes += s.passed ? 1.0 : 0.0;

@@ -2,9 +2,11 @@
 // rendering). Each episode draws a track (a shipped one or a random one), a randomised vehicle (mass,
 // thrust, drag, motor lag, command latency) and a start (the track's start or before a random gate).
 // Perception is synthesised from truth: the next gate's inner corners projected into the camera (pixel
-// noise, corner and frame dropouts) and the fused gate (range-scaled bias + jitter); the observation is
-// ObservationBuilder's, unchanged. Reward: progress to the next gate, pass bonus, crash penalty (ends
-// the episode), body-rate and action-smoothness penalties, a term keeping the gate in the camera's view.
+// noise, corner and frame dropouts) and the fused gate (range-scaled bias + jitter), or the map's gate
+// from an estimate with the estimator's errors; the gate after it from the map (racetick.obs.v2); the
+// observation is ObservationBuilder's, unchanged. Reward: progress to the next gate, pass bonus, crash
+// penalty (ends the episode), body-rate and action-smoothness penalties, a term keeping the gate in the
+// camera's view.
 #pragma once
 
 #include <Eigen/Core>
@@ -38,6 +40,12 @@ struct EnvConfig {
   // Vehicle randomisation, relative, uniform +-.
   double mass_spread = 0.1, thrust_spread = 0.1, drag_spread = 0.3, motor_lag_spread = 0.3;
   double max_command_latency_s = 0.02;
+  /// The observation's gate source (MlpWeights::observation_gate_source): false, "fused": the fused
+  /// gate and this frame's corners, synthesised from truth with the perception errors below; true,
+  /// "map": the map's next gate seen from the drone state estimate (truth plus gate_bias_m and
+  /// gate_jitter_m as the estimate's position error, velocity and attitude noise) and no corners,
+  /// as PolicyController builds it for such a policy.
+  bool gate_from_map = false;
   // Perception synthesised from truth.
   /// Each episode misses frames (no detection, no corners) with a probability drawn uniformly in
   /// [0, frame_miss_probability]; a missed frame is followed by another with frame_miss_burst_probability
@@ -79,6 +87,7 @@ void fields(V& v, EnvConfig& c) {
   v.field("drag_spread", c.drag_spread, 0.0, 0.9);
   v.field("motor_lag_spread", c.motor_lag_spread, 0.0, 0.9);
   v.field("max_command_latency_s", c.max_command_latency_s, 0.0, 0.2);
+  v.field("gate_from_map", c.gate_from_map);
   v.field("frame_miss_probability", c.frame_miss_probability, 0.0, 1.0);
   v.field("frame_miss_burst_probability", c.frame_miss_burst_probability, 0.0, 1.0);
   v.field("corner_drop_probability", c.corner_drop_probability, 0.0, 1.0);
@@ -289,11 +298,29 @@ class RaceEnv {
     const sim::GateProjection p = sim::project_gate(cam, sm.config().gate, T_cam_world * T_wg, 0.3);
     corners_.reset();
     detected_ = false;
+    // The map's gates from the estimate: the position error does not grow with the range, the
+    // attitude error turns the whole vector (drone_.q_wb's noise, applied here as in flight).
+    const Eigen::Vector3d p_est =
+        s.p_world_ned_m + config_.gate_bias_m * gate_bias_unit_ + config_.gate_jitter_m * normal3();
+    const Eigen::Matrix3d R_bw_est = drone_.q_wb.toRotationMatrix().transpose();
+    // racetick.obs.v2: the gate after the target, as PolicyController takes it from the map.
+    next_gate_ = FusedGate{};
+    if (sm.last().gates_passed + 1 < t.gate_count_total()) {
+      const Eigen::Isometry3d T_wn = t.T_world_gate(static_cast<std::size_t>(gi + 1) % t.gates.size());
+      next_gate_.valid = true;
+      next_gate_.p_body_gate_m = R_bw_est * (T_wn.translation() - p_est);
+      next_gate_.n_body_gate = R_bw_est * T_wn.linear().col(2);
+    }
+    if (config_.gate_from_map) {
+      gate_.p_body_gate_m = R_bw_est * (T_wg.translation() - p_est);
+      gate_.n_body_gate = R_bw_est * T_wg.linear().col(2);
+      gate_.v_body_mps = R_bw_est * s.v_world_ned_mps + config_.velocity_noise_mps * normal3();
+    }
     const double miss_p =
         missed_last_frame_ ? std::max(frame_miss_p_, config_.frame_miss_burst_probability) : frame_miss_p_;
     const bool missed = rng_.uniform() < miss_p;
     missed_last_frame_ = missed;
-    if (p.all_in_front && p.facing && !missed) {
+    if (p.all_in_front && p.facing && !missed && !config_.gate_from_map) {
       GateCorners c;
       int seen = 0;
       for (std::size_t k = 0; k < corner_count; ++k) {
@@ -321,7 +348,7 @@ class RaceEnv {
                           detected_,
                           sm.last().gates_passed,
                           sm.camera_period_s()};
-    builder_.build(in);
+    builder_.build(in, &next_gate_);
     // The critic's privileged state: truth in the target gate's frame, the gate after it, progress.
     const Eigen::Isometry3d T_gw = T_wg.inverse();
     const Eigen::Vector3d p_g = T_gw * s.p_world_ned_m, v_g = T_gw.linear() * s.v_world_ned_mps;
@@ -350,7 +377,7 @@ class RaceEnv {
   ObservationBuilder builder_;
   Telemetry telemetry_;
   DroneState drone_;
-  FusedGate gate_;
+  FusedGate gate_, next_gate_;
   std::optional<GateCorners> corners_;
   Command last_command_{};
   bool detected_ = false, transit_ = false;
