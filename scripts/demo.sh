@@ -36,6 +36,12 @@ build/demo/tools/racetick_log replay "$run_dir" || log "warning: the decision re
 log "the same race with truth-fed perception and fusion (the controller's reference, no log written)"
 build/demo/tools/race_sim --track circuit --controller pid --pipeline truth --seed 1 --no-log
 
+ppo_dir="$RACETICK_ROOT/build/demo/runs/circuit_ppo_vq2_s1"
+log "the VQ2 host: the shipped PPO policy (data/weights/ppo_policy.json) on accelerometer and gyro only"
+log "(no attitude, position or velocity: the ESKF estimates them against the map), the same vision pipeline"
+build/demo/tools/race_sim --track circuit --controller ppo --telemetry vq2 --seed 1 --no-frames --out "$ppo_dir"
+
 log "run log:  $run_dir (ticks.jsonl, frames/NNNNNN.png, meta.json, summary.json)"
+log "PPO run:  $ppo_dir (ticks.jsonl without frames)"
 log "overlay:  $pictures/overlay/overlay.avi and $pictures/overlay/overlay_NNNNNN.png"
 log "plots:    $pictures/plots/{trajectory,states,latency,commands}.png"

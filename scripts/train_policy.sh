@@ -26,8 +26,9 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-# The tracks task as docs/training.md's run 4 (about 25 min on 2 free cores); the gate task is quick.
-iterations=(--iterations 5000 --envs 64 --minibatch 2048 --lr 5e-4 --curriculum 2000)
+# The tracks task as docs/training.md's run 6, the shipped data/weights/ppo_policy.json (about 17 min
+# on 2 free cores): the gate from the map and the drone state estimate; the gate task is quick.
+iterations=(--gate-source map --iterations 3000 --envs 64 --minibatch 2048 --lr 5e-4 --curriculum 1500)
 [ "$task" = gate ] && iterations=(--iterations 100 --envs 32)
 
 log "PPO on the simulator's dynamics, task $task (progress per iteration below)"
@@ -40,4 +41,4 @@ if python3 -c "import matplotlib" >/dev/null 2>&1; then
 else
   log "matplotlib not installed: no plot (the curve is $out_dir/curve.csv)"
 fi
-log "weights: $out_dir/ppo_policy.json (fly it: build/demo/tools/race_sim --controller policy --weights FILE)"
+log "weights: $out_dir/ppo_policy.json (fly it: build/demo/tools/race_sim --controller ppo --telemetry vq2 --weights FILE)"

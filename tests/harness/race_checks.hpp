@@ -18,6 +18,19 @@ inline std::string track_file(const std::string& name) {
   return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";
 }
 
+/// The VQ2 host: rendered frames (vq1 look), accelerometer and gyro only at 55 Hz (no attitude,
+/// position, velocity or altitude), 5 % of frames delivered twice.
+inline sim::SimConfig vq2_host_config(std::uint64_t seed) {
+  sim::SimConfig sc;
+  sc.seed = seed;
+  sc.render_frames = true;
+  sc.render.look = sim::Look::vq1;
+  sc.telemetry = sim::TelemetryProfile::vq2;
+  sc.imu_rate_hz = 55.0;
+  sc.repeated_frame_probability = 0.05;
+  return sc;
+}
+
 inline std::string describe(const harness::RaceResult& r) {
   std::string s = "gates " + std::to_string(r.gates_passed) + "/" + std::to_string(r.gates_total) +
                   " (state machine " + std::to_string(r.state_machine_passes) + "), collisions " +

@@ -106,8 +106,10 @@ TEST_CASE("closed_loop: a forced crash gives RECOVER and the race continues to t
 }
 
 TEST_CASE("closed_loop: every shipped policy weights file says how it was made and flies circuit") {
-  // Truth-fed pipeline, VQ2 telemetry (no position, no velocity), map prior: what the weights were
-  // evaluated under when they were made (their meta.evaluation_truth_pipeline).
+  // Truth-fed pipeline, map prior. A fused-gate policy (the distilled one) with VQ2 telemetry (no
+  // position, no velocity): what it was evaluated under when it was made (its
+  // meta.evaluation_truth_pipeline). A map-gate policy needs a position estimate: VQ1 telemetry
+  // (tests/harness/test_policy_race.cpp flies it with the vision pipeline and the ESKF).
   std::set<std::string> files;
   for (const auto& e : std::filesystem::directory_iterator(std::string(RACETICK_DATA_DIR) + "/weights"))
     if (e.path().extension() == ".json") files.insert(e.path().string());
@@ -123,12 +125,12 @@ TEST_CASE("closed_loop: every shipped policy weights file says how it was made a
     harness::TruthSource truth{&simulator};
     PolicyControllerConfig pc;
     pc.hover_throttle = simulator.hover_throttle();
+    const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
     harness::TruthRaceTick<PolicyController, SquarePnpSolver> tick(
-        harness::race_tick_config_for(simulator), harness::TruthDetector(&truth),
-        harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth),
-        PolicyController(policy, pc));
+        cfg, harness::TruthDetector(&truth), harness::TruthKeypoints(&truth), SquarePnpSolver(),
+        harness::TruthFuser(&truth), PolicyController(policy, pc, cfg.track_map));
     harness::RaceRunOptions opt;
-    opt.vq1_telemetry = false;
+    opt.vq1_telemetry = policy.weights().observation_gate_source == "map";
     const harness::RaceResult r = harness::run_race(simulator, tick, opt);
     INFO(describe(r));
     CHECK(r.gates_passed == r.gates_total);

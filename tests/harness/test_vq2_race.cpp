@@ -22,17 +22,6 @@ using racetick::test::track_file;
 
 namespace {
 
-sim::SimConfig vq2_host_config(std::uint64_t seed) {
-  sim::SimConfig sc;
-  sc.seed = seed;
-  sc.render_frames = true;
-  sc.render.look = sim::Look::vq1;
-  sc.telemetry = sim::TelemetryProfile::vq2;
-  sc.imu_rate_hz = 55.0;
-  sc.repeated_frame_probability = 0.05;
-  return sc;
-}
-
 PidPilotConfig shipped_pilot(const sim::Simulator& simulator) {
   PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
   pilot.hover_throttle = simulator.hover_throttle();
@@ -42,7 +31,7 @@ PidPilotConfig shipped_pilot(const sim::Simulator& simulator) {
 // The VQ2 race on circuit: the simulated host, and the vision pipeline with the ESKF and the PID pilot.
 struct Vq2Rig {
   explicit Vq2Rig(std::uint64_t seed)
-      : simulator(vq2_host_config(seed), racetick::load_track_map(track_file("circuit"))),
+      : simulator(test::vq2_host_config(seed), racetick::load_track_map(track_file("circuit"))),
         cfg(harness::race_tick_config_for(simulator)),
         tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
              PidPilot(shipped_pilot(simulator)), SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
