@@ -26,7 +26,7 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-# The tracks task as docs/training.md's run 6, the shipped data/weights/ppo_policy.json (about 17 min
+# The tracks task as docs/training.md's run 6, the shipped data/weights/ppo_policy.json (about 20 min
 # on 2 free cores): the gate from the map and the drone state estimate; the gate task is quick.
 iterations=(--gate-source map --iterations 3000 --envs 64 --minibatch 2048 --lr 5e-4 --curriculum 1500)
 [ "$task" = gate ] && iterations=(--iterations 100 --envs 32)
