@@ -255,24 +255,17 @@ std::vector<Alternative> bench_controllers(const std::vector<Scene>& scenes, int
           fused.t_s = tel.t_s;
         }
         const DroneState drone = DroneState::from_telemetry(s.telemetry[k]);
-        const ControlInput in_pid{
-            s.telemetry[k],      drone,        fused, no_corners,          camera, last_pid,
-            RaceState::approach, g != nullptr, 0,     1.0 / camera.rate_hz};
-        alts[0].h.record(time_s([&] { last_pid = pid.compute(in_pid); }));
-        ++alts[0].runs;
-        alts[0].ok += std::isfinite(last_pid.throttle) ? 1 : 0;
-        const ControlInput in_policy{
-            s.telemetry[k],      drone,        fused, no_corners,          camera, last_policy,
-            RaceState::approach, g != nullptr, 0,     1.0 / camera.rate_hz};
-        alts[1].h.record(time_s([&] { last_policy = policy.compute(in_policy); }));
-        ++alts[1].runs;
-        alts[1].ok += std::isfinite(last_policy.throttle) ? 1 : 0;
-        const ControlInput in_ppo{
-            s.telemetry[k],      drone,        fused, no_corners,          camera, last_ppo,
-            RaceState::approach, g != nullptr, 0,     1.0 / camera.rate_hz};
-        alts[2].h.record(time_s([&] { last_ppo = ppo.compute(in_ppo); }));
-        ++alts[2].runs;
-        alts[2].ok += std::isfinite(last_ppo.throttle) ? 1 : 0;
+        // Each controller on the same input, with its own previous command.
+        auto time_one = [&](Alternative& alt, auto& controller, Command& last) {
+          const ControlInput in{s.telemetry[k],      drone,        fused, no_corners,          camera, last,
+                                RaceState::approach, g != nullptr, 0,     1.0 / camera.rate_hz};
+          alt.h.record(time_s([&] { last = controller.compute(in); }));
+          ++alt.runs;
+          alt.ok += std::isfinite(last.throttle) ? 1 : 0;
+        };
+        time_one(alts[0], pid, last_pid);
+        time_one(alts[1], policy, last_policy);
+        time_one(alts[2], ppo, last_ppo);
       }
     }
   }

@@ -31,10 +31,12 @@ struct PolicyRig {
   }
 };
 
-MlpWeights random_policy_weights(std::mt19937& rng, double scale) {
+/// A random 2-layer policy for layout v1 (or v2 with `size` obs::size_v2).
+MlpWeights random_policy_weights(std::mt19937& rng, double scale, std::size_t size = obs::size) {
   std::normal_distribution<double> n(0.0, scale);
   MlpWeights w;
-  w.observation_size = static_cast<int>(obs::size);
+  w.observation_layout = size == obs::size ? obs::layout_name : obs::layout_v2_name;
+  w.observation_size = static_cast<int>(size);
   w.obs_mean = Eigen::VectorXd::Zero(w.observation_size);
   w.obs_var = Eigen::VectorXd::Ones(w.observation_size);
   const int sizes[] = {w.observation_size, 32, 4};
@@ -268,12 +270,7 @@ TEST_CASE(
 
 TEST_CASE("policy_controller: a racetick.obs.v2 policy also sees the gate after its target, from the map") {
   std::mt19937 rng(6);
-  MlpWeights w = random_policy_weights(rng, 1.0);
-  w.observation_layout = obs::layout_v2_name;
-  w.observation_size = static_cast<int>(obs::size_v2);
-  w.obs_mean = Eigen::VectorXd::Zero(w.observation_size);
-  w.obs_var = Eigen::VectorXd::Ones(w.observation_size);
-  w.layers[0].weight = Eigen::MatrixXd::Constant(w.layers[0].weight.rows(), w.observation_size, 0.01);
+  MlpWeights w = random_policy_weights(rng, 1.0, obs::size_v2);
   w.observation_gate_source = "map";
   PolicyController pc(MlpPolicy(w), {}, two_gate_track());
   PolicyRig rig;

@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "racetick/core/drone_state.hpp"
 #include "racetick/core/track_map.hpp"
 #include "racetick/planning/gate_sequence_planner.hpp"
 
@@ -20,6 +21,13 @@ namespace racetick {
 
 /// How far before a counted gate's plane the drone keeps it as its target (m).
 inline constexpr double counted_gate_hold_m = 4.0;
+
+/// Whether a map-following controller can fly on this estimate: position and velocity valid, and
+/// position, velocity and attitude finite (a zero quaternion cannot be normalised).
+[[nodiscard]] inline bool map_estimate_usable(const DroneState& d) noexcept {
+  return d.position_valid && d.velocity_valid && d.p_world_ned_m.allFinite() &&
+         d.v_world_ned_mps.allFinite() && d.q_wb.coeffs().allFinite() && d.q_wb.norm() > 1e-6;
+}
 
 class MapGateTarget {
  public:

@@ -175,10 +175,7 @@ class TrajectoryPilot {
         fallback_(std::move(fallback)),
         planner_(config.planner(), config.limits()) {
     config_.horizon_gates = std::clamp(config_.horizon_gates, 1, trajectory_max_horizon);
-    if (map && !map->gates.empty()) {
-      target_ = MapGateTarget(*map, config_.opening_half_m);
-      total_gates_ = target_.total_gates();
-    }
+    if (map && !map->gates.empty()) target_ = MapGateTarget(*map, config_.opening_half_m);
   }
 
   [[nodiscard]] const TrajectoryPilotConfig& config() const noexcept { return config_; }
@@ -197,8 +194,7 @@ class TrajectoryPilot {
   Command compute(const ControlInput& in) noexcept {
     debug_ = TrajectoryPilotDebug{};
     const DroneState& d = in.drone;
-    if (target_.empty() || !d.position_valid || !d.velocity_valid || !d.p_world_ned_m.allFinite() ||
-        !d.v_world_ned_mps.allFinite() || !d.q_wb.coeffs().allFinite()) {
+    if (target_.empty() || !map_estimate_usable(d)) {
       debug_.fallback = true;
       ++fallback_ticks_;
       have_plan_ = false;
@@ -211,11 +207,11 @@ class TrajectoryPilot {
 
     const int target = target_.update(in.gates_passed, p);
     debug_.target_gate = target;
-    if (target >= total_gates_) return hold(R, v);
+    if (target >= target_.total_gates()) return hold(R, v);
 
     // The next gates of the race, in order, each behind an approach opening on its axis (a tunnel:
     // the point mass may not curve into the frame just before the plane).
-    const int gates_ahead = std::min(config_.horizon_gates, total_gates_ - target);
+    const int gates_ahead = std::min(config_.horizon_gates, target_.total_gates() - target);
     const bool tunnel = config_.approach_distance_m > 0.0;
     std::size_t n = 0;
     for (int i = 0; i < gates_ahead; ++i) {
@@ -343,7 +339,6 @@ class TrajectoryPilot {
   planning::GateSequencePlanner<2 * trajectory_max_horizon> planner_;
   MapGateTarget target_;  ///< the map's gates and which one to fly to
   std::array<planning::GateOpening, 2 * trajectory_max_horizon> horizon_{};
-  int total_gates_ = 0;
   int planned_target_ = -10;
   std::size_t planned_n_ = 0;
   std::size_t planned_front_ = 1;  ///< waypoints of the first gate in the last plan (approach + gate)

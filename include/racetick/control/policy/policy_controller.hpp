@@ -96,9 +96,7 @@ class PolicyController {
   Command compute(const ControlInput& in) noexcept {
     if (!map_source_ && !next_gate_) return run(in, nullptr);
     const DroneState& d = in.drone;
-    const bool estimate = !target_.empty() && d.position_valid && d.velocity_valid &&
-                          d.p_world_ned_m.allFinite() && d.v_world_ned_mps.allFinite() &&
-                          d.q_wb.coeffs().allFinite() && d.q_wb.norm() > 1e-6;
+    const bool estimate = !target_.empty() && map_estimate_usable(d);
     next_gate_obs_ = FusedGate{};
     if (!estimate) {
       // No position estimate (or no map): the fused gate, and no gate after it. A map-source
@@ -142,7 +140,7 @@ class PolicyController {
 
  private:
   Command run(const ControlInput& in, const FusedGate* next_gate) noexcept {
-    const obs::Vector& o = builder_.build(in, next_gate_ ? next_gate : nullptr);
+    const obs::Vector& o = builder_.build(in, next_gate);
     if (!in.gate.valid) {
       ++fallbacks_;
       return level_rate_command(in.drone.q_wb, config_);
