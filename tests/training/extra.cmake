@@ -19,3 +19,19 @@ if(RACETICK_BUILD_EXAMPLES)
       "ppo_policy.json: field 'observation.gate_source' is \"map\": the policy flies to the map's gates"
     LABELS training TIMEOUT 120)
 endif()
+
+# train_ppo's command line: a bad value is refused with the option named, before any training.
+if(RACETICK_BUILD_EXAMPLES)
+  add_test(NAME "training/train_ppo refuses a value out of range, naming the option"
+    COMMAND $<TARGET_FILE:train_ppo> --task tracks --track-start-probability 1.5)
+  set_tests_properties("training/train_ppo refuses a value out of range, naming the option"
+    PROPERTIES PASS_REGULAR_EXPRESSION "--track-start-probability is in \\[0, 1\\], got 1.5" LABELS training TIMEOUT 60)
+  add_test(NAME "training/train_ppo refuses a value that is not a number"
+    COMMAND $<TARGET_FILE:train_ppo> --crash-penalty ten)
+  set_tests_properties("training/train_ppo refuses a value that is not a number"
+    PROPERTIES PASS_REGULAR_EXPRESSION "option --crash-penalty: expected a number, got 'ten'" LABELS training TIMEOUT 60)
+  add_test(NAME "training/train_ppo refuses an option without its value"
+    COMMAND $<TARGET_FILE:train_ppo> --iterations)
+  set_tests_properties("training/train_ppo refuses an option without its value"
+    PROPERTIES PASS_REGULAR_EXPRESSION "option --iterations needs a value" LABELS training TIMEOUT 60)
+endif()

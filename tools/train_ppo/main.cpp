@@ -4,6 +4,8 @@
 //   train_ppo [--task gate|tracks] [--iterations K] [--envs N] [--threads T] [--steps S] [--seed X]
 //             [--out FILE] [--checkpoint FILE] [--resume FILE] [--csv FILE] [--eval-episodes E]
 //             [--curriculum K] [--gate-source fused|map] [--shipped-probability P] [--bench K]
+//             [--crash-penalty R] [--track-start-probability P] [--lr L] [--minibatch M] [--hidden H]
+//             [--epochs E] [--log-std S]
 // gate: one gate ahead on a random straight track (the quick task the tests learn); tracks: the
 // shipped tracks and random ones, with a curriculum on the random tracks' turns over K iterations.
 // --gate-source map: the policy sees the map's gate from the drone state estimate, no corners
@@ -62,51 +64,75 @@ int main(int argc, char** argv) {
   int iterations = 50, eval_episodes = 20, bench = 0, curriculum_iterations = 200;
   double shipped_at_end = 0.6;
   std::uint64_t seed = 1;
+  double crash_penalty = EnvConfig{}.crash_penalty, track_start = 0.0;
   PpoConfig pc;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--task")
-      task = v;
-    else if (a == "--iterations")
-      iterations = std::stoi(v);
-    else if (a == "--envs")
-      pc.envs = std::stoi(v);
-    else if (a == "--threads")
-      pc.threads = std::stoi(v);
-    else if (a == "--steps")
-      pc.steps_per_env = std::stoi(v);
-    else if (a == "--seed")
-      seed = std::stoull(v);
-    else if (a == "--out")
-      out = v;
-    else if (a == "--checkpoint")
-      checkpoint = v;
-    else if (a == "--resume")
-      resume = v;
-    else if (a == "--csv")
-      csv = v;
-    else if (a == "--shipped-probability")
-      shipped_at_end = std::stod(v);
-    else if (a == "--gate-source")
-      gate_source = v;
-    else if (a == "--eval-episodes")
-      eval_episodes = std::stoi(v);
-    else if (a == "--curriculum")
-      curriculum_iterations = std::stoi(v);
-    else if (a == "--bench")
-      bench = std::stoi(v);
-    else if (a == "--lr")
-      pc.learning_rate = std::stod(v);
-    else if (a == "--minibatch")
-      pc.minibatch = std::stoi(v);
-    else if (a == "--hidden")
-      pc.hidden = std::stoi(v);
-    else if (a == "--epochs")
-      pc.epochs = std::stoi(v);
-    else if (a == "--log-std")
-      pc.init_log_std = std::stod(v);
-    else {
-      std::cerr << "train_ppo: unknown option " << a << "\n";
+  for (int i = 1; i < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout
+          << "usage: train_ppo [--task gate|tracks] [--iterations K] [--envs N] [--threads T] [--steps S]\n"
+             "  [--seed X] [--out FILE] [--checkpoint FILE] [--resume FILE] [--csv FILE]\n"
+             "  [--eval-episodes E] [--curriculum K] [--gate-source fused|map] [--shipped-probability P]\n"
+             "  [--crash-penalty R] [--track-start-probability P] [--bench K] [--lr L] [--minibatch M]\n"
+             "  [--hidden H] [--epochs E] [--log-std S]   (docs/training.md)\n";
+      return 0;
+    }
+    if (i + 1 >= argc) {
+      std::cerr << "train_ppo: option " << a << " needs a value (--help lists them)\n";
+      return 2;
+    }
+    const std::string v = argv[i + 1];
+    try {
+      if (a == "--task")
+        task = v;
+      else if (a == "--iterations")
+        iterations = std::stoi(v);
+      else if (a == "--envs")
+        pc.envs = std::stoi(v);
+      else if (a == "--threads")
+        pc.threads = std::stoi(v);
+      else if (a == "--steps")
+        pc.steps_per_env = std::stoi(v);
+      else if (a == "--seed")
+        seed = std::stoull(v);
+      else if (a == "--out")
+        out = v;
+      else if (a == "--checkpoint")
+        checkpoint = v;
+      else if (a == "--resume")
+        resume = v;
+      else if (a == "--csv")
+        csv = v;
+      else if (a == "--shipped-probability")
+        shipped_at_end = std::stod(v);
+      else if (a == "--gate-source")
+        gate_source = v;
+      else if (a == "--crash-penalty")
+        crash_penalty = std::stod(v);
+      else if (a == "--track-start-probability")
+        track_start = std::stod(v);
+      else if (a == "--eval-episodes")
+        eval_episodes = std::stoi(v);
+      else if (a == "--curriculum")
+        curriculum_iterations = std::stoi(v);
+      else if (a == "--bench")
+        bench = std::stoi(v);
+      else if (a == "--lr")
+        pc.learning_rate = std::stod(v);
+      else if (a == "--minibatch")
+        pc.minibatch = std::stoi(v);
+      else if (a == "--hidden")
+        pc.hidden = std::stoi(v);
+      else if (a == "--epochs")
+        pc.epochs = std::stoi(v);
+      else if (a == "--log-std")
+        pc.init_log_std = std::stod(v);
+      else {
+        std::cerr << "train_ppo: unknown option " << a << " (--help lists them)\n";
+        return 2;
+      }
+    } catch (const std::logic_error&) {  // std::stoi / stod: not a number, or out of range
+      std::cerr << "train_ppo: option " << a << ": expected a number, got '" << v << "'\n";
       return 2;
     }
   }
@@ -127,6 +153,16 @@ int main(int argc, char** argv) {
         shipped.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + n + ".json"));
     }
     env.gate_from_map = gate_source == "map";
+    if (!(crash_penalty >= 0.0 && crash_penalty <= 1000.0)) {
+      std::cerr << "train_ppo: --crash-penalty is in [0, 1000], got " << crash_penalty << "\n";
+      return 2;
+    }
+    env.crash_penalty = crash_penalty;
+    if (!(track_start >= 0.0 && track_start <= 1.0)) {
+      std::cerr << "train_ppo: --track-start-probability is in [0, 1], got " << track_start << "\n";
+      return 2;
+    }
+    env.random_track_start_probability = track_start;
     if (!(shipped_at_end >= 0.0 && shipped_at_end <= 1.0)) {
       std::cerr << "train_ppo: --shipped-probability is in [0, 1], got " << shipped_at_end << "\n";
       return 2;
@@ -224,6 +260,8 @@ int main(int argc, char** argv) {
           {"task", task},
           {"gate_source", gate_source},
           {"shipped_probability", shipped_at_end},
+          {"crash_penalty", crash_penalty},
+          {"track_start_probability", track_start},
           {"seed", seed},
           {"iterations", trainer.iteration()},
           {"env_steps", trainer.env_steps()},

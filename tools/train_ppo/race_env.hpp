@@ -36,6 +36,10 @@ struct EnvConfig {
   double start_offset_m = 0.6;       ///< lateral / vertical start offset, uniform +-
   double start_speed_max_mps = 3.0;  ///< along the gate axis, uniform [0, this]
   double start_yaw_noise_rad = 0.3, start_tilt_noise_rad = 0.1;
+  /// A random track whose episode starts at its first gate starts, with this probability, from the
+  /// track's start pose at rest (the first leg's heading, the gate facing up to max_gate_yaw_rad off
+  /// it), as a real course does, instead of before the gate on its axis. 0 (the default) draws nothing.
+  double random_track_start_probability = 0.0;
   double seconds_per_gate = 3.0, max_episode_s = 40.0;  ///< time limit: gates to fly * this, capped
   // Vehicle randomisation, relative, uniform +-.
   double mass_spread = 0.1, thrust_spread = 0.1, drag_spread = 0.3, motor_lag_spread = 0.3;
@@ -80,6 +84,7 @@ void fields(V& v, EnvConfig& c) {
   v.field("start_speed_max_mps", c.start_speed_max_mps, 0.0, 30.0);
   v.field("start_yaw_noise_rad", c.start_yaw_noise_rad, 0.0, 3.2);
   v.field("start_tilt_noise_rad", c.start_tilt_noise_rad, 0.0, 1.0);
+  v.field("random_track_start_probability", c.random_track_start_probability, 0.0, 1.0);
   v.field("seconds_per_gate", c.seconds_per_gate, 0.1, 60.0);
   v.field("max_episode_s", c.max_episode_s, 0.1, 600.0);
   v.field("mass_spread", c.mass_spread, 0.0, 0.5);
@@ -182,7 +187,11 @@ class RaceEnv {
                           ? std::min(total - 1, static_cast<int>(rng_.uniform() * total))
                           : 0;
     sim::QuadState s = sim_->state();
-    if (first > 0 || t.name == "random") {
+    // Draws only when enabled, so that runs made without it keep their random stream.
+    const bool from_track_start = t.name == "random" && first == 0 &&
+                                  config_.random_track_start_probability > 0.0 &&
+                                  rng_.uniform() < config_.random_track_start_probability;
+    if (first > 0 || (t.name == "random" && !from_track_start)) {
       const sim::GateSpec& g = t.gates[static_cast<std::size_t>(first % static_cast<int>(t.gates.size()))];
       const Eigen::Matrix3d R = g.R_world_gate();
       const double d = rng_.uniform(config_.start_distance_min_m, config_.start_distance_max_m);
