@@ -8,18 +8,23 @@
 #   scripts/evaluate_policy.sh                                  # the shipped PPO policy, 10 seeds
 #   scripts/evaluate_policy.sh --weights build/demo/ppo/ppo_policy.json --seeds 3
 #   scripts/evaluate_policy.sh --race-sim build/default/tools/race_sim   # an existing build
+#   scripts/evaluate_policy.sh --unseen data/tracks_validation --no-vq2-look   # choosing a checkpoint
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
 weights="data/weights/ppo_policy.json"
 seeds=10
 race_sim=""
+unseen=data/tracks_heldout
+vq2_look=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --weights) weights="$2"; shift ;;
     --seeds) seeds="$2"; shift ;;
     --race-sim) race_sim="$2"; shift ;;
-    -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --unseen) unseen="$2"; shift ;;
+    --no-vq2-look) vq2_look=0 ;;
+    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) die "evaluate_policy.sh: unknown option $1 (--help lists them)" ;;
   esac
   shift
@@ -54,9 +59,10 @@ echo "|---|---|---|"
 for t in circuit height_turns split_s; do
   echo "| vision, vq1 look, VQ2 telemetry | $t | $(cell --track "$t" --telemetry vq2) |"
 done
-for f in data/tracks_heldout/heldout_*.json; do
-  echo "| vision, vq1 look, VQ2 telemetry, held-out | $(basename "$f" .json) | $(cell --track "$f" --telemetry vq2) |"
+for f in "$unseen"/*.json; do
+  echo "| vision, vq1 look, VQ2 telemetry, $(basename "$unseen") | $(basename "$f" .json) | $(cell --track "$f" --telemetry vq2) |"
 done
+[ "$vq2_look" = 1 ] || exit 0
 for t in circuit height_turns split_s; do
   echo "| vision, vq2 look (learned detector), VQ2 telemetry | $t | $(cell --track "$t" --telemetry vq2 --look vq2) |"
 done

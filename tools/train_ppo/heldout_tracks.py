@@ -9,6 +9,10 @@ tracks. Written in the shipped tracks' JSON format (data/tracks/), flown with
 `race_sim --track data/tracks_heldout/heldout_K.json`.
 
     tools/train_ppo/heldout_tracks.py --seed 20261222 --count 5 --out data/tracks_heldout
+    tools/train_ppo/heldout_tracks.py --seed 20261224 --count 5 --out data/tracks_validation --name validation
+
+The validation tracks (same geometry, another seed) choose among a run's checkpoints; the held-out
+ones are flown once, by the policy chosen, and reported.
 """
 import argparse
 import json
@@ -17,7 +21,7 @@ import os
 import random
 
 
-def track(rng, index):
+def track(rng, index, prefix="heldout", purpose="Held-out evaluation track"):
     gates = rng.randint(5, 7)
     heading = 0.0
     x, y, h = 0.0, 0.0, 1.5
@@ -34,8 +38,8 @@ def track(rng, index):
         out.append({"id": i, "position_ned_m": [round(x, 2), round(y, 2), round(-h, 2)],
                     "yaw_deg": round(math.degrees(math.atan2(math.sin(yaw), math.cos(yaw))), 1)})
     return {
-        "name": f"heldout_{index}",
-        "description": "Held-out evaluation track (tools/train_ppo/heldout_tracks.py): never flown in training.",
+        "name": f"{prefix}_{index}",
+        "description": f"{purpose} (tools/train_ppo/heldout_tracks.py): never flown in training.",
         "laps": 1,
         "start": {"position_ned_m": [0.0, 0.0, -1.5], "yaw_deg": 0.0},
         "gates": out,
@@ -47,13 +51,15 @@ def main():
     ap.add_argument("--seed", type=int, default=20261222)
     ap.add_argument("--count", type=int, default=5)
     ap.add_argument("--out", default="data/tracks_heldout")
+    ap.add_argument("--name", default="heldout", help="file and track name prefix (validation: choosing a checkpoint)")
     a = ap.parse_args()
+    purpose = "Held-out evaluation track" if a.name == "heldout" else "Validation track, for choosing among checkpoints"
     rng = random.Random(a.seed)
     os.makedirs(a.out, exist_ok=True)
     for k in range(1, a.count + 1):
-        path = os.path.join(a.out, f"heldout_{k}.json")
+        path = os.path.join(a.out, f"{a.name}_{k}.json")
         with open(path, "w") as f:
-            json.dump(track(rng, k), f, indent=2)
+            json.dump(track(rng, k, a.name, purpose), f, indent=2)
             f.write("\n")
         print(path)
 

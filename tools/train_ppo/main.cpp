@@ -5,7 +5,7 @@
 //             [--out FILE] [--checkpoint FILE] [--resume FILE] [--csv FILE] [--eval-episodes E]
 //             [--curriculum K] [--gate-source fused|map] [--shipped-probability P] [--bench K]
 //             [--crash-penalty R] [--track-start-probability P] [--lr L] [--minibatch M] [--hidden H]
-//             [--epochs E] [--log-std S]
+//             [--epochs E] [--log-std S] [--snapshot-every K] [--snapshot-prefix P]
 // gate: one gate ahead on a random straight track (the quick task the tests learn); tracks: the
 // shipped tracks and random ones, with a curriculum on the random tracks' turns over K iterations.
 // --gate-source map: the policy sees the map's gate from the drone state estimate, no corners
@@ -61,7 +61,8 @@ void curriculum(EnvConfig& e, double d, double shipped_at_end) {
 
 int main(int argc, char** argv) {
   std::string task = "gate", out, checkpoint, resume, csv, gate_source = "fused";
-  int iterations = 50, eval_episodes = 20, bench = 0, curriculum_iterations = 200;
+  int iterations = 50, eval_episodes = 20, bench = 0, curriculum_iterations = 200, snapshot_every = 0;
+  std::string snapshot_prefix = "ppo_snapshot_";
   double shipped_at_end = 0.6;
   std::uint64_t seed = 1;
   double crash_penalty = EnvConfig{}.crash_penalty, track_start = 0.0;
@@ -74,7 +75,8 @@ int main(int argc, char** argv) {
              "  [--seed X] [--out FILE] [--checkpoint FILE] [--resume FILE] [--csv FILE]\n"
              "  [--eval-episodes E] [--curriculum K] [--gate-source fused|map] [--shipped-probability P]\n"
              "  [--crash-penalty R] [--track-start-probability P] [--bench K] [--lr L] [--minibatch M]\n"
-             "  [--hidden H] [--epochs E] [--log-std S]   (docs/training.md)\n";
+             "  [--hidden H] [--epochs E] [--log-std S] [--snapshot-every K] [--snapshot-prefix P]\n"
+             "  (docs/training.md)\n";
       return 0;
     }
     if (i + 1 >= argc) {
@@ -111,6 +113,10 @@ int main(int argc, char** argv) {
         crash_penalty = std::stod(v);
       else if (a == "--track-start-probability")
         track_start = std::stod(v);
+      else if (a == "--snapshot-every")
+        snapshot_every = std::stoi(v);
+      else if (a == "--snapshot-prefix")
+        snapshot_prefix = v;
       else if (a == "--eval-episodes")
         eval_episodes = std::stoi(v);
       else if (a == "--curriculum")
@@ -214,6 +220,34 @@ int main(int argc, char** argv) {
       std::printf("resumed %s at iteration %ld (%ld env steps)\n", resume.c_str(), trainer.iteration(),
                   trainer.env_steps());
     }
+    // The weights file's meta: how it was made (the command, and the checkpoint it resumed from).
+    const long resumed_at = trainer.iteration();
+    auto weights_meta = [&](long iteration) {
+      std::ostringstream cmd;
+      for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << (i ? argv[i] : "train_ppo");
+      nlohmann::json meta{
+          {"name", "ppo_policy"},
+          {"training", "ppo"},
+          {"trainer", "tools/train_ppo"},
+          {"command", cmd.str()},
+          {"task", task},
+          {"gate_source", gate_source},
+          {"shipped_probability", shipped_at_end},
+          {"crash_penalty", crash_penalty},
+          {"track_start_probability", track_start},
+          {"seed", seed},
+          {"iterations", iteration},
+          {"env_steps", trainer.env_steps()},
+          {"ppo", config_to_json(trainer.config())},
+          {"log_std", std::vector<double>(trainer.log_std().data(), trainer.log_std().data() + 4)}};
+      if (!resume.empty()) meta["resumed"] = {{"checkpoint", resume}, {"at_iteration", resumed_at}};
+      return meta;
+    };
+    auto write_weights = [&](const std::string& path, const nlohmann::json& meta) {
+      std::ofstream(path) << trainer.weights(meta).to_json().dump() << "\n";
+      (void)MlpWeights::from_json(path);
+      std::printf("wrote %s\n", path.c_str());
+    };
     std::ofstream curve;
     if (!csv.empty()) {
       curve.open(csv, trainer.iteration() > 0 ? std::ios::app : std::ios::trunc);
@@ -244,37 +278,21 @@ int main(int argc, char** argv) {
       }
       if (!checkpoint.empty() && (s.iteration % 10 == 0 || s.iteration == iterations))
         std::ofstream(checkpoint) << trainer.checkpoint().dump() << "\n";
+      // Weights along the way, to choose among on tracks that are neither trained on nor held out.
+      if (snapshot_every > 0 && s.iteration % snapshot_every == 0)
+        write_weights(snapshot_prefix + std::to_string(s.iteration) + ".json", weights_meta(s.iteration));
     }
     const PpoTrainer::Evaluation ev = trainer.evaluate(eval_episodes, seed + 1000);
     std::printf(
         "evaluation (deterministic, %d episodes): finished %d, crashed %d, passes %.2f, finish %.2f s\n",
         ev.episodes, ev.finished, ev.crashed, ev.mean_passes, ev.mean_finish_s);
     if (!out.empty()) {
-      std::ostringstream cmd;
-      for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << (i ? argv[i] : "train_ppo");
-      const nlohmann::json meta{
-          {"name", "ppo_policy"},
-          {"training", "ppo"},
-          {"trainer", "tools/train_ppo"},
-          {"command", cmd.str()},
-          {"task", task},
-          {"gate_source", gate_source},
-          {"shipped_probability", shipped_at_end},
-          {"crash_penalty", crash_penalty},
-          {"track_start_probability", track_start},
-          {"seed", seed},
-          {"iterations", trainer.iteration()},
-          {"env_steps", trainer.env_steps()},
-          {"ppo", config_to_json(trainer.config())},
-          {"log_std", std::vector<double>(trainer.log_std().data(), trainer.log_std().data() + 4)},
-          {"evaluation_training_env",
-           {{"episodes", ev.episodes},
-            {"finished", ev.finished},
-            {"crashed", ev.crashed},
-            {"mean_passes", ev.mean_passes}}}};
-      std::ofstream(out) << trainer.weights(meta).to_json().dump() << "\n";
-      (void)MlpWeights::from_json(out);
-      std::printf("wrote %s\n", out.c_str());
+      nlohmann::json meta = weights_meta(trainer.iteration());
+      meta["evaluation_training_env"] = {{"episodes", ev.episodes},
+                                         {"finished", ev.finished},
+                                         {"crashed", ev.crashed},
+                                         {"mean_passes", ev.mean_passes}};
+      write_weights(out, meta);
     }
     return 0;
   } catch (const std::exception& e) {
