@@ -30,9 +30,9 @@ done
 # The tracks task as docs/training.md's run 9, the shipped data/weights/ppo_policy.json, in two
 # stages of one checkpoint (about 40 min on 2 free cores): run 6 (the gate from the map and the drone
 # state estimate, 60 % of the last stage on the shipped tracks), then 2,500 iterations of more random
-# tracks (30 % shipped), half of them started from the track's start at rest. A stage the checkpoint has already
-# done is skipped; an interrupted stage goes on from the checkpoint (bit for bit only uninterrupted:
-# a resumed run starts its environments afresh). The gate task is quick.
+# tracks (30 % shipped), half of them started from the track's start at rest. A stage the checkpoint
+# has already done is skipped; an interrupted stage goes on from the checkpoint (bit for bit only
+# uninterrupted: a resumed run starts its environments afresh). The gate task is quick.
 base=(--gate-source map --envs 64 --minibatch 2048 --lr 5e-4 --curriculum 1500)
 random_tracks=(--shipped-probability 0.3 --track-start-probability 0.5)
 stage_ends=(3000 5500)

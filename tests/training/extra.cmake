@@ -18,10 +18,8 @@ if(RACETICK_BUILD_EXAMPLES)
     PROPERTIES PASS_REGULAR_EXPRESSION
       "ppo_policy.json: field 'observation.gate_source' is \"map\": the policy flies to the map's gates"
     LABELS training TIMEOUT 120)
-endif()
 
-# train_ppo's command line: a bad value is refused with the option named, before any training.
-if(RACETICK_BUILD_EXAMPLES)
+  # train_ppo's command line: a bad value is refused with the option named, before any training.
   add_test(NAME "training/train_ppo refuses a value out of range, naming the option"
     COMMAND $<TARGET_FILE:train_ppo> --task tracks --track-start-probability 1.5)
   set_tests_properties("training/train_ppo refuses a value out of range, naming the option"

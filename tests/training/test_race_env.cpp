@@ -25,6 +25,7 @@ EnvConfig random_tracks_only(double track_start_probability) {
 
 TEST_CASE("race_env: a random track starts before its first gate, on the gate's axis, by default") {
   RaceEnv env(nullptr, random_tracks_only(0.0), 5);
+  const EnvConfig defaults;
   for (int episode = 0; episode < 20; ++episode) {
     env.reset();
     const sim::Track& t = env.simulator().track();
@@ -33,9 +34,9 @@ TEST_CASE("race_env: a random track starts before its first gate, on the gate's 
     const Eigen::Vector3d axis = g.R_world_gate().col(2);
     const double along = -to_drone.dot(axis);  // how far before the gate's plane
     INFO("episode " << episode);
-    CHECK(along >= EnvConfig{}.start_distance_min_m - 1e-9 - EnvConfig{}.start_offset_m);
-    CHECK(along <= EnvConfig{}.start_distance_max_m + 1e-9 + EnvConfig{}.start_offset_m);
-    CHECK((to_drone + along * axis).norm() <= std::sqrt(2.0) * EnvConfig{}.start_offset_m + 1e-9);
+    CHECK(along >= defaults.start_distance_min_m - 1e-9 - defaults.start_offset_m);
+    CHECK(along <= defaults.start_distance_max_m + 1e-9 + defaults.start_offset_m);
+    CHECK((to_drone + along * axis).norm() <= std::sqrt(2.0) * defaults.start_offset_m + 1e-9);
     CHECK((env.simulator().state().p_world_ned_m - t.start_p_world_ned_m).norm() > 0.5);
   }
 }

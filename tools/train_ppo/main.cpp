@@ -1,11 +1,6 @@
 // train_ppo: trains the VQ2 rate-mode policy by PPO on the library's simulator (tools/train_ppo,
 // docs/training.md) and writes a racetick.mlp_policy v1 weights file (meta.training "ppo").
-//
-//   train_ppo [--task gate|tracks] [--iterations K] [--envs N] [--threads T] [--steps S] [--seed X]
-//             [--out FILE] [--checkpoint FILE] [--resume FILE] [--csv FILE] [--eval-episodes E]
-//             [--curriculum K] [--gate-source fused|map] [--shipped-probability P] [--bench K]
-//             [--crash-penalty R] [--track-start-probability P] [--lr L] [--minibatch M] [--hidden H]
-//             [--epochs E] [--log-std S] [--snapshot-every K] [--snapshot-prefix P]
+// `train_ppo --help` lists the options (docs/training.md explains each).
 // gate: one gate ahead on a random straight track (the quick task the tests learn); tracks: the
 // shipped tracks and random ones, with a curriculum on the random tracks' turns over K iterations.
 // --gate-source map: the policy sees the map's gate from the drone state estimate, no corners
@@ -159,20 +154,17 @@ int main(int argc, char** argv) {
         shipped.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + n + ".json"));
     }
     env.gate_from_map = gate_source == "map";
-    if (!(crash_penalty >= 0.0 && crash_penalty <= 1000.0)) {
-      std::cerr << "train_ppo: --crash-penalty is in [0, 1000], got " << crash_penalty << "\n";
+    auto in_range = [](const char* option, double value, double lo, double hi) {
+      if (value >= lo && value <= hi) return true;
+      std::cerr << "train_ppo: " << option << " is in [" << lo << ", " << hi << "], got " << value << "\n";
+      return false;
+    };
+    if (!in_range("--crash-penalty", crash_penalty, 0.0, 1000.0) ||
+        !in_range("--track-start-probability", track_start, 0.0, 1.0) ||
+        !in_range("--shipped-probability", shipped_at_end, 0.0, 1.0))
       return 2;
-    }
     env.crash_penalty = crash_penalty;
-    if (!(track_start >= 0.0 && track_start <= 1.0)) {
-      std::cerr << "train_ppo: --track-start-probability is in [0, 1], got " << track_start << "\n";
-      return 2;
-    }
     env.random_track_start_probability = track_start;
-    if (!(shipped_at_end >= 0.0 && shipped_at_end <= 1.0)) {
-      std::cerr << "train_ppo: --shipped-probability is in [0, 1], got " << shipped_at_end << "\n";
-      return 2;
-    }
     if (task == "tracks") curriculum(env, 0.0, shipped_at_end);
     PpoTrainer trainer(pc, env, shipped, seed);
     if (bench > 0) {
