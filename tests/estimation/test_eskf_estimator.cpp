@@ -1,6 +1,7 @@
 // EskfEstimator against ground truth: IMU propagation along an analytic flight, gate fixes that
 // pull a wrong pose back, the Mahalanobis association (a far gate seen through a near one), bias
-// estimation, and the start from the map with tilt from the accelerometer.
+// estimation, the start from the map with tilt from the accelerometer, position-only fixes and
+// the square gate's eight labellings.
 #include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
@@ -359,9 +360,10 @@ TEST_CASE("ESKF: a filter sure of a wrong position relocalises on the gate the r
   CHECK(wrong_hint.state().fixes_accepted == 0);
 }
 
-TEST_CASE("ESKF: the pruned gate association picks what trying every gate and side picks") {
+TEST_CASE("ESKF: the pruned gate association picks what trying every gate and labelling picks") {
   // Brute force: gate_residual + the dense Mahalanobis distance of every map gate in front of the
-  // camera, both sides; against detail::associate_gate, which skips candidates by a rotation bound.
+  // camera, both sides, four quarter turns each; against detail::associate_gate, which skips
+  // candidates by a rotation bound.
   const Camera cam = Camera::ai_grand_prix();
   std::mt19937 rng(7);
   std::normal_distribution<double> n(0.0, 1.0);
@@ -382,14 +384,16 @@ TEST_CASE("ESKF: the pruned gate association picks what trying every gate and si
     const Eigen::Quaterniond q_wb(Eigen::AngleAxisd(pi * u(rng), Eigen::Vector3d::UnitZ()) *
                                   Eigen::AngleAxisd(0.3 * u(rng), Eigen::Vector3d::UnitY()));
     const Eigen::Vector3d p_wb(10.0 * u(rng), 10.0 * u(rng), -2.0);
-    // Seen: a map gate moved and turned a little (a wrong map or estimate), often flipped.
+    // Seen: a map gate moved and turned a little (a wrong map or estimate), often flipped, its
+    // corners often labelled a quarter turn off.
     const TrackGate& truth = gates[static_cast<std::size_t>(trial) % gates.size()];
     GatePose meas = seen(cam, truth, q_wb, p_wb);
     meas.p_cam_gate_m += 0.3 * Eigen::Vector3d(n(rng), n(rng), n(rng));
     meas.R_cam_gate = meas.R_cam_gate *
                       Eigen::AngleAxisd(0.2 * n(rng), Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized())
                           .toRotationMatrix() *
-                      (trial % 3 == 0 ? flip : Eigen::Matrix3d::Identity());
+                      (trial % 3 == 0 ? flip : Eigen::Matrix3d::Identity()) *
+                      Eigen::AngleAxisd(0.5 * pi * (trial % 4), Eigen::Vector3d::UnitZ()).toRotationMatrix();
     // A covariance from confident to relocalisation-wide (attitude up to ~30 deg).
     Eigen::Matrix<double, detail::eskf_dim, detail::eskf_dim> A;
     for (int r = 0; r < A.rows(); ++r)
@@ -405,14 +409,16 @@ TEST_CASE("ESKF: the pruned gate association picks what trying every gate and si
       const Eigen::Vector3d p_cam =
           cam.T_body_cam.inverse() * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
       if (!(p_cam.z() > 0.0)) continue;
-      for (int side = 0; side < 2; ++side) {
-        const Eigen::Matrix3d R_wg =
-            gates[i].R_world_gate() * (side == 0 ? Eigen::Matrix3d::Identity() : flip);
-        detail::gate_residual(R_wb, p_wb, cam.T_body_cam, R_wg, gates[i].p_world_ned_m, meas, noise, c);
-        c.mahalanobis2 = detail::mahalanobis2<6>(P, c.r, c.H, c.Rn);
-        c.gate = static_cast<int>(i);
-        if (c.mahalanobis2 < brute.mahalanobis2) brute = c;
-      }
+      for (int side = 0; side < 2; ++side)
+        for (int k = 0; k < 4; ++k) {
+          const Eigen::Matrix3d R_wg =
+              gates[i].R_world_gate() * (side == 0 ? Eigen::Matrix3d::Identity() : flip) *
+              Eigen::AngleAxisd(0.5 * pi * k, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+          detail::gate_residual(R_wb, p_wb, cam.T_body_cam, R_wg, gates[i].p_world_ned_m, meas, noise, c);
+          c.mahalanobis2 = detail::mahalanobis2<6>(P, c.r, c.H, c.Rn);
+          c.gate = static_cast<int>(i);
+          if (c.mahalanobis2 < brute.mahalanobis2) brute = c;
+        }
     }
     const detail::GateFixCandidate pruned =
         detail::associate_gate(P, R_wb, p_wb, cam.T_body_cam, gates, meas, noise);
@@ -425,4 +431,93 @@ TEST_CASE("ESKF: the pruned gate association picks what trying every gate and si
     matched += pruned.gate == brute.gate ? 1 : 0;
   }
   CHECK(matched == evaluated);
+}
+
+TEST_CASE("ESKF: a fix whose rotation the planar ambiguity flipped still gives the gate's centre") {
+  // The learned corners' square PnP often returns the other IPPE solution: the gate tilted tens of
+  // degrees about an axis in its plane, its centre right. The 6-dof fix fails the gate; its centre
+  // alone passes and is taken (Result::accepted_position), the attitude left to the IMU.
+  const Camera cam = Camera::ai_grand_prix();
+  TrackMap map;
+  map.gates = {gate_at(0, {12.0, 0.0, -2.0}, 0.0)};
+  const Eigen::Quaterniond q_true = Eigen::Quaterniond::Identity();
+  const Eigen::Vector3d p_true(0.0, 0.0, -2.0);
+  // Mostly along the line of sight: sideways, a position error and a heading error look alike from
+  // one gate's centre (the first test), and the filter rightly splits the correction between them.
+  const Eigen::Vector3d p_start = p_true + Eigen::Vector3d(-0.6, 0.1, -0.1);
+  GatePose meas = seen(cam, map.gates[0], q_true, p_true);
+  meas.R_cam_gate =
+      meas.R_cam_gate * Eigen::AngleAxisd(deg(50.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
+  auto fly = [&](const EskfConfig& config, const GatePose& m, int fixes) {
+    EskfEstimator est(config, map);
+    est.initialise_at(0.0, q_true, p_start, Eigen::Vector3d::Zero());
+    for (int k = 1; k <= fixes; ++k) {
+      const double t = k / 30.0;
+      est.propagate(at_rest(t, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+      est.gate_update(GateFix{m, cam.T_body_cam, 0, 0.9, FusedGate{}, t});
+    }
+    return est;
+  };
+
+  SECTION("the centre is taken and pulls the position back") {
+    const EskfEstimator est = fly(EskfConfig{}, meas, 10);
+    CHECK(est.last_fix().result == GateFixInfo::Result::accepted_position);
+    CHECK(est.last_fix().gate == 0);
+    CHECK(est.position_fixes() == 10);
+    const DroneState st = est.state();
+    CHECK(st.fixes_accepted == 10);
+    CHECK(st.fixes_rejected == 0);
+    CHECK((st.p_world_ned_m - p_true).norm() < 0.5 * (p_start - p_true).norm());
+    CHECK(angle_error(st.q_wb, q_true) < deg(1.0));  // the flipped rotation was not taken
+  }
+  SECTION("turned off (fix_position_chi2 0) the fix is rejected and the position kept") {
+    EskfConfig config;
+    config.fix_position_chi2 = 0.0;
+    const EskfEstimator est = fly(config, meas, 10);
+    CHECK(est.last_fix().result == GateFixInfo::Result::rejected);
+    CHECK(est.position_fixes() == 0);
+    CHECK(est.state().fixes_rejected == 10);
+    CHECK((est.state().p_world_ned_m - p_start).norm() < 1e-3);
+  }
+  SECTION("a centre 2 m off is rejected too") {
+    GatePose far = meas;
+    far.p_cam_gate_m += Eigen::Vector3d(2.0, 0.0, 0.0);
+    const EskfEstimator est = fly(EskfConfig{}, far, 1);
+    CHECK(est.last_fix().result == GateFixInfo::Result::rejected);
+    CHECK((est.state().p_world_ned_m - p_start).norm() < 1e-3);
+  }
+}
+
+TEST_CASE("ESKF: corners labelled a quarter turn off (a roll past 45 deg) are the same square gate") {
+  // The keypoint models label corners by their place in the image; rolled past 45 deg, TL is the
+  // gate's TR and the PnP rotation is a quarter turn about the gate's normal. The square looks the
+  // same: the fix is taken in full, and does what the correctly labelled fix does.
+  const Camera cam = Camera::ai_grand_prix();
+  TrackMap map;
+  map.gates = {gate_at(0, {12.0, 0.0, -2.0}, 0.0)};
+  const Eigen::Quaterniond q_true = Eigen::Quaterniond::Identity();
+  const Eigen::Vector3d p_true(0.0, 0.0, -2.0);
+  const GatePose meas = seen(cam, map.gates[0], q_true, p_true);
+  auto fly = [&](const GatePose& m) {
+    EskfEstimator est(EskfConfig{}, map);
+    est.initialise_at(0.0, Eigen::Quaterniond(Eigen::AngleAxisd(deg(2.0), Eigen::Vector3d::UnitZ())),
+                      p_true + Eigen::Vector3d(0.0, 0.4, -0.2), Eigen::Vector3d::Zero());
+    for (int k = 1; k <= 20; ++k) {
+      const double t = k / 30.0;
+      est.propagate(at_rest(t, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+      est.gate_update(GateFix{m, cam.T_body_cam, 0, 0.9, FusedGate{}, t});
+      REQUIRE(est.last_fix().result == GateFixInfo::Result::accepted);
+    }
+    return est.state();
+  };
+  const DroneState labelled = fly(meas);
+  for (int k = 1; k < 4; ++k) {
+    GatePose turned = meas;
+    turned.R_cam_gate =
+        meas.R_cam_gate * Eigen::AngleAxisd(0.5 * pi * k, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const DroneState st = fly(turned);
+    CHECK((st.p_world_ned_m - labelled.p_world_ned_m).norm() < 1e-9);
+    CHECK(angle_error(st.q_wb, labelled.q_wb) < 1e-9);
+    CHECK(st.fixes_accepted == 20);
+  }
 }

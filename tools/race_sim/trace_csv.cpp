@@ -12,7 +12,8 @@ TraceCsv::TraceCsv(const std::string& path, bool with_estimate) : with_estimate_
   out_ << "t,state,n,e,d,vn,ve,vd,roll_deg,pitch_deg,yaw_deg,fused_valid,gx,gy,gz,thr,cr,cp,cy,sim_gates,"
           "collisions,n_det,target,corners,pnp";
   if (with_estimate_)
-    out_ << ",est_n,est_e,est_d,est_vn,est_ve,est_vd,err_att_deg,err_pos_m,err_vel_mps,fix_gate";
+    out_ << ",est_n,est_e,est_d,est_vn,est_ve,est_vd,err_att_deg,err_pos_m,err_vel_mps,fix_gate,"
+            "fixes_accepted,fixes_rejected";
   out_ << "\n";
 }
 
@@ -34,7 +35,8 @@ void TraceCsv::write(const sim::SimStep& s, const TickRecord& r) {
     const harness::EstimateError err = harness::estimate_error(r.drone, s.state);
     out_ << "," << ep.x() << "," << ep.y() << "," << ep.z() << "," << ev.x() << "," << ev.y() << "," << ev.z()
          << "," << err.attitude_rad * 180.0 / std::numbers::pi << "," << err.position_m << ","
-         << err.velocity_mps << "," << r.drone.last_fix_gate;
+         << err.velocity_mps << "," << r.drone.last_fix_gate << "," << r.drone.fixes_accepted << ","
+         << r.drone.fixes_rejected;
   }
   out_ << "\n";
 }

@@ -30,6 +30,10 @@ struct EskfConfig {
   /// Gate fixes: PnP noise model and the Mahalanobis gate (chi-square, 6 dof; 22.5 ~ 99.9 %).
   GateFixNoise fix;
   double fix_gate_chi2 = 22.5;
+  /// A fix that fails fix_gate_chi2 is taken for the gate centre alone (rotation dropped) when that
+  /// passes this gate (chi-square, 3 dof; 16.3 ~ 99.9 %): the learned corners' PnP rotations are
+  /// often flipped by the planar ambiguity while their centres are good. <= 0: off.
+  double fix_position_chi2 = 16.3;
   double min_fix_confidence = 0.3;  ///< detections below this confidence are not used
   double max_imu_dt_s = 0.2;        ///< a longer gap between samples is propagated at this step
   /// Relative updates from fixes no map gate takes: the drone's displacement between two sightings
@@ -74,6 +78,7 @@ void fields(V& v, EskfConfig& c) {
   v.field("drag_sigma_mps2", c.drag_sigma_mps2);
   v.group("fix", c.fix);
   v.field("fix_gate_chi2", c.fix_gate_chi2);
+  v.field("fix_position_chi2", c.fix_position_chi2);
   v.field("min_fix_confidence", c.min_fix_confidence);
   v.field("max_imu_dt_s", c.max_imu_dt_s);
   v.field("relative_chi2", c.relative_chi2);

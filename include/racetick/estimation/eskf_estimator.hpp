@@ -2,7 +2,8 @@
 // attitude, velocity, position, gyro and accelerometer biases, propagated with every IMU sample
 // (trapezoidal), corrected per sample by a rotor-drag model of the horizontal specific force (so
 // tilt and velocity stay observable between gate fixes) and per frame by each gate fix: the
-// square-PnP gate pose against the map gate nearest the prediction (Mahalanobis-gated). A gate seen
+// square-PnP gate pose against the map gate nearest the prediction (Mahalanobis-gated, any of the
+// square's eight labellings; a pose whose rotation fails can still give its centre alone). A gate seen
 // but matched to no map gate (or flown without a map) still gives velocity: two sightings of the same
 // static object 0.4-1 s apart measure how far the drone moved (a relative update).
 // A late fix (captured before the filter's time) is taken at its capture time: back to the state
@@ -50,6 +51,8 @@ class EskfEstimator {
   [[nodiscard]] bool initialised() const noexcept { return initialised_; }
   /// Relative (velocity) updates taken from fixes no map gate took.
   [[nodiscard]] std::uint64_t relative_updates() const noexcept { return memory_.relative_accepted; }
+  /// Fixes taken for the gate centre alone (their rotation failed the gate; EskfConfig::fix_position_chi2).
+  [[nodiscard]] std::uint64_t position_fixes() const noexcept { return memory_.position_accepted; }
   /// Relocalisations: fixes accepted after the uncertainty was widened (see EskfConfig).
   [[nodiscard]] std::uint64_t relocalisations() const noexcept { return memory_.relocalisations; }
   /// Late fixes taken at their capture time, and late fixes dropped (older than the history or than
@@ -228,6 +231,7 @@ class EskfEstimator {
     last_fix_.gate = c.gate;
     last_fix_.mahalanobis2 = c.mahalanobis2;
     if (c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) {
+      if (position_update(R_wb, fix)) return;
       last_fix_.result = GateFixInfo::Result::rejected;
       ++memory_.rejected;
       ++memory_.consecutive_rejected;
@@ -245,6 +249,27 @@ class EskfEstimator {
     memory_.last_fix_gate = c.gate;
     memory_.last_fix_t_s = fix.t_s;
     ++memory_.accepted;
+  }
+
+  // The fix's gate centre alone (its rotation dropped), against the map gate nearest in position:
+  // taken when it passes fix_position_chi2. False when off, no gate is near or the update failed.
+  bool position_update(const Mat3& R_wb, const GateFix& fix) noexcept {
+    if (!(config_.fix_position_chi2 > 0.0)) return false;
+    const detail::GatePositionCandidate c =
+        detail::associate_gate_position(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
+    if (c.gate < 0 || !(c.mahalanobis2 < config_.fix_position_chi2)) return false;
+    detail::EskfVector dx;
+    if (!detail::eskf_update<3>(P_, c.r, c.H, c.Rn, dx)) return false;
+    inject(dx);
+    last_fix_.result = GateFixInfo::Result::accepted_position;
+    last_fix_.gate = c.gate;
+    last_fix_.mahalanobis2 = c.mahalanobis2;
+    memory_.consecutive_rejected = 0;
+    memory_.last_fix_gate = c.gate;
+    memory_.last_fix_t_s = fix.t_s;
+    ++memory_.accepted;
+    ++memory_.position_accepted;
+    return true;
   }
 
   // A fix captured before the filter's time: back to the snapshot at or before the capture time,

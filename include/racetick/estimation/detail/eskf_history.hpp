@@ -27,7 +27,8 @@ struct EskfUpdateMemory {
   int consecutive_rejected = 0;
   int last_fix_gate = -1;
   double last_fix_t_s = -std::numeric_limits<double>::infinity();
-  std::uint64_t accepted = 0;
+  std::uint64_t accepted = 0;           ///< fixes taken (position-only ones included)
+  std::uint64_t position_accepted = 0;  ///< of those, taken for the gate centre alone
   std::uint64_t rejected = 0;
   std::uint64_t relative_accepted = 0;
   std::uint64_t relocalisations = 0;

@@ -2,9 +2,10 @@
 // of a gate in the camera frame, (p_cam_gate, R_cam_gate), is predicted from the body pose
 // (R_wb, p_wb), the camera mount T_body_cam and a map gate's world pose (R_wg, p_wg):
 //   p_cam = R_bc^T (R_wb^T (p_wg - p_wb) - t_bc),   R_cam = R_bc^T R_wb^T R_wg.
-// The residual is [p_meas - p_cam; log(R_cam^T R_meas)]; a square gate seen from behind is the same
-// gate turned half about its vertical (y) axis, so both are tried. Association: the map gate and
-// side of least Mahalanobis distance.
+// The residual is [p_meas - p_cam; log(R_cam^T R_meas)]. A square gate seen from behind is the same
+// gate turned half about its vertical (y) axis, and its corners labelled from the image may be a
+// quarter turn off, so all eight labellings are tried. Association: the map gate and labelling of
+// least Mahalanobis distance; a pose whose rotation fails can still give its centre (position only).
 #pragma once
 
 #include <Eigen/Core>
@@ -57,7 +58,9 @@ void fields(V& v, GateFixNoise& c) {
 /// What the last gate fix did (for tests and logs). late_dropped: captured too long before the
 /// filter's time (EskfConfig::max_fix_delay_s) or before the filter's history.
 struct GateFixInfo {
-  enum class Result { none, accepted, rejected, invalid, late_dropped };
+  /// accepted_position: the pose failed the gate but its position alone passed and was taken
+  /// (EskfConfig::fix_position_chi2).
+  enum class Result { none, accepted, accepted_position, rejected, invalid, late_dropped };
   Result result = Result::none;
   int gate = -1;  ///< the associated map gate (also when rejected: the nearest)
   double mahalanobis2 = 0.0;
@@ -126,60 +129,129 @@ inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_
   return denom > 0.0 && std::isfinite(denom) ? 0.9 * angle * angle / denom : 0.0;
 }
 
-/// The map gate (and side) nearest the prediction in Mahalanobis distance; gate -1 when no gate is
-/// in front of the camera. Exact, but cheap on a many-gate map: the candidate of least rotation
-/// bound (gate_rotation_bound2) is evaluated first, and every other only where its bound is below
-/// the best distance so far (the far side of a gate, turned half a turn, almost never is).
+/// The eight ways one square opening can be labelled: its corners carry no "up" (the keypoint
+/// models label them by their place in the image, so a roll past 45 deg turns TL into TR), and a
+/// gate seen from behind is the gate turned half about its y axis. The rotations of the square's
+/// symmetry group, Rz(k 90 deg) and Ry(180 deg) Rz(k 90 deg), in the gate frame; the first is the
+/// identity.
+inline const std::array<Eigen::Matrix3d, 8>& square_gate_symmetries() {
+  static const std::array<Eigen::Matrix3d, 8> s = [] {
+    std::array<Eigen::Matrix3d, 8> out;
+    const Eigen::Matrix3d flip =
+        Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Matrix3d quarter =
+          Eigen::AngleAxisd(0.5 * std::numbers::pi * k, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      out[static_cast<std::size_t>(k)] = quarter;
+      out[static_cast<std::size_t>(k + 4)] = flip * quarter;
+    }
+    return out;
+  }();
+  return s;
+}
+
+/// The map gate (and labelling, square_gate_symmetries) nearest the prediction in Mahalanobis
+/// distance; gate -1 when no gate is in front of the camera. Exact, but cheap on a many-gate map:
+/// the candidate of least rotation bound (gate_rotation_bound2) is evaluated first, and every other
+/// only where its bound is below the best distance so far (a labelling a quarter turn or more from
+/// the prediction almost never is).
 inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
                                        const Eigen::Vector3d& p_wb, const Eigen::Isometry3d& T_bc,
                                        std::span<const TrackGate> gates, const GatePose& meas,
                                        const GateFixNoise& noise) noexcept {
+  constexpr std::size_t labellings = 8;
   GateFixCandidate best;
   GateFixCandidate c;
-  const Eigen::Matrix3d flip =
-      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const std::array<Eigen::Matrix3d, labellings>& sym = square_gate_symmetries();
   const Eigen::Isometry3d T_cb = T_bc.inverse();
   const Eigen::Matrix3d R_cw = T_bc.linear().transpose() * R_wb.transpose();
   const double att_trace = P.block<3, 3>(0, 0).trace();
   const double sigma_rot = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0)).rotation_rad;
-  // The bounds of gate i's two sides (infinity: behind the camera, not what it saw). The far side
-  // is the gate turned half about its y axis: R_wg flip negates R_wg's x and z columns.
+  // The bounds of gate i's labellings (infinity: behind the camera, not what it saw).
   auto bounds = [&](std::size_t i) {
-    std::array<double, 2> b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+    std::array<double, labellings> b;
+    b.fill(std::numeric_limits<double>::infinity());
     const Eigen::Vector3d p_cam = T_cb * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
     if (!(p_cam.z() > 0.0)) return b;
     const Eigen::Matrix3d R_cam = R_cw * gates[i].R_world_gate();
-    b[0] = gate_rotation_bound2(R_cam, meas.R_cam_gate, att_trace, sigma_rot);
-    b[1] = gate_rotation_bound2(R_cam * flip, meas.R_cam_gate, att_trace, sigma_rot);
+    for (std::size_t k = 0; k < labellings; ++k)
+      b[k] = gate_rotation_bound2(R_cam * sym[k], meas.R_cam_gate, att_trace, sigma_rot);
     return b;
   };
-  auto evaluate = [&](std::size_t i, int side) {
-    const Eigen::Matrix3d R_wg = gates[i].R_world_gate();
-    gate_residual(R_wb, p_wb, T_bc, side == 0 ? R_wg : Eigen::Matrix3d(R_wg * flip), gates[i].p_world_ned_m,
+  auto evaluate = [&](std::size_t i, std::size_t k) {
+    gate_residual(R_wb, p_wb, T_bc, Eigen::Matrix3d(gates[i].R_world_gate() * sym[k]), gates[i].p_world_ned_m,
                   meas, noise, c);
     c.mahalanobis2 = gate_mahalanobis2(P, c);
     c.gate = static_cast<int>(i);
     if (c.mahalanobis2 < best.mahalanobis2) best = c;
   };
   std::size_t first = gates.size();
-  int first_side = 0;
+  std::size_t first_k = 0;
   double first_bound = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < gates.size(); ++i) {
-    const std::array<double, 2> b = bounds(i);
-    for (int side = 0; side < 2; ++side)
-      if (b[static_cast<std::size_t>(side)] < first_bound) {
-        first_bound = b[static_cast<std::size_t>(side)];
+    const std::array<double, labellings> b = bounds(i);
+    for (std::size_t k = 0; k < labellings; ++k)
+      if (b[k] < first_bound) {
+        first_bound = b[k];
         first = i;
-        first_side = side;
+        first_k = k;
       }
   }
   if (first == gates.size()) return best;
-  evaluate(first, first_side);
+  evaluate(first, first_k);
   for (std::size_t i = 0; i < gates.size(); ++i) {
-    const std::array<double, 2> b = bounds(i);
-    for (int side = 0; side < 2; ++side)
-      if ((i != first || side != first_side) && b[static_cast<std::size_t>(side)] < best.mahalanobis2)
-        evaluate(i, side);
+    const std::array<double, labellings> b = bounds(i);
+    for (std::size_t k = 0; k < labellings; ++k)
+      if ((i != first || k != first_k) && b[k] < best.mahalanobis2) evaluate(i, k);
+  }
+  return best;
+}
+
+/// A position-only gate fix: the gate centre in the camera frame, without the pose's rotation.
+struct GatePositionCandidate {
+  int gate = -1;  ///< map index (-1: no gate in front of the camera)
+  double mahalanobis2 = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 3, eskf_dim> H = Eigen::Matrix<double, 3, eskf_dim>::Zero();
+  Eigen::Matrix3d Rn = Eigen::Matrix3d::Identity();
+};
+
+/// The map gate whose centre is nearest (Mahalanobis, 3 dof) the measured centre. Why a second
+/// association: a square PnP's rotation from a few-pixel-noisy set of corners is the weak part of
+/// the pose (the planar two-fold ambiguity flips it by tens of degrees at range), while its centre
+/// stays good; a fix whose rotation fails the 6-dof gate can still give position. The centre does
+/// not depend on which side of the gate was seen, so one evaluation per gate.
+inline GatePositionCandidate associate_gate_position(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
+                                                     const Eigen::Vector3d& p_wb,
+                                                     const Eigen::Isometry3d& T_bc,
+                                                     std::span<const TrackGate> gates, const GatePose& meas,
+                                                     const GateFixNoise& noise) noexcept {
+  GatePositionCandidate best;
+  const Eigen::Matrix3d R_bc = T_bc.linear();
+  const GateFixNoise::Sigmas sig = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0));
+  const Eigen::Matrix3d Rn =
+      Eigen::Vector3d(sig.lateral_m * sig.lateral_m, sig.lateral_m * sig.lateral_m, sig.depth_m * sig.depth_m)
+          .asDiagonal();
+  Eigen::Matrix<double, 3, 6> Hs;
+  Eigen::Matrix<double, 6, 6> Ps;
+  Ps << P.block<3, 3>(0, 0), P.block<3, 3>(0, 6), P.block<3, 3>(6, 0), P.block<3, 3>(6, 6);
+  for (std::size_t i = 0; i < gates.size(); ++i) {
+    const Eigen::Vector3d p_body = R_wb.transpose() * (gates[i].p_world_ned_m - p_wb);
+    const Eigen::Vector3d p_cam = R_bc.transpose() * (p_body - T_bc.translation());
+    if (!(p_cam.z() > 0.0)) continue;
+    const Eigen::Vector3d r = meas.p_cam_gate_m - p_cam;
+    const Eigen::Matrix3d H_att = R_bc.transpose() * skew(p_body);
+    const Eigen::Matrix3d H_pos = -R_bc.transpose() * R_wb.transpose();
+    Hs << H_att, H_pos;
+    const double m2 = mahalanobis2_of<3>(Hs * Ps * Hs.transpose() + Rn, r);
+    if (!(m2 < best.mahalanobis2)) continue;
+    best.gate = static_cast<int>(i);
+    best.mahalanobis2 = m2;
+    best.r = r;
+    best.H.setZero();
+    best.H.block<3, 3>(0, 0) = H_att;
+    best.H.block<3, 3>(0, 6) = H_pos;
+    best.Rn = Rn;
   }
   return best;
 }
