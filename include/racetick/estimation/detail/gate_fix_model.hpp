@@ -115,18 +115,24 @@ inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_
 }
 
 /// A lower bound of a candidate's Mahalanobis distance^2 from its rotation residual alone, cheap
-/// enough to try every gate and side with: a sub-vector's Mahalanobis distance is at most the
+/// enough to try every gate and labelling with: a sub-vector's Mahalanobis distance is at most the
 /// whole one's, and that of the rotation part is at least |r_rot|^2 / trace(S_rot), where
-/// S_rot = A P_att A^T + sigma^2 I with A a rotation, so trace(S_rot) = trace(P_att) + 3 sigma^2.
-/// |r_rot| is the angle of R_cam^T R_meas, from its trace.
-[[nodiscard]] inline double gate_rotation_bound2(const Eigen::Matrix3d& R_cam_pred,
-                                                 const Eigen::Matrix3d& R_meas, double attitude_trace_rad2,
-                                                 double rotation_sigma_rad) noexcept {
-  const double c = std::clamp(0.5 * ((R_cam_pred.cwiseProduct(R_meas)).sum() - 1.0), -1.0, 1.0);
-  const double angle = std::acos(c);
-  const double denom = attitude_trace_rad2 + 3.0 * rotation_sigma_rad * rotation_sigma_rad;
+/// S_rot = A P_att A^T + sigma^2 I with A a rotation, so trace(S_rot) = trace(P_att) + 3 sigma^2
+/// (`denom`). |r_rot| is the angle of R_cam^T R_meas, from its trace `tr`.
+[[nodiscard]] inline double gate_rotation_bound2(double tr, double denom) noexcept {
+  const double angle = std::acos(std::clamp(0.5 * (tr - 1.0), -1.0, 1.0));
   // 0.9: room for rounding and a measured rotation a little off orthonormal (a bound, never more).
   return denom > 0.0 && std::isfinite(denom) ? 0.9 * angle * angle / denom : 0.0;
+}
+
+/// The trace above which a candidate's bound is below `m2`: gate_rotation_bound2(tr, denom) < m2
+/// exactly when tr > this (-infinity: every candidate). So the association compares traces and
+/// takes no arc cosine per candidate.
+[[nodiscard]] inline double gate_trace_threshold(double m2, double denom) noexcept {
+  if (!(denom > 0.0 && std::isfinite(denom)) || !std::isfinite(m2))
+    return -std::numeric_limits<double>::infinity();
+  const double angle = std::sqrt(std::max(m2, 0.0) * denom / 0.9);
+  return angle < std::numbers::pi ? 1.0 + 2.0 * std::cos(angle) : -std::numeric_limits<double>::infinity();
 }
 
 /// The eight ways one square opening can be labelled: its corners carry no "up" (the keypoint
@@ -154,7 +160,7 @@ inline const std::array<Eigen::Matrix3d, 8>& square_gate_symmetries() {
 /// distance; gate -1 when no gate is in front of the camera. Exact, but cheap on a many-gate map:
 /// the candidate of least rotation bound (gate_rotation_bound2) is evaluated first, and every other
 /// only where its bound is below the best distance so far (a labelling a quarter turn or more from
-/// the prediction almost never is).
+/// the prediction almost never is), compared as traces (gate_trace_threshold).
 inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
                                        const Eigen::Vector3d& p_wb, const Eigen::Isometry3d& T_bc,
                                        std::span<const TrackGate> gates, const GatePose& meas,
@@ -165,34 +171,39 @@ inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3
   const std::array<Eigen::Matrix3d, labellings>& sym = square_gate_symmetries();
   const Eigen::Isometry3d T_cb = T_bc.inverse();
   const Eigen::Matrix3d R_cw = T_bc.linear().transpose() * R_wb.transpose();
-  const double att_trace = P.block<3, 3>(0, 0).trace();
   const double sigma_rot = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0)).rotation_rad;
-  // The bounds of gate i's labellings (infinity: behind the camera, not what it saw).
-  auto bounds = [&](std::size_t i) {
-    std::array<double, labellings> b;
-    b.fill(std::numeric_limits<double>::infinity());
+  const double denom = P.block<3, 3>(0, 0).trace() + 3.0 * sigma_rot * sigma_rot;
+  // trace((R_cam S)^T R_meas) = sum(S .* (R_cam^T R_meas)) for each labelling S of gate i, or
+  // false when the gate is behind the camera (not what it saw).
+  auto traces = [&](std::size_t i, std::array<double, labellings>& tr) {
     const Eigen::Vector3d p_cam = T_cb * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
-    if (!(p_cam.z() > 0.0)) return b;
-    const Eigen::Matrix3d R_cam = R_cw * gates[i].R_world_gate();
-    for (std::size_t k = 0; k < labellings; ++k)
-      b[k] = gate_rotation_bound2(R_cam * sym[k], meas.R_cam_gate, att_trace, sigma_rot);
-    return b;
+    if (!(p_cam.z() > 0.0)) return false;
+    const Eigen::Matrix3d A = (R_cw * gates[i].R_world_gate()).transpose() * meas.R_cam_gate;
+    for (std::size_t k = 0; k < labellings; ++k) tr[k] = sym[k].cwiseProduct(A).sum();
+    return true;
   };
+  double threshold = -std::numeric_limits<double>::infinity();  // of the best so far
   auto evaluate = [&](std::size_t i, std::size_t k) {
     gate_residual(R_wb, p_wb, T_bc, Eigen::Matrix3d(gates[i].R_world_gate() * sym[k]), gates[i].p_world_ned_m,
                   meas, noise, c);
     c.mahalanobis2 = gate_mahalanobis2(P, c);
     c.gate = static_cast<int>(i);
-    if (c.mahalanobis2 < best.mahalanobis2) best = c;
+    if (c.mahalanobis2 < best.mahalanobis2) {
+      best = c;
+      threshold = gate_trace_threshold(best.mahalanobis2, denom);
+    }
   };
+  // First the candidate of least bound (largest trace), then every other whose bound is below the
+  // best distance so far.
   std::size_t first = gates.size();
   std::size_t first_k = 0;
-  double first_bound = std::numeric_limits<double>::infinity();
+  double first_trace = -std::numeric_limits<double>::infinity();
+  std::array<double, labellings> tr{};
   for (std::size_t i = 0; i < gates.size(); ++i) {
-    const std::array<double, labellings> b = bounds(i);
+    if (!traces(i, tr)) continue;
     for (std::size_t k = 0; k < labellings; ++k)
-      if (b[k] < first_bound) {
-        first_bound = b[k];
+      if (first == gates.size() || tr[k] > first_trace) {
+        first_trace = tr[k];
         first = i;
         first_k = k;
       }
@@ -200,9 +211,9 @@ inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3
   if (first == gates.size()) return best;
   evaluate(first, first_k);
   for (std::size_t i = 0; i < gates.size(); ++i) {
-    const std::array<double, labellings> b = bounds(i);
+    if (!traces(i, tr)) continue;
     for (std::size_t k = 0; k < labellings; ++k)
-      if ((i != first || k != first_k) && b[k] < best.mahalanobis2) evaluate(i, k);
+      if ((i != first || k != first_k) && tr[k] > threshold) evaluate(i, k);
   }
   return best;
 }
