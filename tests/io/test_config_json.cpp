@@ -101,7 +101,7 @@ RaceTickConfig changed_race_config() {
   g.roll_rad = -0.0625;
   t.gates.push_back(g);
   c.track_map = t;
-  c.map_prior = {0.7, 0.08, false, false};
+  c.map_prior = {0.7, 0.08, false, false, 3.5};
   c.telemetry_velocity_sigma_mps = 0.4;
   return c;
 }
@@ -131,7 +131,7 @@ TEST_CASE("config tables name every member of their struct") {
   CHECK(table_count<sim::SimHostConfig>() == member_count<sim::SimHostConfig>());
   // ImuConfig's attitude noise is read from a sim config's "telemetry" section.
   CHECK(table_count<sim::ImuConfig>() == member_count<sim::ImuConfig>() - 1);
-  CHECK(member_count<MapPriorConfig>() == 4);  // the counter itself counts
+  CHECK(member_count<MapPriorConfig>() == 5);  // the counter itself counts
 }
 
 TEST_CASE("RaceTickConfig round-trips every field through meta.json") {
@@ -153,6 +153,7 @@ TEST_CASE("RaceTickConfig round-trips every field through meta.json") {
   // Memberwise, for the ones that drifted once and the composite ones.
   CHECK_FALSE(back.map_prior.reseed_on_seek);
   CHECK_FALSE(back.map_prior.seed_first_gate);
+  CHECK(back.map_prior.vision_gate_sigmas == 3.5);
   CHECK(back.state.recover_min_frames == 8);
   CHECK(back.limits.max_dt_s == 0.3);
   CHECK(back.camera.intrinsics.distortion[4] == 0.003);

@@ -206,14 +206,16 @@ struct MapRig {
   Eigen::Vector3d p_ned{0.0, 0.0, -2.0};
   Eigen::Vector3d v_ned{0.0, 0.0, 0.0};
   bool with_position = true;
+  std::optional<Eigen::Quaterniond> q_wb;  ///< the telemetry's attitude (none: the drone state has none)
 
-  explicit MapRig(bool with_map)
-      : tick(config(with_map), FakeDetector{&log, &script}, FakeKeypoints{&log}, FakeSolver{&log, &script},
-             IgppFuser(), FakeController{&log, &script}) {}
+  explicit MapRig(bool with_map, double vision_gate_sigmas = MapPriorConfig{}.vision_gate_sigmas)
+      : tick(config(with_map, vision_gate_sigmas), FakeDetector{&log, &script}, FakeKeypoints{&log},
+             FakeSolver{&log, &script}, IgppFuser(), FakeController{&log, &script}) {}
 
-  static RaceTickConfig config(bool with_map) {
+  static RaceTickConfig config(bool with_map, double vision_gate_sigmas) {
     RaceTickConfig c;
     c.state.gate_count = 2;
+    c.map_prior.vision_gate_sigmas = vision_gate_sigmas;
     if (with_map) {
       TrackMap map;
       map.start_p_world_ned_m = Eigen::Vector3d(0.0, 0.0, -2.0);
@@ -229,6 +231,7 @@ struct MapRig {
     in.frame = ImageView{pixels.data(), 64, 48, 64 * 3, frame++, t};
     in.telemetry.t_s = t;
     if (with_position) in.telemetry.p_world_ned_m = p_ned;
+    in.telemetry.q_wb = q_wb;
     in.telemetry.v_world_ned_mps = v_ned;
     const TickRecord r = tick.tick(in);
     t += 1.0 / 30.0;
@@ -280,4 +283,36 @@ TEST_CASE("with a track map, after a pass the next gate is seeded where the map 
     // The through-axis comes from the map's yaw (0.5 rad).
     CHECK(after_pass->fused.n_body_gate.y() == Approx(std::sin(0.5)).margin(1e-6));
   }
+}
+
+TEST_CASE("with a track map, a gate vision puts far from the map's gate to fly does not move the fused track") {
+  // The drone hovers 10 m before gate 0 (level, heading north); vision reports a gate 2 m below the
+  // map's gate 0 (a distractor, or a wrong box of the learned detector). With the check at 2 sigma
+  // (1.41 m at 10 m: sigma^2 = 0.5^2 + (0.05 * 10)^2) the fused track stays on the map's gate;
+  // with it off (0) the same fix is taken and pulls the track down.
+  const Camera cam = Camera::ai_grand_prix();
+  auto fused_after = [&](double sigmas, const Eigen::Vector3d& seen_body) {
+    MapRig rig(true, sigmas);
+    rig.q_wb = Eigen::Quaterniond::Identity();  // VQ1 telemetry: the check needs the drone's pose
+    rig.script.gate_visible = true;
+    rig.script.p_cam_gate_m = cam.T_body_cam.inverse() * seen_body;
+    TickRecord r;
+    for (int i = 0; i < 5; ++i) r = rig.step();
+    return r;
+  };
+  const Eigen::Vector3d map_gate_body(10.0, 0.0, 0.0);
+  const Eigen::Vector3d low(10.0, 0.0, 2.0);
+  const TickRecord kept = fused_after(2.0, low);
+  REQUIRE(kept.fused.valid);
+  REQUIRE(kept.target_index.has_value());  // seen and selected, but not fused
+  CHECK(kept.map_prior);
+  CHECK((kept.fused.p_body_gate_m - map_gate_body).norm() < 0.05);
+  const TickRecord taken = fused_after(0.0, low);
+  REQUIRE(taken.fused.valid);
+  CHECK_FALSE(taken.map_prior);
+  CHECK(taken.fused.p_body_gate_m.z() > 1.0);
+  // A fix where the map puts the gate is fused with the check on.
+  const TickRecord on_map = fused_after(2.0, Eigen::Vector3d(10.0, 0.0, 0.3));
+  CHECK_FALSE(on_map.map_prior);
+  CHECK(on_map.fused.p_body_gate_m.z() > 0.1);
 }

@@ -53,6 +53,12 @@ struct MapPriorConfig {
   /// next again from the map. Without it, SEEK takes whichever gate comes into view first, and a
   /// wrong one passed desynchronises the gate count for the rest of the race.
   bool reseed_on_seek = true;
+  /// A gate vision puts further than this many sigmas from where the map and the drone state put
+  /// the gate to fly, and from the one after it (sigma^2 = position_sigma^2 + (heading_sigma *
+  /// range)^2 + the state's position sigma^2), is neither: a distractor or another gate. It does
+  /// not update the fuser (the drone state's estimator still sees the fix and associates it
+  /// itself). Needs a map and a drone pose; <= 0: off.
+  double vision_gate_sigmas = 4.0;
 };
 
 /// The field table (io/config_json.hpp): one line per member, its JSON key as in meta.json.
@@ -62,6 +68,7 @@ void fields(V& v, MapPriorConfig& c) {
   v.field("heading_sigma_rad", c.heading_sigma_rad);
   v.field("seed_first_gate", c.seed_first_gate);
   v.field("reseed_on_seek", c.reseed_on_seek);
+  v.field("vision_gate_sigmas", c.vision_gate_sigmas);
 }
 
 struct RaceTickConfig {
@@ -236,8 +243,10 @@ class RaceTick {
 
       t0 = clock::now();
       const double conf = rec.detections[*rec.target_index].confidence;
-      fuser_.vision_update(
-          VisionMeasurement{pose, camera.T_body_cam, conf, rec.depth_refined, in.telemetry.t_s});
+      if (!off_map(pose, camera)) {
+        fuser_.vision_update(
+            VisionMeasurement{pose, camera.T_body_cam, conf, rec.depth_refined, in.telemetry.t_s});
+      }
       igpp_s += seconds_since(t0);
     }
     t0 = clock::now();
@@ -391,6 +400,30 @@ class RaceTick {
     previous_pose_.reset();
     const double s = drone_.position_sigma_m;
     seed(*gate, gate->p_world_ned_m - drone_.p_world_ned_m, Eigen::Matrix3d::Identity() * (s * s), t_s);
+  }
+
+  // True when the map and the drone state put neither the gate to fly nor the one after it within
+  // MapPriorConfig::vision_gate_sigmas of `pose` (false without a map, a pose or the check). The
+  // one after it: at speed the camera sees the next gate a few frames before the pass is counted,
+  // and the fused track moving on to it is what ends TRANSIT then.
+  [[nodiscard]] bool off_map(const GatePose& pose, const Camera& camera) const noexcept {
+    const double k = config_.map_prior.vision_gate_sigmas;
+    const int i = gate_to_fly_index();
+    if (!(k > 0.0) || i < 0 || !drone_.position_valid || !drone_.attitude_valid ||
+        !drone_.p_world_ned_m.allFinite() || !drone_.q_wb.coeffs().allFinite())
+      return false;
+    const Eigen::Vector3d seen_rel = drone_.q_wb.normalized() * (camera.T_body_cam * pose.p_cam_gate_m);
+    const double s_drone = std::isfinite(drone_.position_sigma_m) ? drone_.position_sigma_m : 0.0;
+    const auto& gates = config_.track_map->gates;
+    const auto near = [&](std::size_t g) {
+      const Eigen::Vector3d map_rel = gates[g].p_world_ned_m - drone_.p_world_ned_m;
+      const double s_pos = config_.map_prior.position_sigma_m;
+      const double s_heading = config_.map_prior.heading_sigma_rad * map_rel.norm();
+      const double sigma2 = s_pos * s_pos + s_heading * s_heading + s_drone * s_drone;
+      return (seen_rel - map_rel).squaredNorm() <= k * k * sigma2;
+    };
+    const std::size_t g = static_cast<std::size_t>(i);
+    return !near(g) && !near((g + 1) % gates.size());
   }
 
   // The drone state's position in the frame of the map's gate the race needs next (the state
