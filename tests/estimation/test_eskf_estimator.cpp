@@ -54,6 +54,22 @@ ImuSample at_rest(double t, const Eigen::Quaterniond& q, const Eigen::Vector3d& 
   return s;
 }
 
+/// A filter started at (q0, p0) at rest, taking `fixes` frames of `meas` at 30 Hz with exact IMU at
+/// rest (level, no bias) between them.
+EskfEstimator fixed_at_rest(const EskfConfig& config, const TrackMap& map, const Camera& cam,
+                            const Eigen::Quaterniond& q0, const Eigen::Vector3d& p0, const GatePose& meas,
+                            int fixes) {
+  EskfEstimator est(config, map);
+  est.initialise_at(0.0, q0, p0, Eigen::Vector3d::Zero());
+  for (int k = 1; k <= fixes; ++k) {
+    const double t = k / 30.0;
+    est.propagate(
+        at_rest(t, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+    est.gate_update(GateFix{meas, cam.T_body_cam, 0, 0.9, FusedGate{}, t});
+  }
+  return est;
+}
+
 }  // namespace
 
 TEST_CASE("ESKF: exact IMU along an analytic flight is integrated to centimetres") {
@@ -449,14 +465,7 @@ TEST_CASE("ESKF: a fix whose rotation the planar ambiguity flipped still gives t
   meas.R_cam_gate =
       meas.R_cam_gate * Eigen::AngleAxisd(deg(50.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
   auto fly = [&](const EskfConfig& config, const GatePose& m, int fixes) {
-    EskfEstimator est(config, map);
-    est.initialise_at(0.0, q_true, p_start, Eigen::Vector3d::Zero());
-    for (int k = 1; k <= fixes; ++k) {
-      const double t = k / 30.0;
-      est.propagate(at_rest(t, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
-      est.gate_update(GateFix{m, cam.T_body_cam, 0, 0.9, FusedGate{}, t});
-    }
-    return est;
+    return fixed_at_rest(config, map, cam, q_true, p_start, m, fixes);
   };
 
   SECTION("the centre is taken and pulls the position back") {
@@ -499,15 +508,13 @@ TEST_CASE("ESKF: corners labelled a quarter turn off (a roll past 45 deg) are th
   const Eigen::Vector3d p_true(0.0, 0.0, -2.0);
   const GatePose meas = seen(cam, map.gates[0], q_true, p_true);
   auto fly = [&](const GatePose& m) {
-    EskfEstimator est(EskfConfig{}, map);
-    est.initialise_at(0.0, Eigen::Quaterniond(Eigen::AngleAxisd(deg(2.0), Eigen::Vector3d::UnitZ())),
-                      p_true + Eigen::Vector3d(0.0, 0.4, -0.2), Eigen::Vector3d::Zero());
-    for (int k = 1; k <= 20; ++k) {
-      const double t = k / 30.0;
-      est.propagate(at_rest(t, q_true, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
-      est.gate_update(GateFix{m, cam.T_body_cam, 0, 0.9, FusedGate{}, t});
-      REQUIRE(est.last_fix().result == GateFixInfo::Result::accepted);
-    }
+    const EskfEstimator est = fixed_at_rest(
+        EskfConfig{}, map, cam, Eigen::Quaterniond(Eigen::AngleAxisd(deg(2.0), Eigen::Vector3d::UnitZ())),
+        p_true + Eigen::Vector3d(0.0, 0.4, -0.2), m, 20);
+    // Every fix taken in full: 20 accepted, none for its centre alone.
+    REQUIRE(est.last_fix().result == GateFixInfo::Result::accepted);
+    REQUIRE(est.state().fixes_accepted == 20);
+    REQUIRE(est.position_fixes() == 0);
     return est.state();
   };
   const DroneState labelled = fly(meas);

@@ -285,7 +285,8 @@ TEST_CASE("with a track map, after a pass the next gate is seeded where the map 
   }
 }
 
-TEST_CASE("with a track map, a gate vision puts far from the map's gate to fly does not move the fused track") {
+TEST_CASE(
+    "with a track map, a gate vision puts far from the map's gate to fly does not move the fused track") {
   // The drone hovers 10 m before gate 0 (level, heading north); vision reports a gate 2 m below the
   // map's gate 0 (a distractor, or a wrong box of the learned detector). With the check at 2 sigma
   // (1.41 m at 10 m: sigma^2 = 0.5^2 + (0.05 * 10)^2) the fused track stays on the map's gate;

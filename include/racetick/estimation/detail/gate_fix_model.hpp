@@ -114,20 +114,14 @@ inline void gate_residual(const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_
   return mahalanobis2_of<6>(Hs * Ps * Hs.transpose() + c.Rn, c.r);
 }
 
-/// A lower bound of a candidate's Mahalanobis distance^2 from its rotation residual alone, cheap
-/// enough to try every gate and labelling with: a sub-vector's Mahalanobis distance is at most the
-/// whole one's, and that of the rotation part is at least |r_rot|^2 / trace(S_rot), where
-/// S_rot = A P_att A^T + sigma^2 I with A a rotation, so trace(S_rot) = trace(P_att) + 3 sigma^2
-/// (`denom`). |r_rot| is the angle of R_cam^T R_meas, from its trace `tr`.
-[[nodiscard]] inline double gate_rotation_bound2(double tr, double denom) noexcept {
-  const double angle = std::acos(std::clamp(0.5 * (tr - 1.0), -1.0, 1.0));
-  // 0.9: room for rounding and a measured rotation a little off orthonormal (a bound, never more).
-  return denom > 0.0 && std::isfinite(denom) ? 0.9 * angle * angle / denom : 0.0;
-}
-
-/// The trace above which a candidate's bound is below `m2`: gate_rotation_bound2(tr, denom) < m2
-/// exactly when tr > this (-infinity: every candidate). So the association compares traces and
-/// takes no arc cosine per candidate.
+/// The pruning of associate_gate. A lower bound of a candidate's Mahalanobis distance^2 from its
+/// rotation residual alone: a sub-vector's Mahalanobis distance is at most the whole one's, and
+/// that of the rotation part is at least |r_rot|^2 / denom, denom = trace(S_rot) = trace(P_att) +
+/// 3 sigma_rot^2 (S_rot = A P_att A^T + sigma^2 I with A a rotation). |r_rot| is the angle of
+/// R_cam^T R_meas, acos((tr - 1) / 2) with tr its trace; 0.9 leaves room for rounding and a measured
+/// rotation a little off orthonormal. The bound is below `m2` exactly when tr is above the value
+/// returned (-infinity: every candidate), so candidates are compared by trace, without an arc
+/// cosine each.
 [[nodiscard]] inline double gate_trace_threshold(double m2, double denom) noexcept {
   if (!(denom > 0.0 && std::isfinite(denom)) || !std::isfinite(m2))
     return -std::numeric_limits<double>::infinity();
@@ -158,7 +152,7 @@ inline const std::array<Eigen::Matrix3d, 8>& square_gate_symmetries() {
 
 /// The map gate (and labelling, square_gate_symmetries) nearest the prediction in Mahalanobis
 /// distance; gate -1 when no gate is in front of the camera. Exact, but cheap on a many-gate map:
-/// the candidate of least rotation bound (gate_rotation_bound2) is evaluated first, and every other
+/// the candidate of least rotation bound (gate_trace_threshold) is evaluated first, and every other
 /// only where its bound is below the best distance so far (a labelling a quarter turn or more from
 /// the prediction almost never is), compared as traces (gate_trace_threshold).
 inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
@@ -227,42 +221,27 @@ struct GatePositionCandidate {
   Eigen::Matrix3d Rn = Eigen::Matrix3d::Identity();
 };
 
-/// The map gate whose centre is nearest (Mahalanobis, 3 dof) the measured centre. Why a second
-/// association: a square PnP's rotation from a few-pixel-noisy set of corners is the weak part of
-/// the pose (the planar two-fold ambiguity flips it by tens of degrees at range), while its centre
-/// stays good; a fix whose rotation fails the 6-dof gate can still give position. The centre does
-/// not depend on which side of the gate was seen, so one evaluation per gate.
+/// The map gate whose centre is nearest (Mahalanobis, 3 dof) the measured centre: the position
+/// rows of gate_residual. Why a second association: a square PnP's rotation from a few-pixel-noisy
+/// set of corners is the weak part of the pose (the planar two-fold ambiguity flips it by tens of
+/// degrees at range), while its centre stays good; a fix whose rotation fails the 6-dof gate can
+/// still give position. The centre does not depend on which side of the gate was seen, so one
+/// evaluation per gate. Only for fixes the 6-dof gate rejected: not pruned.
 inline GatePositionCandidate associate_gate_position(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
                                                      const Eigen::Vector3d& p_wb,
                                                      const Eigen::Isometry3d& T_bc,
                                                      std::span<const TrackGate> gates, const GatePose& meas,
                                                      const GateFixNoise& noise) noexcept {
   GatePositionCandidate best;
-  const Eigen::Matrix3d R_bc = T_bc.linear();
-  const GateFixNoise::Sigmas sig = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0));
-  const Eigen::Matrix3d Rn =
-      Eigen::Vector3d(sig.lateral_m * sig.lateral_m, sig.lateral_m * sig.lateral_m, sig.depth_m * sig.depth_m)
-          .asDiagonal();
-  Eigen::Matrix<double, 3, 6> Hs;
-  Eigen::Matrix<double, 6, 6> Ps;
-  Ps << P.block<3, 3>(0, 0), P.block<3, 3>(0, 6), P.block<3, 3>(6, 0), P.block<3, 3>(6, 6);
+  GateFixCandidate c;
   for (std::size_t i = 0; i < gates.size(); ++i) {
-    const Eigen::Vector3d p_body = R_wb.transpose() * (gates[i].p_world_ned_m - p_wb);
-    const Eigen::Vector3d p_cam = R_bc.transpose() * (p_body - T_bc.translation());
-    if (!(p_cam.z() > 0.0)) continue;
-    const Eigen::Vector3d r = meas.p_cam_gate_m - p_cam;
-    const Eigen::Matrix3d H_att = R_bc.transpose() * skew(p_body);
-    const Eigen::Matrix3d H_pos = -R_bc.transpose() * R_wb.transpose();
-    Hs << H_att, H_pos;
-    const double m2 = mahalanobis2_of<3>(Hs * Ps * Hs.transpose() + Rn, r);
-    if (!(m2 < best.mahalanobis2)) continue;
-    best.gate = static_cast<int>(i);
-    best.mahalanobis2 = m2;
-    best.r = r;
-    best.H.setZero();
-    best.H.block<3, 3>(0, 0) = H_att;
-    best.H.block<3, 3>(0, 6) = H_pos;
-    best.Rn = Rn;
+    gate_residual(R_wb, p_wb, T_bc, gates[i].R_world_gate(), gates[i].p_world_ned_m, meas, noise, c);
+    if (!(meas.p_cam_gate_m.z() - c.r.z() > 0.0)) continue;  // the predicted centre is behind the camera
+    const Eigen::Vector3d r = c.r.head<3>();
+    const Eigen::Matrix<double, 3, eskf_dim> H = c.H.topRows<3>();
+    const Eigen::Matrix3d Rn = c.Rn.topLeftCorner<3, 3>();
+    const double m2 = mahalanobis2<3>(P, r, H, Rn);
+    if (m2 < best.mahalanobis2) best = GatePositionCandidate{static_cast<int>(i), m2, r, H, Rn};
   }
   return best;
 }
