@@ -2,8 +2,8 @@
 """Speed/risk table of the trajectory pilot: lap time and success against the planner's aggressiveness.
 
 One knob scales the two limits the plan is built to, from the shipped data/config/trajectory_pilot.json:
-the share of the vehicle's thrust the plan may use (plan.thrust_fraction, shipped 0.55) and the speed
-cap (plan.speed_max_mps, shipped 9 m/s). Aggressiveness 1.0 is the shipped config; 0.8 plans to 80 % of
+the share of the vehicle's thrust the plan may use (plan.thrust_fraction, shipped 0.7) and the speed
+cap (plan.speed_max_mps, shipped 12 m/s). Aggressiveness 1.0 is the shipped config; 0.8 plans to 80 % of
 both, 1.2 to 120 % (thrust_fraction capped at 1.0). Every level flies every shipped track on N seeds
 with race_sim's defaults otherwise: vision pipeline, vq1 look, map prior, VQ1 telemetry (exact attitude,
 position and velocity), no latency; on each vehicle preset given. Cells: successes, median lap (s).

@@ -1,6 +1,7 @@
 // TrajectoryPilot: falls back to the PidPilot without a map or a position, flies rate mode towards
 // the next gate with a plan through the map, moves its target on when the estimate crosses the
-// gate's plane, and its config: the shipped file equals the defaults, bad fields are named.
+// gate's plane (and not back), keeps its plan across APPROACH <-> TRANSIT, and its config: the
+// shipped file equals the defaults, bad fields are named.
 #include <Eigen/Geometry>
 #include <cmath>
 #include <optional>
@@ -127,12 +128,43 @@ TEST_CASE(
   rig.telemetry.p_world_ned_m = Eigen::Vector3d(10.3, 0.3, -2.0);
   (void)rig.run(pilot);
   CHECK(pilot.debug().target_gate == 1);  // crossed
+  // A drone that turns back behind the crossed gate (a split-S reverses just after it) keeps flying
+  // to the next one: the hold is over once the plane is crossed (before, it re-targeted gate 0 and
+  // flew back through it from behind, the split_s RECOVER loop).
+  rig.telemetry.p_world_ned_m = Eigen::Vector3d(9.4, 0.3, -2.0);
+  rig.telemetry.v_world_ned_mps = Eigen::Vector3d(-2.0, 0.0, 0.0);
+  (void)rig.run(pilot);
+  CHECK(pilot.debug().target_gate == 1);
   // Counted while passing beside the gate (outside its opening grown by 1 m): no hold.
   TrajectoryPilot beside(TrajectoryPilotConfig{}, straight_track(), CommandLimits{});
   rig.gates_passed = 1;
   rig.telemetry.p_world_ned_m = Eigen::Vector3d(8.5, 2.5, -2.0);
   (void)rig.run(beside);
   CHECK(beside.debug().target_gate == 1);
+}
+
+TEST_CASE("trajectory_pilot: a state change keeps the plan when the pilot flew the frame before") {
+  // APPROACH -> TRANSIT calls reset() between two consecutive frames: the plan is still current and
+  // the next tick continues it (before, it replanned from the estimate, and that fresh plan could be
+  // a second slower). After a gap (SEEK or RECOVER flew in between) it starts from the estimate.
+  TrajectoryRig rig;
+  TrajectoryPilot pilot(TrajectoryPilotConfig{}, straight_track(), CommandLimits{});
+  rig.telemetry.t_s = 1.0;
+  (void)rig.run(pilot);
+  CHECK(pilot.debug().reanchored);  // the first plan starts from the estimate
+  rig.telemetry.t_s += 1.0 / 30.0;
+  (void)rig.run(pilot);
+  CHECK_FALSE(pilot.debug().reanchored);
+  pilot.reset();
+  rig.telemetry.t_s += 1.0 / 30.0;
+  (void)rig.run(pilot);
+  CHECK_FALSE(pilot.debug().reanchored);
+  CHECK(pilot.reanchors() == 1);
+  pilot.reset();
+  rig.telemetry.t_s += 0.5;  // 15 frames without the pilot
+  (void)rig.run(pilot);
+  CHECK(pilot.debug().reanchored);
+  CHECK(pilot.reanchors() == 2);
 }
 
 TEST_CASE("trajectory_pilot: the struct defaults are the shipped config; bad fields are named") {

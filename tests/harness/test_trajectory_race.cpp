@@ -1,8 +1,9 @@
-// The trajectory pilot in closed loop with the shipped config: truth-fed (no rendering) split_s seed 1,
-// and the whole vision pipeline (rendered vq1 frames, VQ1 telemetry, map prior) on split_s seeds 1-2,
-// circuit and height_turns seed 1: each succeeds, and its lap time is held against the committed figure with
-// a 10 % regression margin (a flight is deterministic per seed; a change that makes it slower by more fails
-// here). Cheap: ~2.5 s per split_s race, ~5 s for circuit in the default build.
+// The trajectory pilot in closed loop with the shipped config: truth-fed (no rendering) on every shipped
+// track with both vehicle presets (racer_5inch, racer_5inch_twr8), and the whole vision pipeline (rendered
+// vq1 frames, VQ1 telemetry, map prior) on split_s seeds 1-2, circuit and height_turns seed 1: each
+// succeeds, and its lap time is held against the committed figure with a 10 % regression margin (a flight
+// is deterministic per seed; a change that makes it slower by more fails here). Cheap: ~0.2 s per
+// truth-fed race, ~2 s per split_s vision race, ~4 s for circuit in the default build.
 #include <string>
 
 #include "harness/race_checks.hpp"
@@ -11,6 +12,7 @@
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
+#include "racetick/sim/vehicle_preset.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick;
@@ -18,12 +20,21 @@ using namespace racetick;
 namespace {
 
 /// The lap times measured when the pilot's config was committed (docs/racing.md, "The trajectory
-/// pilot"); race_sim --track split_s --pipeline truth --controller trajectory --seed 1, and the same
-/// without --pipeline truth (the vision pipeline) for the vision figures.
-constexpr double split_s_committed_lap_s = 10.68;
-constexpr double split_s_vision_committed_lap_s = 10.72;
-constexpr double circuit_vision_committed_lap_s = 12.16;
-constexpr double height_turns_vision_committed_lap_s = 12.53;
+/// pilot"): race_sim --track T --pipeline truth --controller trajectory --seed 1 [--vehicle
+/// racer_5inch_twr8], and the same without --pipeline truth (the vision pipeline, racer_5inch).
+struct CommittedLap {
+  const char* track;
+  const char* vehicle;  ///< data/quad/<vehicle>.json
+  double truth_lap_s;
+};
+constexpr CommittedLap truth_committed[] = {
+    {"circuit", "racer_5inch", 8.94},           {"height_turns", "racer_5inch", 9.57},
+    {"split_s", "racer_5inch", 7.88},           {"circuit", "racer_5inch_twr8", 8.85},
+    {"height_turns", "racer_5inch_twr8", 9.50}, {"split_s", "racer_5inch_twr8", 9.37},
+};
+constexpr double split_s_vision_committed_lap_s = 7.66;
+constexpr double circuit_vision_committed_lap_s = 8.94;
+constexpr double height_turns_vision_committed_lap_s = 9.57;
 
 TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
   TrajectoryPilotConfig tc =
@@ -53,10 +64,15 @@ harness::RaceResult fly_trajectory_vision_race(const std::string& track, std::ui
   return harness::run_race(simulator, tick, opt);
 }
 
-harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uint64_t seed) {
+harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uint64_t seed,
+                                              const std::string& vehicle) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = false;
+  const sim::VehiclePreset preset =
+      sim::VehiclePreset::from_json(std::string(RACETICK_DATA_DIR) + "/quad/" + vehicle + ".json");
+  sc.quad = preset.quad;
+  sc.limits = preset.limits;
   sim::Simulator simulator(sc, racetick::load_track_map(racetick::test::track_file(track)));
   harness::TruthSource truth{&simulator};
   const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
@@ -71,15 +87,22 @@ harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uin
 
 }  // namespace
 
-TEST_CASE("trajectory race: split_s (truth-fed) succeeds within 10 % of the committed lap time") {
-  const harness::RaceResult r = fly_trajectory_truth_race("split_s", 1);
-  INFO(racetick::test::describe(r));
-  CHECK(r.success);
-  CHECK(r.collisions == 0);
-  CHECK(r.guard_non_finite == 0);
-  CHECK(r.lap_time_s <= 1.1 * split_s_committed_lap_s);
-  // Faster than the PID pilot's 19.88 s by a margin no tuning accident explains away.
-  CHECK(r.lap_time_s < 0.75 * 19.88);
+TEST_CASE(
+    "trajectory race: truth-fed, every shipped track on both vehicles, succeeds within 10 % of the committed "
+    "lap") {
+  for (const CommittedLap& c : truth_committed) {
+    const harness::RaceResult r = fly_trajectory_truth_race(c.track, 1, c.vehicle);
+    INFO(c.track << " on " << c.vehicle << ": " << racetick::test::describe(r));
+    CHECK(r.success);
+    CHECK(r.collisions == 0);
+    CHECK(r.state_machine_passes == r.gates_total);
+    CHECK(r.guard_non_finite == 0);
+    CHECK(r.lap_time_s <= 1.1 * c.truth_lap_s);
+    // Faster than the PID pilot (truth-fed, racer_5inch: split_s 19.88 s) by a margin no tuning
+    // accident explains away.
+    if (std::string(c.track) == "split_s" && std::string(c.vehicle) == "racer_5inch")
+      CHECK(r.lap_time_s < 0.5 * 19.88);
+  }
 }
 
 TEST_CASE(

@@ -1,6 +1,7 @@
 // Point-mass planning: the 1-D bang-bang profiles against hand-computed times, synchronisation to
 // a longer duration, a straight two-gate race, passing inside the opening (not only the centre),
-// and the limits along the time-optimal reference of a shipped track.
+// the limits along the time-optimal reference of a shipped track, replanning along a plan without
+// arriving later, and the tube that keeps the path off the frame.
 #include <Eigen/Geometry>
 #include <cmath>
 #include <memory>
@@ -156,4 +157,109 @@ TEST_CASE("point_mass: the reference of a shipped track keeps every limit along 
   const MinTimeReference ref = min_time_reference(track, lim, cfg, 200);
   CHECK(ref.complete);
   CHECK(ref.race_time_s == Approx(T).epsilon(1e-9));
+}
+
+TEST_CASE("point_mass: a shifted profile is the same motion, later") {
+  for (int k = 0; k < 100; ++k) {
+    const double p0 = std::sin(k * 1.3) * 5, v0 = std::cos(k * 0.7) * 6, p1 = std::sin(k * 2.1) * 8,
+                 v1 = std::cos(k * 1.9) * 6;
+    const auto m = detail::min_time_profile(p0, v0, p1, v1, 8.0, 7.0);
+    const double dt = m.duration() * (0.05 + 0.9 * std::abs(std::sin(k * 0.37)));
+    const auto s = detail::shifted(m, dt);
+    CHECK(s.duration() == Approx(m.duration() - dt).margin(1e-12));
+    for (int i = 0; i <= 7; ++i) {
+      const double t = s.duration() * i / 7.0;
+      double x = 0, v = 0, a = 0, xe = 0, ve = 0, ae = 0;
+      s.sample(t, x, v, a);
+      m.sample(t + dt, xe, ve, ae);
+      CHECK(x == Approx(xe).margin(1e-9));
+      CHECK(v == Approx(ve).margin(1e-9));
+    }
+  }
+}
+
+namespace {
+
+// The gates of a shipped track from race-order index `first`, `count` of them (laps wrapping).
+std::vector<GateOpening> track_gates(const char* name, std::size_t first, std::size_t count) {
+  const TrackMap track = load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json");
+  std::vector<GateOpening> out;
+  for (std::size_t i = first; i < first + count; ++i) {
+    const TrackGate& g = track.gates[i % track.gates.size()];
+    out.push_back(GateOpening{g.p_world_ned_m, g.R_world_gate()});
+  }
+  return out;
+}
+
+// Flies along the plan frame by frame (the state the plan says, 1/30 s on), replanning each frame,
+// and returns how far the arrival time at the last gate rose between two frames at most.
+double worst_arrival_rise(bool continued) {
+  const std::vector<GateOpening> gates = track_gates("circuit", 2, 3);
+  PlannerConfig cfg;
+  cfg.gate_margin_m = 0.5;
+  cfg.through_speed_min_mps = 2.0;
+  cfg.cold_iterations = 40;
+  cfg.warm_iterations = 3;
+  cfg.redistribution_rounds = 1;
+  PointMassLimits lim;
+  lim.thrust_accel_max_mps2 = 0.55 * 78.48;  // racer_5inch_twr8, the plan's share
+  lim.speed_max_mps = 9.0;
+  lim.max_tilt_rad = 1.1;
+  GateSequencePlanner<6> planner(cfg, lim);
+  // A state between gates 1 and 2 of circuit, where replanning from the plan's own state used to
+  // make the arrival a second later within one frame.
+  planner.plan(Eigen::Vector3d(30.8943, 4.9621, -2.58062), Eigen::Vector3d(9.0, 8.29108, 0.134006), gates);
+  const double dt = 1.0 / 30.0;
+  double t = 0.0, eta = planner.total_time_s(), worst = 0.0;
+  for (int frame = 0; frame < 60; ++frame) {
+    const TrajectorySample s = planner.trajectory().sample(dt);
+    if (s.segment != 0) break;  // the first gate is reached: its plane is the next target's business
+    planner.plan(s.p_world_ned_m, s.v_world_ned_mps, gates, -1, continued ? dt : 0.0);
+    t += dt;
+    worst = std::max(worst, t + planner.total_time_s() - eta);
+    eta = t + planner.total_time_s();
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("point_mass: replanning along its own plan never arrives later when the plan is continued") {
+  // Re-solving the first segment from a point on itself can be longer (the synchronised per-axis
+  // profiles are a heuristic, not consistent along their own solution); the continued plan keeps
+  // the rest of that segment, so the arrival can only move earlier.
+  CHECK(worst_arrival_rise(true) <= 1e-9);
+  CHECK(worst_arrival_rise(false) > 0.1);  // what the continuation prevents, in this very flight
+}
+
+TEST_CASE("point_mass: the tube keeps the path off the frame just before and after the plane") {
+  // A state that entered height_turns' gate 5 at 47 deg: the passing point alone lets the path swing
+  // 0.65 m sideways within the frame's depth (plus the drone's radius), into the bar.
+  const std::vector<GateOpening> gates = track_gates("height_turns", 5, 3);
+  PointMassLimits lim;
+  lim.thrust_accel_max_mps2 = 0.55 * 44.16;
+  lim.speed_max_mps = 9.0;
+  lim.max_tilt_rad = 1.1;
+  const Eigen::Vector3d p0(-4.11062, 16.0457, -2.84706), v0(-5.9328, 3.15899, -1.7962);
+  auto worst_offset = [&](const PlannerConfig& cfg, double depth_m) {
+    GateSequencePlanner<6> planner(cfg, lim);
+    const auto& traj = planner.plan(p0, v0, gates, 40);
+    double worst = 0.0;
+    for (double t = 0.0; t <= traj.duration_s(); t += 0.005) {
+      const Eigen::Vector3d q =
+          gates[0].R_world_gate.transpose() * (traj.sample(t).p_world_ned_m - gates[0].centre_world_ned_m);
+      if (std::abs(q.z()) <= depth_m) worst = std::max(worst, q.head<2>().cwiseAbs().maxCoeff());
+    }
+    return worst;
+  };
+  PlannerConfig cfg;  // the trajectory pilot's
+  cfg.gate_margin_m = 0.5;
+  cfg.through_speed_min_mps = 2.0;
+  cfg.redistribution_rounds = 1;
+  const double frame_reach_m = 0.13 + 0.12;               // half the frame's depth plus the drone's radius
+  CHECK(worst_offset(cfg, frame_reach_m) > 0.75 - 0.12);  // the untubed plan touches the bar
+  cfg.tube_half_m = 0.55;
+  cfg.tube_depth_m = 1.0;
+  cfg.tube_weight_s_per_m = 10.0;
+  CHECK(worst_offset(cfg, cfg.tube_depth_m) <= cfg.tube_half_m + 0.03);
 }

@@ -41,4 +41,22 @@ void TraceCsv::write(const sim::SimStep& s, const TickRecord& r) {
   out_ << "\n";
 }
 
+PilotTraceCsv::PilotTraceCsv(const std::string& trace_path) {
+  if (trace_path.empty()) return;
+  out_.open(trace_path + ".pilot.csv");
+  out_ << "t,fallback,reanchored,target_gate,plan_time_s,pass_speed_mps,ref_n,ref_e,ref_d,ref_vn,ref_ve,ref_"
+          "vd,"
+          "aref_n,aref_e,aref_d,acmd_n,acmd_e,acmd_d\n";
+}
+
+void PilotTraceCsv::write(double t_s, const TrajectoryPilotDebug& d) {
+  if (!out_.is_open()) return;
+  out_ << t_s << "," << d.fallback << "," << d.reanchored << "," << d.target_gate << "," << d.plan_time_s
+       << "," << d.pass_speed_mps;
+  for (const Eigen::Vector3d* v :
+       {&d.p_ref_world_ned_m, &d.v_ref_world_ned_mps, &d.a_ref_world_ned_mps2, &d.a_cmd_world_ned_mps2})
+    out_ << "," << v->x() << "," << v->y() << "," << v->z();
+  out_ << "\n";
+}
+
 }  // namespace racetick::race_sim

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <string>
 
+#include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/core/tick_record.hpp"
 #include "racetick/sim/simulator.hpp"
 
@@ -20,6 +21,20 @@ class TraceCsv {
  private:
   std::ofstream out_;
   bool with_estimate_ = false;
+};
+
+/// race_sim --trace with the trajectory pilot: PATH.pilot.csv, one row per tick of what the pilot
+/// planned and tracked (TrajectoryPilotDebug): fallback, reanchored, the target gate, the plan's
+/// time through its horizon and speed through the first gate, the reference (anchor) position and
+/// velocity, the reference and commanded accelerations (world NED). Where a lap's time goes: a plan
+/// time that jumps between two frames of one target, or reanchors, is a cost the plan did not show.
+class PilotTraceCsv {
+ public:
+  explicit PilotTraceCsv(const std::string& trace_path);
+  void write(double t_s, const TrajectoryPilotDebug& debug);
+
+ private:
+  std::ofstream out_;
 };
 
 }  // namespace racetick::race_sim

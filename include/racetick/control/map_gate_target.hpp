@@ -63,18 +63,23 @@ class MapGateTarget {
     const double lateral = opening_half_m_ + 1.0;
     // The state machine counts a pass up to ~2.5 m before the gate's plane (the seed's rule): until
     // the estimate crosses that plane the counted gate stays the target.
-    if (ahead_ == 0 && target > 0 && target <= total_gates_) {
+    // Once the estimate is past that plane the hold is over for good: a drone that turns back
+    // behind it (a split-S reverses just after the gate) must not fly through it again.
+    if (ahead_ == 0 && target > 0 && target <= total_gates_ && crossed_ != target - 1) {
       const planning::GateOpening& c = gate(target - 1);
       const Eigen::Vector3d q = c.R_world_gate.transpose() * (p - c.centre_world_ned_m);
-      if (q.z() < 0.0 && q.z() > -counted_gate_hold_m && std::abs(q.x()) < lateral &&
-          std::abs(q.y()) < lateral)
+      if (q.z() >= 0.0) {
+        crossed_ = target - 1;
+      } else if (q.z() > -counted_gate_hold_m && std::abs(q.x()) < lateral && std::abs(q.y()) < lateral) {
         return target - 1;
+      }
     }
     if (target >= total_gates_) return target;
     const planning::GateOpening& g = gate(target);
     const Eigen::Vector3d q = g.R_world_gate.transpose() * (p - g.centre_world_ned_m);
     const bool near = std::abs(q.x()) < lateral && std::abs(q.y()) < lateral;
     if (side_valid_ && target == side_target_ && last_side_z_ < 0.0 && q.z() >= 0.0 && near && ahead_ < 2) {
+      crossed_ = target;
       ++ahead_;
       side_valid_ = false;
       return gates_passed + ahead_;
@@ -89,7 +94,8 @@ class MapGateTarget {
   std::vector<planning::GateOpening> gates_;  ///< one lap, race order
   double opening_half_m_ = 0.75;
   int total_gates_ = 0;
-  int ahead_ = 0;  ///< plane crossings the state machine has not counted yet
+  int ahead_ = 0;     ///< plane crossings the state machine has not counted yet
+  int crossed_ = -1;  ///< the last gate whose plane the estimate crossed (no hold on it again)
   int last_gates_passed_ = 0;
   int side_target_ = -1;
   double last_side_z_ = 0.0;

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -50,15 +51,18 @@ void fields(V& v, TrajectoryVehicle& c) {
 /// them equal); docs/racing.md explains how to tune them.
 struct TrajectoryPilotConfig {
   // The plan: what share of the vehicle it may use.
-  double thrust_fraction = 0.55;   ///< of the thrust acceleration, for the plan (the rest: drag, feedback)
-  double speed_max_mps = 9.0;      ///< per-axis speed cap of the plan (below the drag-limited top speed)
+  double thrust_fraction = 0.7;    ///< of the thrust acceleration, for the plan (the rest: drag, feedback)
+  double speed_max_mps = 12.0;     ///< per-axis speed cap of the plan (below the drag-limited top speed)
   double plan_max_tilt_rad = 1.1;  ///< tilt cap of the plan's thrust axis
   int horizon_gates = 3;           ///< gates planned ahead (<= 6)
   double gate_margin_m = 0.5;      ///< passing point inside the opening's edge by this much
   double opening_half_m = 0.75;    ///< half the opening (GateModel::inner_size_m / 2)
   double through_speed_min_mps = 2.0;
-  double through_cone_rad = 0.6;     ///< velocity through a gate within this angle of its axis
-  double approach_distance_m = 0.0;  ///< an approach opening this far before each gate (0: none)
+  double through_cone_rad = 0.6;      ///< velocity through a gate within this angle of its axis
+  double approach_distance_m = 0.0;   ///< an approach opening this far before each gate (0: none)
+  double tube_half_m = 0.55;          ///< within tube_depth_m of a gate's plane the path stays this
+  double tube_depth_m = 1.0;          ///< close to the centre (per axis of the gate)
+  double tube_weight_s_per_m = 10.0;  ///< the planner's cost of a metre outside (0: unchecked)
   int cold_iterations = 40;
   int warm_iterations = 3;
   int redistribution_rounds = 1;
@@ -98,6 +102,9 @@ struct TrajectoryPilotConfig {
     p.cold_iterations = cold_iterations;
     p.warm_iterations = warm_iterations;
     p.redistribution_rounds = redistribution_rounds;
+    p.tube_half_m = tube_half_m;
+    p.tube_depth_m = tube_depth_m;
+    p.tube_weight_s_per_m = tube_weight_s_per_m;
     return p;
   }
   [[nodiscard]] planning::PointMassLimits limits() const noexcept {
@@ -125,6 +132,9 @@ void fields(V& v, TrajectoryPilotConfig& c) {
     v.field("through_speed_min_mps", c.through_speed_min_mps, 0.0, 50.0);
     v.field("through_cone_rad", c.through_cone_rad, 0.05, 0.5 * std::numbers::pi);
     v.field("approach_distance_m", c.approach_distance_m, 0.0, 10.0);
+    v.field("tube_half_m", c.tube_half_m, 0.0, 5.0);
+    v.field("tube_depth_m", c.tube_depth_m, 0.0, 5.0);
+    v.field("tube_weight_s_per_m", c.tube_weight_s_per_m, 0.0, 1000.0);
     v.field("cold_iterations", c.cold_iterations, 0, 1000);
     v.field("warm_iterations", c.warm_iterations, 0, 100);
     v.field("redistribution_rounds", c.redistribution_rounds, 0, 10);
@@ -183,12 +193,12 @@ class TrajectoryPilot {
   [[nodiscard]] std::uint64_t fallback_ticks() const noexcept { return fallback_ticks_; }
   [[nodiscard]] std::uint64_t reanchors() const noexcept { return reanchors_; }
 
-  /// Every state change: the feedback integral and the fallback's loops; the next plan starts from
-  /// the estimate (the time since the last plan is unknown), warm-started.
+  /// Every state change: the fallback's loops. Unless the pilot flies on from the frame before
+  /// (APPROACH <-> TRANSIT, where the plan is still current), also the feedback integral, and the
+  /// next plan starts from the estimate, warm-started.
   void reset() noexcept {
-    integral_.setZero();
     fallback_.reset();
-    have_plan_ = false;
+    reset_pending_ = true;
   }
 
   Command compute(const ControlInput& in) noexcept {
@@ -200,6 +210,19 @@ class TrajectoryPilot {
       have_plan_ = false;
       return fallback_.compute(in);
     }
+    // A state change drops the plan unless the pilot flew the frame before (APPROACH <-> TRANSIT):
+    // then the plan is as current as ever (before: every TRANSIT replanned from the estimate, and
+    // the fresh plan could cost a second).
+    const double t_now = in.telemetry.t_s;
+    const bool continuous = std::isfinite(t_now) && std::isfinite(last_compute_t_s_) &&
+                            t_now > last_compute_t_s_ &&
+                            t_now - last_compute_t_s_ <= 1.5 * (std::isfinite(in.dt_s) ? in.dt_s : 0.0);
+    last_compute_t_s_ = t_now;
+    if (reset_pending_ && !continuous) {
+      integral_.setZero();
+      have_plan_ = false;
+    }
+    reset_pending_ = false;
     const Eigen::Vector3d& p = d.p_world_ned_m;
     const Eigen::Vector3d& v = d.v_world_ned_mps;
     const Eigen::Matrix3d R = d.q_wb.normalized().toRotationMatrix();
@@ -237,17 +260,20 @@ class TrajectoryPilot {
 
     // Anchor: the reference where the previous plan says we should be now, unless we are far off.
     Eigen::Vector3d p0 = p, v0 = v;
+    double continued_s = 0.0;
     if (have_plan_) {
       const planning::TrajectorySample r = planner_.trajectory().sample(dt);
       if ((r.p_world_ned_m - p).norm() < config_.reanchor_position_m &&
           (r.v_world_ned_mps - v).norm() < config_.reanchor_velocity_mps) {
         p0 = r.p_world_ned_m;
         v0 = r.v_world_ned_mps;
+        continued_s = dt;
       }
     }
     debug_.reanchored = p0 == p && v0 == v;
     if (debug_.reanchored) ++reanchors_;
-    const auto& traj = planner_.plan(p0, v0, std::span<const planning::GateOpening>(horizon_.data(), n));
+    const auto& traj =
+        planner_.plan(p0, v0, std::span<const planning::GateOpening>(horizon_.data(), n), -1, continued_s);
     have_plan_ = traj.size() > 0;
     if (!have_plan_) return hold(R, v);
     debug_.plan_time_s = traj.duration_s();
@@ -343,6 +369,8 @@ class TrajectoryPilot {
   std::size_t planned_n_ = 0;
   std::size_t planned_front_ = 1;  ///< waypoints of the first gate in the last plan (approach + gate)
   bool have_plan_ = false;
+  bool reset_pending_ = false;
+  double last_compute_t_s_ = std::numeric_limits<double>::quiet_NaN();
   Eigen::Vector3d integral_ = Eigen::Vector3d::Zero();
   TrajectoryPilotDebug debug_{};
   std::uint64_t fallback_ticks_ = 0;

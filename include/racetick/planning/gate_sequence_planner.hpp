@@ -40,6 +40,15 @@ struct PlannerConfig {
   /// The velocity through a gate stays within this angle of the gate's axis (the frame is 0.26 m
   /// deep: a steep crossing of the plane inside the opening still touches a bar); >= pi/2: any.
   double through_cone_rad = 0.6;
+  /// The frame is solid: within tube_depth_m of a gate's plane (either side) the path stays inside
+  /// the square of half-side tube_half_m about the centre (the opening less the drone's radius and a
+  /// margin). The passing point alone would let a bang-bang path swing into the frame just before
+  /// or after the plane. Each metre outside costs tube_weight_s_per_m seconds in the descent
+  /// (0: unchecked).
+  double tube_half_m = 0.5;
+  double tube_depth_m = 0.35;
+  double tube_weight_s_per_m = 0.0;
+  double tube_window_s = 0.6;           ///< the segment's first and last this many seconds are checked
   int cold_iterations = 60;             ///< descent iterations without a previous plan
   int warm_iterations = 4;              ///< descent iterations per replan
   int redistribution_rounds = 2;        ///< thrust ball shared between axes (plan_segment)
@@ -68,11 +77,13 @@ class GateSequencePlanner {
   /// Forget the previous solution: the next plan starts cold.
   void invalidate() noexcept {
     warm_ = 0;
+    continuable_ = false;
     step_ = config_.initial_step_m;
     delta_ = 0.1;
   }
   /// The first `k` gates of the previous solution were passed: keep the rest as the warm start.
   void drop_front(std::size_t k) noexcept {
+    continuable_ = false;
     if (k >= warm_) {
       warm_ = 0;
       return;
@@ -86,8 +97,17 @@ class GateSequencePlanner {
 
   /// Plans from (p0, v0) through `gates` (the first min(size, MaxGates)); `iterations` < 0: the
   /// config's warm or cold count. Returns the trajectory (also kept: trajectory()).
+  ///
+  /// `continued_s` > 0: (p0, v0) is the last plan's state that many seconds on, and its first gate
+  /// is still the first. The rest of the last plan's first segment is then kept as the solution for
+  /// the same passing point and velocity: re-solving that segment from a point on itself can be
+  /// longer (the per-axis synchronisation is a heuristic, not consistent along its own solution), and
+  /// a replan must not take longer than flying on along the old one (before: the planned time could
+  /// jump by a second between two frames, the pass speed falling from 11 to 5 m/s).
   const Trajectory& plan(const Eigen::Vector3d& p0, const Eigen::Vector3d& v0,
-                         std::span<const GateOpening> gates, int iterations = -1) noexcept {
+                         std::span<const GateOpening> gates, int iterations = -1,
+                         double continued_s = 0.0) noexcept {
+    prepare_continuation(p0, gates, continued_s);
     n_ = std::min(gates.size(), MaxGates);
     p0_ = p0;
     v0_ = v0;
@@ -149,36 +169,95 @@ class GateSequencePlanner {
     step_ = std::clamp(step, 1e-4, 4.0 * config_.initial_step_m);
     for (std::size_t i = 0; i < n_; ++i) trajectory_.push(seg_[i]);
     warm_ = n_;
-    total_ = total;
+    continuable_ = true;
+    first_gate_centre_ = gates_[0].centre_world_ned_m;
+    total_ = trajectory_.duration_s();
+    penalty_ = total - total_;
     return trajectory_;
   }
 
   /// Total time of the last plan.
   [[nodiscard]] double total_time_s() const noexcept { return total_; }
+  /// The frame penalty the last plan still pays (0: its path stays inside every gate's tube).
+  [[nodiscard]] double tube_penalty_s() const noexcept { return penalty_; }
 
  private:
+  /// The last plan's first segment from `continued_s` on, if (p0, gates) continue it.
+  void prepare_continuation(const Eigen::Vector3d& p0, std::span<const GateOpening> gates,
+                            double continued_s) noexcept {
+    have_continuation_ = false;
+    if (!(continued_s > 0.0) || !continuable_ || warm_ == 0 || trajectory_.size() == 0 || gates.empty() ||
+        (gates[0].centre_world_ned_m - first_gate_centre_).norm() > 1e-9)
+      return;
+    const Segment& first = trajectory_.segment(0);
+    if (!first.feasible || continued_s >= first.duration_s) return;
+    Segment s = first;
+    for (auto& a : s.axis) a = detail::shifted(a, continued_s);
+    s.duration_s = first.duration_s - continued_s;
+    Eigen::Vector3d start;
+    for (std::size_t k = 0; k < 3; ++k) start[static_cast<Eigen::Index>(k)] = s.axis[k].p0;
+    if ((start - p0).norm() > 1e-6) return;
+    cont_segment_ = s;
+    cont_off_ = off_[0];
+    cont_vel_ = vel_[0];
+    have_continuation_ = true;
+  }
+
   [[nodiscard]] Eigen::Vector3d waypoint(std::size_t i) const noexcept {
     return gates_[i].centre_world_ned_m + gates_[i].R_world_gate.col(0) * off_[i].x() +
            gates_[i].R_world_gate.col(1) * off_[i].y();
   }
   [[nodiscard]] Segment segment_into(std::size_t i) const noexcept {
+    if (i == 0 && have_continuation_ && (off_[0] - cont_off_).cwiseAbs().maxCoeff() < 1e-9 &&
+        (vel_[0] - cont_vel_).cwiseAbs().maxCoeff() < 1e-9)
+      return cont_segment_;
     const Eigen::Vector3d pa = i == 0 ? p0_ : waypoint(i - 1);
     const Eigen::Vector3d va = i == 0 ? v0_ : vel_[i - 1];
     return plan_segment(pa, va, waypoint(i), vel_[i], limits_, config_.redistribution_rounds);
   }
+  /// The descent's cost: the total time plus the frame penalties.
   double evaluate_all() noexcept {
     double t = 0.0;
     for (std::size_t i = 0; i < n_; ++i) {
       seg_[i] = segment_into(i);
-      t += seg_[i].duration_s;
+      pen_[i] = tube_penalty(i, seg_[i]);
+      t += seg_[i].duration_s + pen_[i];
     }
     return t;
   }
-  /// Time of the segments gate i's variables touch (into i and out of i).
+  [[nodiscard]] double cost(std::size_t i, const Segment& s) const noexcept {
+    return s.duration_s + tube_penalty(i, s);
+  }
+  /// Cost of the segments gate i's variables touch (into i and out of i).
   [[nodiscard]] double local_time(std::size_t i) const noexcept {
-    double t = segment_into(i).duration_s;
-    if (i + 1 < n_) t += segment_into(i + 1).duration_s;
+    double t = cost(i, segment_into(i));
+    if (i + 1 < n_) t += cost(i + 1, segment_into(i + 1));
     return t;
+  }
+  [[nodiscard]] double stored_cost(std::size_t i) const noexcept { return seg_[i].duration_s + pen_[i]; }
+  /// How far (m) segment i leaves the tube of the gate it ends at and of the one it starts from,
+  /// times the weight: sampled over the first and last tube_window_s of the segment. (Fewer samples
+  /// over a window scaled to the crossing speed halve the cost but flipped racer_5inch_twr8 circuit
+  /// to a collision: the landscape is that narrow.)
+  [[nodiscard]] double tube_penalty(std::size_t i, const Segment& s) const noexcept {
+    if (!(config_.tube_weight_s_per_m > 0.0) || !s.feasible) return 0.0;
+    constexpr int samples = 16;
+    const double span = std::min(s.duration_s, config_.tube_window_s);
+    double worst = 0.0;
+    auto check = [&](const GateOpening& g, double t) {
+      Eigen::Vector3d p;
+      double v = 0.0, a = 0.0;
+      for (std::size_t k = 0; k < 3; ++k) s.axis[k].sample(t, p[static_cast<Eigen::Index>(k)], v, a);
+      const Eigen::Vector3d q = g.R_world_gate.transpose() * (p - g.centre_world_ned_m);
+      if (std::abs(q.z()) > config_.tube_depth_m) return;
+      worst = std::max(worst, std::max(std::abs(q.x()), std::abs(q.y())) - config_.tube_half_m);
+    };
+    for (int k = 0; k < samples; ++k) {
+      const double u = span * static_cast<double>(k) / (samples - 1);
+      check(gates_[i], s.duration_s - u);
+      if (i > 0) check(gates_[i - 1], u);
+    }
+    return config_.tube_weight_s_per_m * worst;
   }
   /// Tries +-delta on every variable (accepting what lowers the time); delta grows on success and
   /// shrinks when a whole sweep finds nothing. Returns the new total.
@@ -188,7 +267,7 @@ class GateSequencePlanner {
       for (int k = 0; k < 5; ++k) {
         double& x = k < 2 ? off_[i][k] : vel_[i][k - 2];
         const double delta = k < 2 ? delta_ : delta_ * config_.velocity_step_scale;
-        const double base = seg_[i].duration_s + (i + 1 < n_ ? seg_[i + 1].duration_s : 0.0);
+        const double base = stored_cost(i) + (i + 1 < n_ ? stored_cost(i + 1) : 0.0);
         const Eigen::Vector2d keep_off = off_[i];
         const Eigen::Vector3d keep_vel = vel_[i];
         for (const double sgn : {1.0, -1.0}) {
@@ -196,11 +275,17 @@ class GateSequencePlanner {
           project(i);
           const Segment into = segment_into(i);
           const Segment out = i + 1 < n_ ? segment_into(i + 1) : Segment{};
-          const double t = into.duration_s + (i + 1 < n_ ? out.duration_s : 0.0);
+          const double pen_into = tube_penalty(i, into);
+          const double pen_out = i + 1 < n_ ? tube_penalty(i + 1, out) : 0.0;
+          const double t = into.duration_s + pen_into + (i + 1 < n_ ? out.duration_s + pen_out : 0.0);
           if (into.feasible && (i + 1 >= n_ || out.feasible) && t < base - 1e-12) {
             total += t - base;
             seg_[i] = into;
-            if (i + 1 < n_) seg_[i + 1] = out;
+            pen_[i] = pen_into;
+            if (i + 1 < n_) {
+              seg_[i + 1] = out;
+              pen_[i + 1] = pen_out;
+            }
             any = true;
             break;
           }
@@ -216,7 +301,7 @@ class GateSequencePlanner {
   void gradient() noexcept {
     constexpr double h = 1e-4;
     for (std::size_t i = 0; i < n_; ++i) {
-      const double base = seg_[i].duration_s + (i + 1 < n_ ? seg_[i + 1].duration_s : 0.0);
+      const double base = stored_cost(i) + (i + 1 < n_ ? stored_cost(i + 1) : 0.0);
       for (int k = 0; k < 2; ++k) {
         const double keep = off_[i][k];
         off_[i][k] = keep + h;
@@ -291,6 +376,13 @@ class GateSequencePlanner {
   std::array<Eigen::Vector2d, MaxGates> grad_off_{};
   std::array<Eigen::Vector3d, MaxGates> grad_vel_{};
   std::array<Segment, MaxGates> seg_{};
+  std::array<double, MaxGates> pen_{};
+  Segment cont_segment_{};  ///< the rest of the last plan's first segment (plan's continued_s)
+  Eigen::Vector2d cont_off_ = Eigen::Vector2d::Zero();
+  Eigen::Vector3d cont_vel_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d first_gate_centre_ = Eigen::Vector3d::Zero();
+  bool have_continuation_ = false;
+  bool continuable_ = false;
   Trajectory trajectory_;
   Eigen::Vector3d p0_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d v0_ = Eigen::Vector3d::Zero();
@@ -299,6 +391,7 @@ class GateSequencePlanner {
   double step_ = 0.3;
   double delta_ = 0.1;  ///< coordinate-sweep step (m; velocities: x velocity_step_scale)
   double total_ = 0.0;
+  double penalty_ = 0.0;
 };
 
 }  // namespace racetick::planning

@@ -44,6 +44,24 @@ struct AxisProfile {
   }
 };
 
+/// The same motion from `dt` on (0 <= dt <= duration): the phases already flown are cut off.
+[[nodiscard]] inline AxisProfile shifted(const AxisProfile& a, double dt) noexcept {
+  AxisProfile out = a;
+  double p = 0.0, v = 0.0, acc = 0.0;
+  a.sample(dt, p, v, acc);
+  out.p0 = p;
+  out.v0 = v;
+  double left = std::max(0.0, dt);
+  const double c1 = std::min(left, out.t1);
+  out.t1 -= c1;
+  left -= c1;
+  const double cc = std::min(left, out.tc);
+  out.tc -= cc;
+  left -= cc;
+  out.t2 = std::max(0.0, out.t2 - left);
+  return out;
+}
+
 /// Minimum-time profile from (p0, v0) to (p1, v1) with |a| <= a_max, |v| <= v_max (|v0|, |v1|
 /// are clamped into v_max first). Always feasible for a_max > 0.
 [[nodiscard]] inline AxisProfile min_time_profile(double p0, double v0, double p1, double v1, double a_max,
