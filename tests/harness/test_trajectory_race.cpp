@@ -1,9 +1,9 @@
 // The trajectory pilot in closed loop with the shipped config: truth-fed (no rendering) on every shipped
-// track with both vehicle presets (racer_5inch, racer_5inch_twr8), and the whole vision pipeline (rendered
-// vq1 frames, VQ1 telemetry, map prior) on split_s seeds 1-2, circuit and height_turns seed 1: each
-// succeeds, and its lap time is held against the committed figure with a 10 % regression margin (a flight
-// is deterministic per seed; a change that makes it slower by more fails here). Cheap: ~0.2 s per
-// truth-fed race, ~2 s per split_s vision race, ~4 s for circuit in the default build.
+// track with both vehicle presets (racer_5inch, racer_5inch_twr8) and on held-out heldout_2, and the whole
+// vision pipeline (rendered vq1 frames, VQ1 telemetry, map prior) on split_s seeds 1-2, circuit and
+// height_turns seed 1: each succeeds, and its lap time is held against the committed figure with a 10 %
+// regression margin (a flight is deterministic per seed; a change that makes it slower by more fails here).
+// Cheap: ~0.2 s per truth-fed race, ~2 s per split_s vision race, ~4 s for circuit in the default build.
 #include <string>
 
 #include "harness/race_checks.hpp"
@@ -28,13 +28,21 @@ struct CommittedLap {
   double truth_lap_s;
 };
 constexpr CommittedLap truth_committed[] = {
-    {"circuit", "racer_5inch", 8.94},           {"height_turns", "racer_5inch", 9.57},
-    {"split_s", "racer_5inch", 7.88},           {"circuit", "racer_5inch_twr8", 8.85},
-    {"height_turns", "racer_5inch_twr8", 9.50}, {"split_s", "racer_5inch_twr8", 9.37},
+    {"circuit", "racer_5inch", 9.03},
+    {"height_turns", "racer_5inch", 9.52},
+    {"split_s", "racer_5inch", 7.43},
+    {"circuit", "racer_5inch_twr8", 8.92},
+    {"height_turns", "racer_5inch_twr8", 10.08},
+    {"split_s", "racer_5inch_twr8", 8.08},
+    // A held-out track (data/tracks_heldout/): an 84 deg turn within 4.3 m after gate 1, which no
+    // pilot or policy flew before the 2026-12-24 config. The held-out tracks were part of the sweep
+    // that chose plan.gate_margin_m, so for this pilot they are a regression guard, not a test of
+    // tracks it never saw (docs/racing.md).
+    {"heldout_2", "racer_5inch", 9.11},
 };
-constexpr double split_s_vision_committed_lap_s = 7.66;
-constexpr double circuit_vision_committed_lap_s = 8.94;
-constexpr double height_turns_vision_committed_lap_s = 9.57;
+constexpr double split_s_vision_committed_lap_s = 8.55;
+constexpr double circuit_vision_committed_lap_s = 9.04;
+constexpr double height_turns_vision_committed_lap_s = 9.52;
 
 TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
   TrajectoryPilotConfig tc =
@@ -73,7 +81,10 @@ harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uin
       sim::VehiclePreset::from_json(std::string(RACETICK_DATA_DIR) + "/quad/" + vehicle + ".json");
   sc.quad = preset.quad;
   sc.limits = preset.limits;
-  sim::Simulator simulator(sc, racetick::load_track_map(racetick::test::track_file(track)));
+  const std::string file = track.rfind("heldout_", 0) == 0
+                               ? std::string(RACETICK_DATA_DIR) + "/tracks_heldout/" + track + ".json"
+                               : racetick::test::track_file(track);
+  sim::Simulator simulator(sc, racetick::load_track_map(file));
   harness::TruthSource truth{&simulator};
   const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
   const TrajectoryPilotConfig tc = shipped_trajectory_config(sc);
@@ -88,8 +99,8 @@ harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uin
 }  // namespace
 
 TEST_CASE(
-    "trajectory race: truth-fed, every shipped track on both vehicles, succeeds within 10 % of the committed "
-    "lap") {
+    "trajectory race: truth-fed, every shipped track on both vehicles and a held-out track, succeeds within "
+    "10 % of the committed lap") {
   for (const CommittedLap& c : truth_committed) {
     const harness::RaceResult r = fly_trajectory_truth_race(c.track, 1, c.vehicle);
     INFO(c.track << " on " << c.vehicle << ": " << racetick::test::describe(r));

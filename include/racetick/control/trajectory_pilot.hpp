@@ -55,12 +55,12 @@ struct TrajectoryPilotConfig {
   double speed_max_mps = 12.0;     ///< per-axis speed cap of the plan (below the drag-limited top speed)
   double plan_max_tilt_rad = 1.1;  ///< tilt cap of the plan's thrust axis
   int horizon_gates = 3;           ///< gates planned ahead (<= 6)
-  double gate_margin_m = 0.5;      ///< passing point inside the opening's edge by this much
+  double gate_margin_m = 0.7;      ///< passing point inside the opening's edge by this much (0.7: the centre +-5 cm)
   double opening_half_m = 0.75;    ///< half the opening (GateModel::inner_size_m / 2)
   double through_speed_min_mps = 2.0;
   double through_cone_rad = 0.6;      ///< velocity through a gate within this angle of its axis
   double approach_distance_m = 0.0;   ///< an approach opening this far before each gate (0: none)
-  double tube_half_m = 0.55;          ///< within tube_depth_m of a gate's plane the path stays this
+  double tube_half_m = 0.35;          ///< within tube_depth_m of a gate's plane the path stays this
   double tube_depth_m = 1.0;          ///< close to the centre (per axis of the gate)
   double tube_weight_s_per_m = 10.0;  ///< the planner's cost of a metre outside (0: unchecked)
   int cold_iterations = 40;
