@@ -191,21 +191,30 @@ std::vector<GateOpening> track_gates(const char* name, std::size_t first, std::s
   return out;
 }
 
-// Flies along the plan frame by frame (the state the plan says, 1/30 s on), replanning each frame,
-// and returns how far the arrival time at the last gate rose between two frames at most.
-double worst_arrival_rise(bool continued) {
-  const std::vector<GateOpening> gates = track_gates("circuit", 2, 3);
+// The trajectory pilot's planner settings (data/config/trajectory_pilot.json before 2026-12-24), with
+// the plan's share of a vehicle's thrust acceleration.
+PlannerConfig pilot_planner_config() {
   PlannerConfig cfg;
   cfg.gate_margin_m = 0.5;
   cfg.through_speed_min_mps = 2.0;
   cfg.cold_iterations = 40;
   cfg.warm_iterations = 3;
   cfg.redistribution_rounds = 1;
+  return cfg;
+}
+PointMassLimits pilot_limits(double thrust_accel_max_mps2) {
   PointMassLimits lim;
-  lim.thrust_accel_max_mps2 = 0.55 * 78.48;  // racer_5inch_twr8, the plan's share
+  lim.thrust_accel_max_mps2 = 0.55 * thrust_accel_max_mps2;
   lim.speed_max_mps = 9.0;
   lim.max_tilt_rad = 1.1;
-  GateSequencePlanner<6> planner(cfg, lim);
+  return lim;
+}
+
+// Flies along the plan frame by frame (the state the plan says, 1/30 s on), replanning each frame,
+// and returns how far the arrival time at the last gate rose between two frames at most.
+double worst_arrival_rise(bool continued) {
+  const std::vector<GateOpening> gates = track_gates("circuit", 2, 3);
+  GateSequencePlanner<6> planner(pilot_planner_config(), pilot_limits(78.48));  // racer_5inch_twr8
   // A state between gates 1 and 2 of circuit, where replanning from the plan's own state used to
   // make the arrival a second later within one frame.
   planner.plan(Eigen::Vector3d(30.8943, 4.9621, -2.58062), Eigen::Vector3d(9.0, 8.29108, 0.134006), gates);
@@ -236,10 +245,7 @@ TEST_CASE("point_mass: the tube keeps the path off the frame just before and aft
   // A state that entered height_turns' gate 5 at 47 deg: the passing point alone lets the path swing
   // 0.65 m sideways within the frame's depth (plus the drone's radius), into the bar.
   const std::vector<GateOpening> gates = track_gates("height_turns", 5, 3);
-  PointMassLimits lim;
-  lim.thrust_accel_max_mps2 = 0.55 * 44.16;
-  lim.speed_max_mps = 9.0;
-  lim.max_tilt_rad = 1.1;
+  const PointMassLimits lim = pilot_limits(44.16);  // racer_5inch
   const Eigen::Vector3d p0(-4.11062, 16.0457, -2.84706), v0(-5.9328, 3.15899, -1.7962);
   auto worst_offset = [&](const PlannerConfig& cfg, double depth_m) {
     GateSequencePlanner<6> planner(cfg, lim);
@@ -252,10 +258,7 @@ TEST_CASE("point_mass: the tube keeps the path off the frame just before and aft
     }
     return worst;
   };
-  PlannerConfig cfg;  // the trajectory pilot's
-  cfg.gate_margin_m = 0.5;
-  cfg.through_speed_min_mps = 2.0;
-  cfg.redistribution_rounds = 1;
+  PlannerConfig cfg = pilot_planner_config();
   const double frame_reach_m = 0.13 + 0.12;               // half the frame's depth plus the drone's radius
   CHECK(worst_offset(cfg, frame_reach_m) > 0.75 - 0.12);  // the untubed plan touches the bar
   cfg.tube_half_m = 0.55;

@@ -71,15 +71,15 @@ harness::RaceResult fly(const Options& o, sim::Simulator& simulator, Tick& tick,
     };
   }
   TraceCsv trace(o.trace, o.telemetry_or_look() == "vq2");
-  PilotTraceCsv pilot_trace(
-      std::is_same_v<std::remove_cvref_t<decltype(tick.controller())>, TrajectoryPilot> ? o.trace : "");
+  constexpr bool trajectory_pilot =
+      std::is_same_v<std::remove_cvref_t<decltype(tick.controller())>, TrajectoryPilot>;
+  PilotTraceCsv pilot_trace(trajectory_pilot ? o.trace : "");
   ro.on_tick = [&](const sim::SimStep& s, const TickRecord& r) {
     // Between ticks: the simulator owns time, so it lets the logger's encoders catch up rather than
     // spool or drop frames (a race simulated ~30x faster than real time would otherwise outrun them).
     if constexpr (logging) report.waited_s += tick.logger().wait_for_backlog_below();
     trace.write(s, r);
-    if constexpr (std::is_same_v<std::remove_cvref_t<decltype(tick.controller())>, TrajectoryPilot>)
-      pilot_trace.write(s.t_s, tick.controller().debug());
+    if constexpr (trajectory_pilot) pilot_trace.write(s.t_s, tick.controller().debug());
   };
   harness::RaceResult res = harness::run_race(simulator, tick, ro);
   if constexpr (logging) {

@@ -55,7 +55,7 @@ struct TrajectoryPilotConfig {
   double speed_max_mps = 12.0;     ///< per-axis speed cap of the plan (below the drag-limited top speed)
   double plan_max_tilt_rad = 1.1;  ///< tilt cap of the plan's thrust axis
   int horizon_gates = 3;           ///< gates planned ahead (<= 6)
-  double gate_margin_m = 0.7;      ///< passing point inside the opening's edge by this much (0.7: the centre +-5 cm)
+  double gate_margin_m = 0.7;      ///< passing point inside the opening's edge by this much (+-5 cm)
   double opening_half_m = 0.75;    ///< half the opening (GateModel::inner_size_m / 2)
   double through_speed_min_mps = 2.0;
   double through_cone_rad = 0.6;      ///< velocity through a gate within this angle of its axis
@@ -210,23 +210,21 @@ class TrajectoryPilot {
       have_plan_ = false;
       return fallback_.compute(in);
     }
+    const Eigen::Vector3d& p = d.p_world_ned_m;
+    const Eigen::Vector3d& v = d.v_world_ned_mps;
+    const Eigen::Matrix3d R = d.q_wb.normalized().toRotationMatrix();
+    const double dt = std::isfinite(in.dt_s) && in.dt_s > 0.0 ? std::min(in.dt_s, 0.25) : 1.0 / 30.0;
     // A state change drops the plan unless the pilot flew the frame before (APPROACH <-> TRANSIT):
     // then the plan is as current as ever (before: every TRANSIT replanned from the estimate, and
     // the fresh plan could cost a second).
     const double t_now = in.telemetry.t_s;
-    const bool continuous = std::isfinite(t_now) && std::isfinite(last_compute_t_s_) &&
-                            t_now > last_compute_t_s_ &&
-                            t_now - last_compute_t_s_ <= 1.5 * (std::isfinite(in.dt_s) ? in.dt_s : 0.0);
+    const bool continuous = t_now > last_compute_t_s_ && t_now - last_compute_t_s_ <= 1.5 * dt;  // NaN: false
     last_compute_t_s_ = t_now;
     if (reset_pending_ && !continuous) {
       integral_.setZero();
       have_plan_ = false;
     }
     reset_pending_ = false;
-    const Eigen::Vector3d& p = d.p_world_ned_m;
-    const Eigen::Vector3d& v = d.v_world_ned_mps;
-    const Eigen::Matrix3d R = d.q_wb.normalized().toRotationMatrix();
-    const double dt = std::isfinite(in.dt_s) && in.dt_s > 0.0 ? std::min(in.dt_s, 0.25) : 1.0 / 30.0;
 
     const int target = target_.update(in.gates_passed, p);
     debug_.target_gate = target;
