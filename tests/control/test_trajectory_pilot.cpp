@@ -191,3 +191,35 @@ TEST_CASE("trajectory_pilot: the struct defaults are the shipped config; bad fie
       trajectory_error_of(test::write_test_file("t6.json", R"({"vehicle": {"drag_linear": [1, 2]}})")),
       "vehicle.drag_linear");
 }
+
+TEST_CASE(
+    "trajectory_pilot: the tilt-first attitude error turns the thrust axis first, the heading at its "
+    "weight") {
+  using detail::attitude_error;
+  using detail::tilt_first_error;
+  // Tilted 60 deg (pitch), the desired attitude the same thrust axis but 90 deg of heading away.
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(1.05, Eigen::Vector3d::UnitY()).matrix();
+  const Eigen::Matrix3d R_heading = Eigen::AngleAxisd(1.5708, R.col(2)) * R;  // same z axis
+  const Eigen::Vector3d full = attitude_error(R_heading, R);
+  const Eigen::Vector3d tilt_first = tilt_first_error(R_heading, R, 0.5);
+  // A heading change about the body's own thrust axis is a body-z rotation either way, at the weight.
+  CHECK(std::abs(full.z()) == Approx(1.5708).margin(1e-6));
+  CHECK(tilt_first.head<2>().norm() == Approx(0.0).margin(1e-9));
+  CHECK(std::abs(tilt_first.z()) == Approx(0.5 * 1.5708).margin(1e-6));
+  // Weight 1 is the full SO(3) error.
+  const Eigen::Matrix3d R_des = Eigen::AngleAxisd(-0.9, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX()).matrix();
+  CHECK((tilt_first_error(R_des, R, 1.0) - attitude_error(R_des, R)).norm() < 1e-12);
+  // A tilt and a heading error together: the full error's axis leans off body z and swings the
+  // thrust axis through other tilts on its way; the tilt-first error's tilt part is exactly the
+  // shortest turn of the thrust axis (its xy in body axes, perpendicular to z).
+  const Eigen::Vector3d e = tilt_first_error(R_des, R, 0.0);
+  const Eigen::Vector3d z_des_body = R.transpose() * R_des.col(2);
+  const double tilt_angle = std::acos(std::clamp(z_des_body.z(), -1.0, 1.0));
+  CHECK(e.norm() == Approx(tilt_angle).margin(1e-9));
+  CHECK(std::abs(e.z()) < 1e-9);
+  // Rates -k e turn body z towards the desired z: d/dt z_body = (omega x z) in body axes.
+  const Eigen::Vector3d z_rate = (-e).cross(Eigen::Vector3d::UnitZ());
+  CHECK(z_rate.dot(z_des_body) > 0.0);
+}

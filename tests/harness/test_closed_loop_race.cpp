@@ -31,14 +31,14 @@ PidPilotConfig pilot_config(const sim::Simulator& s) {
 
 /// One race with the truth-fed pipeline (no rendering) and the shipped pilot config.
 harness::RaceResult fly_truth_race(const std::string& track, std::uint64_t seed,
-                                   const harness::RaceRunOptions& opt = {}) {
+                                   const harness::RaceRunOptions& opt = {}, bool with_map = true) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = false;
   sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
   harness::TruthSource truth{&simulator};
   harness::TruthRaceTick<PidPilot, SquarePnpSolver> tick(
-      harness::race_tick_config_for(simulator), harness::TruthDetector(&truth),
+      harness::race_tick_config_for(simulator, with_map), harness::TruthDetector(&truth),
       harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth),
       PidPilot(pilot_config(simulator)));
   return harness::run_race(simulator, tick, opt);
@@ -85,15 +85,32 @@ TEST_CASE("closed_loop: a clean race is IDLE, (APPROACH TRANSIT) per gate, DONE"
   CHECK(r.race_time_s > b.t_min_s);
 }
 
-TEST_CASE("closed_loop: a gate hidden from view gives SEEK, then reacquisition, and the race goes on") {
+TEST_CASE(
+    "closed_loop: a gate hidden from view gives SEEK without a map, then reacquisition, and the race goes "
+    "on") {
   // Blind the camera for 1 s, starting 0.5 s after the first gate is passed.
   harness::RaceRunOptions opt;
   test::blind_after_first_pass(opt, 0.5, 1.5);
-  const harness::RaceResult r = fly_truth_race("circuit", 4, opt);
+  const harness::RaceResult r = fly_truth_race("circuit", 4, opt, /*with_map=*/false);
   INFO(describe(r));
   test::check_seek_then_approach(r);
   CHECK(r.finished);
   CHECK(r.state_machine_passes == r.gates_total);
+  CHECK(r.count(RaceState::recover) == 0);
+}
+
+TEST_CASE("closed_loop: with the map and a position, the hidden gate is seeded from the map: no SEEK") {
+  // The same blinding: the frame that would enter SEEK seeds the gate to fly from the map instead
+  // (MapPriorConfig::reseed_on_seek), APPROACH goes on towards it, and every gate is flown in order.
+  harness::RaceRunOptions opt;
+  test::blind_after_first_pass(opt, 0.5, 1.5);
+  const harness::RaceResult r = fly_truth_race("circuit", 4, opt);
+  INFO(describe(r));
+  CHECK(r.count(RaceState::seek) == 0);
+  CHECK(r.finished);
+  CHECK(r.gates_passed == r.gates_total);
+  CHECK(r.state_machine_passes == r.gates_total);
+  CHECK(r.collisions == 0);
   CHECK(r.count(RaceState::recover) == 0);
 }
 

@@ -28,21 +28,21 @@ struct CommittedLap {
   double truth_lap_s;
 };
 constexpr CommittedLap truth_committed[] = {
-    {"circuit", "racer_5inch", 9.03},
-    {"height_turns", "racer_5inch", 9.52},
-    {"split_s", "racer_5inch", 7.43},
-    {"circuit", "racer_5inch_twr8", 8.92},
-    {"height_turns", "racer_5inch_twr8", 10.08},
-    {"split_s", "racer_5inch_twr8", 8.08},
+    {"circuit", "racer_5inch", 8.94},
+    {"height_turns", "racer_5inch", 9.62},
+    {"split_s", "racer_5inch", 7.61},
+    {"circuit", "racer_5inch_twr8", 8.90},
+    {"height_turns", "racer_5inch_twr8", 9.64},
+    {"split_s", "racer_5inch_twr8", 7.39},
     // A held-out track (data/tracks_heldout/): an 84 deg turn within 4.3 m after gate 1, which no
-    // pilot or policy flew before the 2026-12-24 config. The held-out tracks were part of the sweep
-    // that chose plan.gate_margin_m, so for this pilot they are a regression guard, not a test of
-    // tracks it never saw (docs/racing.md).
-    {"heldout_2", "racer_5inch", 9.11},
+    // pilot or policy flew before the 2026-12-24 config. The held-out tracks were part of the sweeps
+    // that chose plan.gate_margin_m and attitude.yaw_weight, so for this pilot they are a regression
+    // guard, not a test of tracks it never saw (docs/racing.md).
+    {"heldout_2", "racer_5inch", 9.83},
 };
-constexpr double split_s_vision_committed_lap_s = 8.55;
-constexpr double circuit_vision_committed_lap_s = 9.04;
-constexpr double height_turns_vision_committed_lap_s = 9.52;
+constexpr double split_s_vision_committed_lap_s = 7.61;
+constexpr double circuit_vision_committed_lap_s = 8.94;
+constexpr double height_turns_vision_committed_lap_s = 9.62;
 
 TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
   TrajectoryPilotConfig tc =

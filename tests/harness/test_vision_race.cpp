@@ -81,16 +81,23 @@ TEST_CASE("vision_race: a clean vision race is IDLE, (APPROACH TRANSIT) per gate
 }
 
 TEST_CASE(
-    "vision_race: the camera blinded after a pass gives SEEK, then reacquisition, and the race goes on") {
-  // 2.5 s without frames from 0.3 s after the first pass: longer than the map prior lives (IGPP
-  // max_prior_prediction_s 4 s counts from the pass), so the state machine must SEEK.
+    "vision_race: the camera blinded after a pass: the map reseeds the lost gate, no SEEK, every gate in "
+    "order") {
+  // 4.5 s without frames from 0.3 s after the first pass: longer than the map prior lives (IGPP
+  // max_prior_prediction_s 4 s counts from the pass). With VQ1 telemetry's position the frame that
+  // would enter SEEK seeds the gate to fly from the map again (MapPriorConfig::reseed_on_seek), so
+  // the pilot flies on towards it; before the reseed existed, SEEK took whichever gate came into
+  // view first and the count desynchronised on seeds 1, 3, 4 and 5.
   harness::RaceRunOptions opt;
   test::blind_after_first_pass(opt, 0.3, 4.8);
-  const harness::RaceResult r = fly_vision_race("circuit", 2, opt);
-  INFO(describe(r));
-  test::check_seek_then_approach(r);
-  CHECK(r.state_machine_passes == r.gates_total);
-  CHECK(r.state_sequence.back() == RaceState::done);
+  for (std::uint64_t seed : {1, 2, 3}) {
+    const harness::RaceResult r = fly_vision_race("circuit", seed, opt);
+    INFO("seed " << seed << ": " << describe(r));
+    CHECK(r.count(RaceState::seek) == 0);
+    CHECK(r.gates_passed == r.gates_total);
+    CHECK(r.state_machine_passes == r.gates_total);
+    CHECK(r.state_sequence.back() == RaceState::done);
+  }
 }
 
 TEST_CASE("vision_race: a forced crash gives RECOVER and the race continues to the finish") {

@@ -1,6 +1,7 @@
 // The state machine's map-confirmed pass (StateInput::p_gate_target_m): a crossing of the target
 // gate's plane inside its opening counts when the seed rule has not counted it within the grace
-// frames, or before a crash trigger; never twice, never outside the opening, never without the input.
+// frames, or before a crash trigger, also on a SEEK frame; never twice, never outside the opening,
+// never without the input.
 #include <optional>
 
 #include "racetick/state/race_state_machine.hpp"
@@ -119,4 +120,20 @@ TEST_CASE("map pass: the last gate's crossing ends the race in DONE") {
   for (double z = -4.0; z < 3.0; z += 0.5) rig.frame(true, 4.0, Eigen::Vector3d(0.0, 0.0, z));
   CHECK(rig.passes == 1);
   CHECK(rig.sm.state() == RaceState::done);
+}
+
+TEST_CASE("map pass: a crossing on a SEEK frame counts (the drone flies on through it)") {
+  // The target lost for two frames right before the plane: SEEK on the frame before the crossing,
+  // reacquired after it. At speed the drone is through the gate either way; the count must follow.
+  RaceStateConfig c;
+  c.seek_after_missed_frames = 2;
+  MapPassRig rig(c);
+  rig.frame(true, 10.0, Eigen::Vector3d(0.2, 0.0, -10.0));
+  rig.frame(false, 4.0, Eigen::Vector3d(0.2, 0.0, -1.0));
+  rig.frame(false, 4.0, Eigen::Vector3d(0.2, 0.0, -0.5));
+  REQUIRE(rig.sm.state() == RaceState::seek);
+  rig.frame(false, 4.0, Eigen::Vector3d(0.2, 0.0, 0.2));  // the crossing, in SEEK
+  for (double z = 0.7; z < 3.0; z += 0.5) rig.frame(true, 4.0, Eigen::Vector3d(0.2, 0.0, z));
+  CHECK(rig.passes == 1);
+  CHECK(rig.sm.gates_passed() == 1);
 }

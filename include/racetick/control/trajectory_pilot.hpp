@@ -79,6 +79,7 @@ struct TrajectoryPilotConfig {
   double attitude_gain = 10.0;       ///< roll/pitch rate (rad/s) per rad of attitude error
   double yaw_gain = 3.0;             ///< yaw rate (rad/s) per rad of heading error
   double rate_feedforward = 1.0;     ///< scale of the reference's body-rate feed-forward
+  double yaw_weight = 0.5;           ///< heading share of the attitude error (< 1: tilt first)
   double max_tilt_rad = 1.2;  ///< commanded thrust axis tilt cap (the state machine RECOVERs at 80 deg)
   double min_collective_fraction = 0.3;  ///< collective at least this share of the demand when misaligned
   TrajectoryVehicle vehicle{};
@@ -156,6 +157,7 @@ void fields(V& v, TrajectoryPilotConfig& c) {
     v.field("attitude_gain", c.attitude_gain, 0.0, 100.0);
     v.field("yaw_gain", c.yaw_gain, 0.0, 100.0);
     v.field("rate_feedforward", c.rate_feedforward, 0.0, 2.0);
+    v.field("yaw_weight", c.yaw_weight, 0.0, 1.0);
     v.field("max_tilt_rad", c.max_tilt_rad, 0.1, 0.5 * std::numbers::pi);
     v.field("min_collective_fraction", c.min_collective_fraction, 0.0, 1.0);
   });
@@ -336,7 +338,7 @@ class TrajectoryPilot {
         detail::thrust_attitude(a_cmd, yaw_des, config_.max_tilt_rad, config_.vehicle.thrust_accel_max_mps2);
     const detail::ThrustAttitude later =
         detail::thrust_attitude(a_next, yaw_des, config_.max_tilt_rad, config_.vehicle.thrust_accel_max_mps2);
-    const Eigen::Vector3d e = detail::attitude_error(now.R_world_body, R);
+    const Eigen::Vector3d e = detail::tilt_first_error(now.R_world_body, R, config_.yaw_weight);
     Eigen::Vector3d omega = -Eigen::Vector3d(config_.attitude_gain * e.x(), config_.attitude_gain * e.y(),
                                              config_.yaw_gain * e.z());
     omega += config_.rate_feedforward * detail::tilt_rate(now.R_world_body, later.R_world_body, dt);

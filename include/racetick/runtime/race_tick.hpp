@@ -33,43 +33,11 @@
 #include "racetick/estimation/pass_through_estimator.hpp"
 #include "racetick/perception/target_selector.hpp"
 #include "racetick/runtime/budget_monitor.hpp"
+#include "racetick/runtime/map_prior_config.hpp"
 #include "racetick/state/race_state_machine.hpp"
 #include "racetick/state/state_behaviours.hpp"
 
 namespace racetick {
-
-/// How RaceTick uses a track map prior (with a MapSeededFuser): gate 0 is seeded from the start
-/// pose; after a pass the next gate is seeded at the map's (next - passed) offset from where the
-/// passed gate was, or from the drone state's position when it has one, so the selector knows
-/// where to look and the pilot turns towards a gate that is not in view yet.
-struct MapPriorConfig {
-  /// Position error of a seeded gate: map survey error plus where in the opening the drone passed.
-  double position_sigma_m = 0.5;
-  /// Heading (attitude yaw) error: the seeded gate's error grows with its distance by this much.
-  double heading_sigma_rad = 0.05;
-  /// Seed gate 0 on the first tick from the map's start pose (or the telemetry position).
-  bool seed_first_gate = true;
-  /// When the target is lost (SEEK) and the drone state has a position, seed the gate the race needs
-  /// next again from the map. Without it, SEEK takes whichever gate comes into view first, and a
-  /// wrong one passed desynchronises the gate count for the rest of the race.
-  bool reseed_on_seek = true;
-  /// A gate vision puts further than this many sigmas from where the map and the drone state put
-  /// the gate to fly, and from the one after it (sigma^2 = position_sigma^2 + (heading_sigma *
-  /// range)^2 + the state's position sigma^2), is neither: a distractor or another gate. It does
-  /// not update the fuser (the drone state's estimator still sees the fix and associates it
-  /// itself). Needs a map and a drone pose; <= 0: off.
-  double vision_gate_sigmas = 4.0;
-};
-
-/// The field table (io/config_json.hpp): one line per member, its JSON key as in meta.json.
-template <class V>
-void fields(V& v, MapPriorConfig& c) {
-  v.field("position_sigma_m", c.position_sigma_m);
-  v.field("heading_sigma_rad", c.heading_sigma_rad);
-  v.field("seed_first_gate", c.seed_first_gate);
-  v.field("reseed_on_seek", c.reseed_on_seek);
-  v.field("vision_gate_sigmas", c.vision_gate_sigmas);
-}
 
 struct RaceTickConfig {
   Camera camera = Camera::ai_grand_prix();
@@ -269,7 +237,17 @@ class RaceTick {
     // tracked: the state machine must not SEEK, nor wait in IDLE, while the prior is fresh.
     t0 = clock::now();
     if constexpr (MapSeededFuser<FuserT>) rec.map_prior = rec.fused.valid && fuser_.prior_only();
-    const bool detected = rec.target_index.has_value() || rec.map_prior;
+    bool detected = rec.target_index.has_value() || rec.map_prior;
+    // The frame that would take APPROACH to SEEK reseeds from the map instead (what SEEK would do a
+    // frame later): that SEEK frame cost a pilot at speed its plan and a fixed command mid-leg.
+    if constexpr (MapSeededFuser<FuserT>) {
+      if (!detected && state_machine_.state() == RaceState::approach &&
+          state_machine_.missed_frames() + 1 >= state_machine_.config().seek_after_missed_frames &&
+          reseed_lost_target(in.telemetry.t_s)) {
+        rec.fused = fuser_.estimate(in.telemetry.t_s);
+        detected = rec.map_prior = rec.fused.valid && fuser_.prior_only();
+      }
+    }
     std::optional<double> distance;
     if (rec.fused.valid && std::isfinite(rec.fused.range_m())) distance = rec.fused.range_m();
     rec.transition =
@@ -389,17 +367,19 @@ class RaceTick {
     seed(next, p_rel, P, t_s);
   }
 
-  // SEEK with a map and a position: the gate still to fly is where the map puts it (see
-  // MapPriorConfig::reseed_on_seek). The next tick sees it as a prior and leaves SEEK towards it.
-  void reseed_lost_target(double t_s) noexcept requires MapSeededFuser<FuserT> {
+  // The target lost with a map and a position: the gate still to fly is where the map puts it (see
+  // MapPriorConfig::reseed_on_seek). It counts as tracked: APPROACH goes on, or SEEK ends next tick.
+  // True when it seeded one.
+  bool reseed_lost_target(double t_s) noexcept requires MapSeededFuser<FuserT> {
     if (!config_.map_prior.reseed_on_seek || !drone_.position_valid || !drone_.p_world_ned_m.allFinite())
-      return;
+      return false;
     const TrackGate* gate = gate_to_fly();
-    if (gate == nullptr) return;
+    if (gate == nullptr) return false;
     refiner_.reset();
     previous_pose_.reset();
     const double s = drone_.position_sigma_m;
     seed(*gate, gate->p_world_ned_m - drone_.p_world_ned_m, Eigen::Matrix3d::Identity() * (s * s), t_s);
+    return true;
   }
 
   // True when the map and the drone state put neither the gate to fly nor the one after it within

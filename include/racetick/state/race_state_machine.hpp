@@ -215,7 +215,7 @@ class RaceStateMachine {
   }
 
   // Follows the drone through the target gate's frame; true while a crossing of its plane inside
-  // map_pass_half_m (from before it to past it, in APPROACH or TRANSIT) is waiting to be counted.
+  // map_pass_half_m (from before it to past it, in APPROACH, TRANSIT or SEEK) is waiting to be counted.
   // crossed_frames_ counts the frames since that crossing.
   bool track_plane(const std::optional<Eigen::Vector3d>& p) noexcept {
     if (config_.map_pass_grace_frames < 0) return false;
@@ -223,8 +223,10 @@ class RaceStateMachine {
       ++crossed_frames_;
       return true;
     }
-    // Crossings count where the seed rule's do: flying at the gate, not levelling off or searching.
-    if (!p || !p->allFinite() || (state_ != RaceState::approach && state_ != RaceState::transit)) {
+    // Crossings count flying at the gate or searching for it (a drone at speed flies on through a
+    // SEEK frame, and the crossing in it is a pass), not levelling off in RECOVER.
+    if (!p || !p->allFinite() ||
+        (state_ != RaceState::approach && state_ != RaceState::transit && state_ != RaceState::seek)) {
       previous_p_gate_.reset();
       return false;
     }

@@ -59,6 +59,25 @@ struct ThrustAttitude {
   return e.allFinite() ? e : Eigen::Vector3d::Zero();
 }
 
+/// Tilt first (after PX4's reduced attitude): the attitude_error to the attitude that turns the
+/// body's thrust axis onto R_des's by the shortest rotation and then only `yaw_weight` (0..1) of the
+/// heading left about that axis. A large heading error (the target gate changes at a pass) then no
+/// longer swings the thrust axis, and the tilt, on its way round. 1: attitude_error itself.
+[[nodiscard]] inline Eigen::Vector3d tilt_first_error(const Eigen::Matrix3d& R_des, const Eigen::Matrix3d& R,
+                                                      double yaw_weight) noexcept {
+  const Eigen::Vector3d z = R.col(2);
+  const Eigen::Vector3d z_des = R_des.col(2);
+  if (!(yaw_weight < 1.0) || !(z.dot(z_des) > -1.0 + 1e-6)) return attitude_error(R_des, R);
+  const Eigen::Quaterniond q(R);
+  const Eigen::Quaterniond q_tilted = (Eigen::Quaterniond::FromTwoVectors(z, z_des) * q).normalized();
+  // What is left is a turn about the shared body z axis: (cos a/2, 0, 0, sin a/2).
+  Eigen::Quaterniond q_heading = q_tilted.conjugate() * Eigen::Quaterniond(R_des);
+  if (q_heading.w() < 0.0) q_heading.coeffs() = -q_heading.coeffs();
+  const double half = std::max(0.0, yaw_weight) * std::atan2(q_heading.z(), q_heading.w());
+  const Eigen::Quaterniond q_target = q_tilted * Eigen::Quaterniond(std::cos(half), 0.0, 0.0, std::sin(half));
+  return attitude_error(q_target.toRotationMatrix(), R);
+}
+
 /// Body rates (FRD, of `R_from`) that turn `R_from` into `R_to` in `dt_s`.
 [[nodiscard]] inline Eigen::Vector3d tilt_rate(const Eigen::Matrix3d& R_from, const Eigen::Matrix3d& R_to,
                                                double dt_s) noexcept {
