@@ -528,3 +528,37 @@ TEST_CASE("ESKF: corners labelled a quarter turn off (a roll past 45 deg) are th
     CHECK(st.fixes_accepted == 20);
   }
 }
+
+TEST_CASE("ESKF: a collision's accelerometer spike is integrated clamped and widens the uncertainty") {
+  // At rest, level, 30 Hz IMU; one sample reads a contact spike of 150 m/s^2 forward (an IMU at its
+  // 16 g range). The true velocity stays zero (a knock against a wall that stops the drone).
+  const auto fly = [](const EskfConfig& config) {
+    TrackMap map;
+    map.gates = {gate_at(0, {8.0, 0.0, -2.0}, 0.0)};
+    EskfEstimator est(config, map);
+    const Eigen::Quaterniond level = Eigen::Quaterniond::Identity();
+    for (int k = 0; k <= 30; ++k) {
+      ImuSample s = at_rest(k / 30.0, level, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+      if (k == 15) s.accel_frd_mps2.x() = 150.0;
+      est.propagate(s);
+    }
+    return est;
+  };
+  const EskfEstimator clamped = fly(EskfConfig{});
+  EskfConfig off;
+  off.impact_accel_mps2 = 0.0;
+  const EskfEstimator raw = fly(off);
+  // Raw: 150 m/s^2 over two trapezoid halves of 1/30 s = 5 m/s of velocity that never happened; the
+  // drag updates of the remaining 0.5 s, sure of the wrong state, leave it 2.5 m/s off.
+  INFO("raw " << raw.state().v_world_ned_mps.transpose() << ", clamped "
+              << clamped.state().v_world_ned_mps.transpose());
+  CHECK(raw.state().v_world_ned_mps.norm() > 2.0);
+  CHECK(raw.impact_steps() == 0);
+  // Clamped to 8 g (78 m/s^2), and the filter knows it may be 3 m/s off: the drag updates (and the
+  // next gate fix) pull it back.
+  CHECK(clamped.state().v_world_ned_mps.norm() < 0.5);
+  CHECK(clamped.impact_steps() == 2);  // the two intervals that have the spike at one end
+  // The vertical velocity sigma (which the drag update does not see): two impact steps of 3 m/s.
+  CHECK(std::sqrt(clamped.covariance()(5, 5)) > 4.0);
+  CHECK(std::sqrt(raw.covariance()(5, 5)) < 1.0);
+}

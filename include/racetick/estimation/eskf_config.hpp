@@ -4,6 +4,7 @@
 // values: docs/estimation.md, "Tuning".
 #pragma once
 
+#include "racetick/core/telemetry.hpp"
 #include "racetick/estimation/detail/gate_fix_model.hpp"
 
 namespace racetick {
@@ -36,6 +37,14 @@ struct EskfConfig {
   double fix_position_chi2 = 16.3;
   double min_fix_confidence = 0.3;  ///< detections below this confidence are not used
   double max_imu_dt_s = 0.2;        ///< a longer gap between samples is propagated at this step
+  /// Impacts: a specific force above this (8 g; flight gives at most thrust plus drag, ~5 g at
+  /// racing speed) is a collision, which the IMU sees as a spike of hundreds of m/s^2. It is
+  /// propagated clamped to this norm, the velocity and attitude uncertainty grow by the sigmas below
+  /// (the knock's effect is unknown), and the drag update skips it. Integrated raw, one spike put the
+  /// velocity thousands of m/s off for good (circuit seed 6, vq2 look). <= 0: off.
+  double impact_accel_mps2 = 8.0 * gravity_mps2;
+  double impact_velocity_sigma_mps = 3.0;
+  double impact_attitude_sigma_rad = 0.1;
   /// Relative updates from fixes no map gate takes: the drone's displacement between two sightings
   /// of one object (within relative_match_m of each other in the world) over a baseline of
   /// [relative_min_baseline_s, relative_max_baseline_s] is a mean-velocity measurement, gated at
@@ -81,6 +90,9 @@ void fields(V& v, EskfConfig& c) {
   v.field("fix_position_chi2", c.fix_position_chi2);
   v.field("min_fix_confidence", c.min_fix_confidence);
   v.field("max_imu_dt_s", c.max_imu_dt_s);
+  v.field("impact_accel_mps2", c.impact_accel_mps2);
+  v.field("impact_velocity_sigma_mps", c.impact_velocity_sigma_mps);
+  v.field("impact_attitude_sigma_rad", c.impact_attitude_sigma_rad);
   v.field("relative_chi2", c.relative_chi2);
   v.field("relative_min_baseline_s", c.relative_min_baseline_s);
   v.field("relative_max_baseline_s", c.relative_max_baseline_s);

@@ -59,6 +59,8 @@ class EskfEstimator {
   /// max_fix_delay_s).
   [[nodiscard]] std::uint64_t late_fixes() const noexcept { return late_taken_; }
   [[nodiscard]] std::uint64_t late_fixes_dropped() const noexcept { return late_dropped_; }
+  /// Propagation steps with an impact sample (EskfConfig::impact_accel_mps2), replays included.
+  [[nodiscard]] std::uint64_t impact_steps() const noexcept { return impact_steps_; }
 
   void reset() noexcept {
     initialised_ = false;
@@ -76,6 +78,7 @@ class EskfEstimator {
     history_.clear();
     late_taken_ = 0;
     late_dropped_ = 0;
+    impact_steps_ = 0;
   }
 
   /// Starts the filter at rest at `T_world_body` (tilt from `accel_frd_mps2`, the specific force at
@@ -329,11 +332,29 @@ class EskfEstimator {
 
   // Nominal-state integration over [t, t + dt] with the mean of the two samples, and the error
   // covariance: P <- F P F^T + Q (docs/estimation.md, "Propagation").
+  // An impact sample (EskfConfig::impact_accel_mps2) is integrated clamped, and widens P.
   void predict(double dt, const ImuSample& a, const ImuSample& b) noexcept {
     const detail::EskfProcessNoise n{config_.gyro_noise_radps, config_.accel_noise_mps2,
                                      config_.gyro_bias_walk_radps_sqrt_s,
                                      config_.accel_bias_walk_mps2_sqrt_s};
-    detail::eskf_predict(dt, a, b, bg_, ba_, n, q_wb_, v_, p_, P_);
+    if (!is_impact(a) && !is_impact(b)) {
+      detail::eskf_predict(dt, a, b, bg_, ba_, n, q_wb_, v_, p_, P_);
+      return;
+    }
+    ImuSample ca = a, cb = b;
+    for (ImuSample* c : {&ca, &cb}) {
+      const double f = c->accel_frd_mps2.norm();
+      if (f > config_.impact_accel_mps2) c->accel_frd_mps2 *= config_.impact_accel_mps2 / f;
+    }
+    detail::eskf_predict(dt, ca, cb, bg_, ba_, n, q_wb_, v_, p_, P_);
+    const double sv = config_.impact_velocity_sigma_mps, sa = config_.impact_attitude_sigma_rad;
+    P_.block<3, 3>(0, 0).diagonal().array() += sa * sa;
+    P_.block<3, 3>(3, 3).diagonal().array() += sv * sv;
+    ++impact_steps_;
+  }
+
+  [[nodiscard]] bool is_impact(const ImuSample& s) const noexcept {
+    return config_.impact_accel_mps2 > 0.0 && s.accel_frd_mps2.norm() > config_.impact_accel_mps2;
   }
 
   // Holds the last sample up to t (the frame's time lies between IMU samples).
@@ -349,7 +370,7 @@ class EskfEstimator {
 
   // Rotor drag: the horizontal specific force is -k(v_b) v_b (docs/estimation.md, "Drag update").
   void drag_update(const ImuSample& s) noexcept {
-    if (!(config_.drag_sigma_mps2 > 0.0)) return;
+    if (!(config_.drag_sigma_mps2 > 0.0) || is_impact(s)) return;
     Eigen::Matrix<double, 2, 1> r;
     Eigen::Matrix<double, 2, detail::eskf_dim> H;
     detail::drag_measurement(q_wb_, v_, ba_, s.accel_frd_mps2, config_.drag_linear_per_s,
@@ -426,6 +447,7 @@ class EskfEstimator {
   detail::EskfHistory history_;
   std::uint64_t late_taken_ = 0;
   std::uint64_t late_dropped_ = 0;
+  std::uint64_t impact_steps_ = 0;
 };
 
 static_assert(StateEstimator<EskfEstimator>);

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 
 #include "racetick/core/telemetry.hpp"
 #include "racetick/sim/quadrotor.hpp"
@@ -24,6 +25,10 @@ struct ImuConfig {
   double accel_bias_init_std_mps2 = 0.03;
   /// Attitude reported in the sample: 0 = truth; > 0: truth rotated by a random small angle (rad, std).
   double attitude_noise_std_rad = 0.0;
+  /// Full-scale range per axis, as a racing flight controller's MEMS IMU (+-16 g, +-2000 deg/s):
+  /// flight stays well inside; a collision's contact spike saturates instead of reading 1000 g.
+  double accel_range_mps2 = 16.0 * gravity_mps2;
+  double gyro_range_radps = 2000.0 * std::numbers::pi / 180.0;
 };
 
 /// The table a sim-config file's "imu" reads; the attitude noise is its "telemetry"'s (host_config.hpp).
@@ -36,6 +41,8 @@ void fields(V& v, ImuConfig& c) {
   v.field("accel_bias_walk_mps2_sqrt_s", c.accel_bias_walk_mps2_sqrt_s, 0.0, 10.0);
   v.field("gyro_bias_init_std_radps", c.gyro_bias_init_std_radps, 0.0, 1.0);
   v.field("accel_bias_init_std_mps2", c.accel_bias_init_std_mps2, 0.0, 10.0);
+  v.field("accel_range_mps2", c.accel_range_mps2, 1.0, 1e4);
+  v.field("gyro_range_radps", c.gyro_range_radps, 1.0, 1e3);
 }
 
 class Imu {
@@ -70,6 +77,10 @@ class Imu {
     s.t_s = t_s;
     s.omega_frd_radps = truth.omega_frd_radps + gyro_bias_ + params_.gyro_noise_std_radps * normal3();
     s.accel_frd_mps2 = truth.specific_force_frd_mps2 + accel_bias_ + params_.accel_noise_std_mps2 * normal3();
+    s.omega_frd_radps =
+        s.omega_frd_radps.cwiseMax(-params_.gyro_range_radps).cwiseMin(params_.gyro_range_radps);
+    s.accel_frd_mps2 =
+        s.accel_frd_mps2.cwiseMax(-params_.accel_range_mps2).cwiseMin(params_.accel_range_mps2);
     s.q_wb = truth.q_wb;
     if (params_.attitude_noise_std_rad > 0.0) {
       const Eigen::Vector3d e = params_.attitude_noise_std_rad * normal3();
