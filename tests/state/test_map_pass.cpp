@@ -129,7 +129,9 @@ TEST_CASE("map pass: a crossing on a SEEK frame counts (the drone flies on throu
   c.seek_after_missed_frames = 2;
   MapPassRig rig(c);
   rig.frame(true, 10.0, Eigen::Vector3d(0.2, 0.0, -10.0));
+  CHECK_FALSE(rig.sm.seeks_on_next_miss());
   rig.frame(false, 4.0, Eigen::Vector3d(0.2, 0.0, -1.0));
+  CHECK(rig.sm.seeks_on_next_miss());  // what RaceTick reseeds on instead
   rig.frame(false, 4.0, Eigen::Vector3d(0.2, 0.0, -0.5));
   REQUIRE(rig.sm.state() == RaceState::seek);
   rig.frame(false, 4.0, Eigen::Vector3d(0.2, 0.0, 0.2));  // the crossing, in SEEK

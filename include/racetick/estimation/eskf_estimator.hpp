@@ -341,12 +341,7 @@ class EskfEstimator {
       detail::eskf_predict(dt, a, b, bg_, ba_, n, q_wb_, v_, p_, P_);
       return;
     }
-    ImuSample ca = a, cb = b;
-    for (ImuSample* c : {&ca, &cb}) {
-      const double f = c->accel_frd_mps2.norm();
-      if (f > config_.impact_accel_mps2) c->accel_frd_mps2 *= config_.impact_accel_mps2 / f;
-    }
-    detail::eskf_predict(dt, ca, cb, bg_, ba_, n, q_wb_, v_, p_, P_);
+    detail::eskf_predict(dt, clamped(a), clamped(b), bg_, ba_, n, q_wb_, v_, p_, P_);
     const double sv = config_.impact_velocity_sigma_mps, sa = config_.impact_attitude_sigma_rad;
     P_.block<3, 3>(0, 0).diagonal().array() += sa * sa;
     P_.block<3, 3>(3, 3).diagonal().array() += sv * sv;
@@ -355,6 +350,10 @@ class EskfEstimator {
 
   [[nodiscard]] bool is_impact(const ImuSample& s) const noexcept {
     return config_.impact_accel_mps2 > 0.0 && s.accel_frd_mps2.norm() > config_.impact_accel_mps2;
+  }
+  [[nodiscard]] ImuSample clamped(ImuSample s) const noexcept {
+    if (is_impact(s)) s.accel_frd_mps2 *= config_.impact_accel_mps2 / s.accel_frd_mps2.norm();
+    return s;
   }
 
   // Holds the last sample up to t (the frame's time lies between IMU samples).

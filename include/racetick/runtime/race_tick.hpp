@@ -241,9 +241,7 @@ class RaceTick {
     // The frame that would take APPROACH to SEEK reseeds from the map instead (what SEEK would do a
     // frame later): that SEEK frame cost a pilot at speed its plan and a fixed command mid-leg.
     if constexpr (MapSeededFuser<FuserT>) {
-      if (!detected && state_machine_.state() == RaceState::approach &&
-          state_machine_.missed_frames() + 1 >= state_machine_.config().seek_after_missed_frames &&
-          reseed_lost_target(in.telemetry.t_s)) {
+      if (!detected && state_machine_.seeks_on_next_miss() && reseed_lost_target(in.telemetry.t_s)) {
         rec.fused = fuser_.estimate(in.telemetry.t_s);
         detected = rec.map_prior = rec.fused.valid && fuser_.prior_only();
       }

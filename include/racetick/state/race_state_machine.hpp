@@ -124,6 +124,11 @@ class RaceStateMachine {
   [[nodiscard]] int missed_frames() const noexcept { return missed_frames_; }
   [[nodiscard]] int commit_streak() const noexcept { return commit_streak_; }
   [[nodiscard]] bool committed() const noexcept { return state_ == RaceState::transit; }
+  /// True when a step without the target detected would take APPROACH to SEEK (the missed-frames
+  /// rule); RaceTick reseeds the target from the map then instead.
+  [[nodiscard]] bool seeks_on_next_miss() const noexcept {
+    return state_ == RaceState::approach && missed_frames_ + 1 >= config_.seek_after_missed_frames;
+  }
   [[nodiscard]] RecoverCause last_recover_cause() const noexcept { return recover_cause_; }
   [[nodiscard]] const RaceStateConfig& config() const noexcept { return config_; }
 
