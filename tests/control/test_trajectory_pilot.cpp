@@ -190,6 +190,11 @@ TEST_CASE("trajectory_pilot: the struct defaults are the shipped config; bad fie
   RACETICK_CHECK_CONTAINS(
       trajectory_error_of(test::write_test_file("t6.json", R"({"vehicle": {"drag_linear": [1, 2]}})")),
       "vehicle.drag_linear");
+  // The excursion limit below the commanded tilt cap would RECOVER on every flip the pilot commands.
+  RACETICK_CHECK_CONTAINS(
+      trajectory_error_of(test::write_test_file(
+          "t7.json", R"({"attitude": {"max_tilt_rad": 1.2, "excursion_tilt_rad": 1.0}})")),
+      "field 'attitude.excursion_tilt_rad': expected a value >= attitude.max_tilt_rad, got 1.0");
 }
 
 TEST_CASE(

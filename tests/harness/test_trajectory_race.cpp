@@ -4,10 +4,13 @@
 // height_turns seed 1: each succeeds, and its lap time is held against the committed figure with a 10 %
 // regression margin (a flight is deterministic per seed; a change that makes it slower by more fails here).
 // Cheap: ~0.2 s per truth-fed race, ~2 s per split_s vision race, ~4 s for circuit in the default build.
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include "harness/race_checks.hpp"
 #include "racetick/control/trajectory_pilot.hpp"
+#include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
@@ -54,18 +57,24 @@ TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
   return tc;
 }
 
+PidPilotConfig shipped_pid_config(const sim::Simulator& simulator) {
+  PidPilotConfig pc = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  pc.hover_throttle = simulator.hover_throttle();
+  return pc;
+}
+
 harness::RaceResult fly_trajectory_vision_race(const std::string& track, std::uint64_t seed) {
   sim::SimConfig sc;
   sc.seed = seed;
   sc.render_frames = true;
   sc.render.look = sim::Look::vq1;
   sim::Simulator simulator(sc, racetick::load_track_map(racetick::test::track_file(track)));
-  const RaceTickConfig cfg = harness::race_tick_config_for(simulator, true);
-  PidPilotConfig pc = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  pc.hover_throttle = simulator.hover_throttle();
+  const TrajectoryPilotConfig tc = shipped_trajectory_config(sc);
+  RaceTickConfig cfg = harness::race_tick_config_for(simulator, true);
+  harness::fit_to_trajectory_pilot(cfg, tc);
   harness::VisionRaceTick<TrajectoryPilot> tick(
       cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-      TrajectoryPilot(shipped_trajectory_config(sc), cfg.track_map, cfg.limits, PidPilot(pc)),
+      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(shipped_pid_config(simulator))),
       SamdDepthRefiner());
   harness::RaceRunOptions opt;
   opt.vq1_telemetry = true;
@@ -86,17 +95,59 @@ harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uin
                                : racetick::test::track_file(track);
   sim::Simulator simulator(sc, racetick::load_track_map(file));
   harness::TruthSource truth{&simulator};
-  const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
   const TrajectoryPilotConfig tc = shipped_trajectory_config(sc);
-  PidPilotConfig pc = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  pc.hover_throttle = simulator.hover_throttle();
+  RaceTickConfig cfg = harness::race_tick_config_for(simulator);
+  harness::fit_to_trajectory_pilot(cfg, tc);
   harness::TruthRaceTick<TrajectoryPilot, SquarePnpSolver> tick(
       cfg, harness::TruthDetector(&truth), harness::TruthKeypoints(&truth), SquarePnpSolver(),
-      harness::TruthFuser(&truth), TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(pc)));
+      harness::TruthFuser(&truth),
+      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(shipped_pid_config(simulator))));
   return harness::run_race(simulator, tick);
 }
 
+/// The VQ2 host (IMU only at 55 Hz, repeated frames; test::vq2_host_config) on the vision pipeline with
+/// the ESKF: the real VQ2 conditions but the vq1 look. crash_tilt_rad: the state machine's attitude-
+/// excursion limit, or NaN for the pilot's own (harness::fit_to_trajectory_pilot).
+harness::RaceResult fly_trajectory_vq2_race(const std::string& track, std::uint64_t seed,
+                                            double crash_tilt_rad) {
+  const sim::SimConfig sc = racetick::test::vq2_host_config(seed);
+  sim::Simulator simulator(sc, racetick::load_track_map(racetick::test::track_file(track)));
+  const TrajectoryPilotConfig tc = shipped_trajectory_config(sc);
+  RaceTickConfig cfg = harness::race_tick_config_for(simulator, true);
+  harness::fit_to_trajectory_pilot(cfg, tc);
+  if (!std::isnan(crash_tilt_rad)) cfg.state.crash_tilt_rad = crash_tilt_rad;
+  harness::VisionRaceTick<TrajectoryPilot, NullLogger, EskfEstimator> tick(
+      cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
+      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(shipped_pid_config(simulator))),
+      SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
+      EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map));
+  harness::RaceRunOptions opt;
+  opt.vq1_telemetry = false;
+  return harness::run_race(simulator, tick, opt);
+}
+
 }  // namespace
+
+TEST_CASE(
+    "trajectory race: VQ2 telemetry, split_s seed 4 - the flips need the pilot's 110 deg excursion limit, "
+    "not angle mode's 80") {
+  // On the ESKF's estimate the tilt through split_s' flips overshoots the 69 deg command cap to ~90 deg;
+  // at the state machine's 80 deg default that is a RECOVER mid-flip, whose level-off at speed ends in
+  // the frame (2 of 6 gates, 4 collisions, when measured).
+  const harness::RaceResult pilot_limit =
+      fly_trajectory_vq2_race("split_s", 4, std::numeric_limits<double>::quiet_NaN());
+  INFO("pilot's limit: " << racetick::test::describe(pilot_limit));
+  CHECK(pilot_limit.success);
+  CHECK(pilot_limit.collisions == 0);
+  CHECK(pilot_limit.state_machine_passes == pilot_limit.gates_total);
+  CHECK(pilot_limit.count(RaceState::recover) == 0);
+  CHECK(pilot_limit.lap_time_s <= 1.1 * split_s_vision_committed_lap_s);
+  const harness::RaceResult angle_mode_limit =
+      fly_trajectory_vq2_race("split_s", 4, RaceStateConfig{}.crash_tilt_rad);
+  INFO("80 deg: " << racetick::test::describe(angle_mode_limit));
+  CHECK(angle_mode_limit.count(RaceState::recover) > 0);
+  CHECK_FALSE(angle_mode_limit.success);
+}
 
 TEST_CASE(
     "trajectory race: truth-fed, every shipped track on both vehicles and a held-out track, succeeds within "

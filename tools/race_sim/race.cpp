@@ -127,6 +127,8 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
   }
   sim::Simulator simulator(sc, track);
   RaceTickConfig cfg = harness::race_tick_config_for(simulator, o.map);
+  if constexpr (std::is_same_v<Controller, TrajectoryPilot>)
+    harness::fit_to_trajectory_pilot(cfg, controllers.trajectory);
   if (o.host) {
     // What the library is told, which the host config may make differ from what is flown.
     cfg.camera = o.host->camera_told.camera();

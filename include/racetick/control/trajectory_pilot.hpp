@@ -80,8 +80,14 @@ struct TrajectoryPilotConfig {
   double yaw_gain = 3.0;             ///< yaw rate (rad/s) per rad of heading error
   double rate_feedforward = 1.0;     ///< scale of the reference's body-rate feed-forward
   double yaw_weight = 0.5;           ///< heading share of the attitude error (< 1: tilt first)
-  double max_tilt_rad = 1.2;  ///< commanded thrust axis tilt cap (the state machine RECOVERs at 80 deg)
+  double max_tilt_rad = 1.2;         ///< commanded thrust axis tilt cap
   double min_collective_fraction = 0.3;  ///< collective at least this share of the demand when misaligned
+  /// The tilt past which a race flown by this pilot has lost the drone: the state machine's attitude-
+  /// excursion RECOVER (RaceStateConfig::crash_tilt_rad; harness::fit_to_trajectory_pilot sets it).
+  /// Its 80 deg default is the angle-mode PID pilot's 55 deg cap plus 25; in rate mode a flip through a
+  /// gate's turn overshoots max_tilt_rad, by up to 96 deg measured (split_s and circuit on the ESKF's
+  /// estimate), and an 80 deg RECOVER mid-flip levels off at speed into the frame. 110 deg.
+  double excursion_tilt_rad = 1.92;
   TrajectoryVehicle vehicle{};
 
   static TrajectoryPilotConfig from_json(const std::string& path) {
@@ -160,6 +166,9 @@ void fields(V& v, TrajectoryPilotConfig& c) {
     v.field("yaw_weight", c.yaw_weight, 0.0, 1.0);
     v.field("max_tilt_rad", c.max_tilt_rad, 0.1, 0.5 * std::numbers::pi);
     v.field("min_collective_fraction", c.min_collective_fraction, 0.0, 1.0);
+    v.field("excursion_tilt_rad", c.excursion_tilt_rad, 0.1, std::numbers::pi);
+    v.check(c.excursion_tilt_rad >= c.max_tilt_rad, "excursion_tilt_rad", "a value >= attitude.max_tilt_rad",
+            c.excursion_tilt_rad);
   });
   v.group("vehicle", c.vehicle);
 }

@@ -3,6 +3,7 @@
 // perception and fusion by the truth-fed stages (harness/truth_stages.hpp).
 #pragma once
 
+#include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/core/stage.hpp"
 #include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/estimation/igpp.hpp"
@@ -32,6 +33,12 @@ inline RaceTickConfig race_tick_config_for(const sim::Simulator& sim, bool with_
   c.state.gate_count = sim.track().gate_count_total();
   if (with_map) c.track_map = sim.track();
   return c;
+}
+
+/// A race flown by the trajectory pilot (rate mode): the state machine's attitude-excursion RECOVER
+/// moves from angle mode's 80 deg to the pilot's own limit (TrajectoryPilotConfig::excursion_tilt_rad).
+inline void fit_to_trajectory_pilot(RaceTickConfig& c, const TrajectoryPilotConfig& pilot) noexcept {
+  c.state.crash_tilt_rad = pilot.excursion_tilt_rad;
 }
 
 /// The state estimator of an IMU-only (vq2) race in `sim`: the vehicle's drag over its mass, the
