@@ -31,21 +31,21 @@ struct CommittedLap {
   double truth_lap_s;
 };
 constexpr CommittedLap truth_committed[] = {
-    {"circuit", "racer_5inch", 8.94},
-    {"height_turns", "racer_5inch", 9.62},
-    {"split_s", "racer_5inch", 7.61},
-    {"circuit", "racer_5inch_twr8", 8.90},
-    {"height_turns", "racer_5inch_twr8", 9.64},
-    {"split_s", "racer_5inch_twr8", 7.39},
+    {"circuit", "racer_5inch", 8.97},
+    {"height_turns", "racer_5inch", 9.50},
+    {"split_s", "racer_5inch", 7.49},
+    {"circuit", "racer_5inch_twr8", 8.99},
+    {"height_turns", "racer_5inch_twr8", 9.70},
+    {"split_s", "racer_5inch_twr8", 7.37},
     // A held-out track (data/tracks_heldout/): an 84 deg turn within 4.3 m after gate 1, which no
     // pilot or policy flew before the 2026-12-24 config. The held-out tracks were part of the sweeps
-    // that chose plan.gate_margin_m and attitude.yaw_weight, so for this pilot they are a regression
-    // guard, not a test of tracks it never saw (docs/racing.md).
-    {"heldout_2", "racer_5inch", 9.83},
+    // that chose plan.gate_margin_m, attitude.yaw_weight and the tracking gains, so for this pilot they are a
+    // regression guard, not a test of tracks it never saw (docs/racing.md).
+    {"heldout_2", "racer_5inch", 8.91},
 };
-constexpr double split_s_vision_committed_lap_s = 7.61;
-constexpr double circuit_vision_committed_lap_s = 8.94;
-constexpr double height_turns_vision_committed_lap_s = 9.62;
+constexpr double split_s_vision_committed_lap_s = 7.49;
+constexpr double circuit_vision_committed_lap_s = 8.97;
+constexpr double height_turns_vision_committed_lap_s = 9.50;
 
 TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
   TrajectoryPilotConfig tc =
@@ -132,8 +132,8 @@ TEST_CASE(
     "trajectory race: VQ2 telemetry, split_s seed 4 - the flips need the pilot's 110 deg excursion limit, "
     "not angle mode's 80") {
   // On the ESKF's estimate the tilt through split_s' flips overshoots the 69 deg command cap to ~90 deg;
-  // at the state machine's 80 deg default that is a RECOVER mid-flip, whose level-off at speed ends in
-  // the frame (2 of 6 gates, 4 collisions, when measured).
+  // at the state machine's 80 deg default that is a RECOVER mid-flip and a level-off at speed (here
+  // twice, 0.44 s lost; with the session-16 tracking gains it ended in the frame: 2 of 6 gates).
   const harness::RaceResult pilot_limit =
       fly_trajectory_vq2_race("split_s", 4, std::numeric_limits<double>::quiet_NaN());
   INFO("pilot's limit: " << racetick::test::describe(pilot_limit));
@@ -146,7 +146,7 @@ TEST_CASE(
       fly_trajectory_vq2_race("split_s", 4, RaceStateConfig{}.crash_tilt_rad);
   INFO("80 deg: " << racetick::test::describe(angle_mode_limit));
   CHECK(angle_mode_limit.count(RaceState::recover) > 0);
-  CHECK_FALSE(angle_mode_limit.success);
+  CHECK(angle_mode_limit.lap_time_s > pilot_limit.lap_time_s + 0.2);
 }
 
 TEST_CASE(

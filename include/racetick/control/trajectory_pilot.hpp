@@ -67,8 +67,8 @@ struct TrajectoryPilotConfig {
   int warm_iterations = 3;
   int redistribution_rounds = 1;
   // Tracking.
-  double position_gain = 6.0;           ///< 1/s^2 on the position error
-  double velocity_gain = 4.0;           ///< 1/s on the velocity error
+  double position_gain = 9.0;           ///< 1/s^2 on the position error
+  double velocity_gain = 6.0;           ///< 1/s on the velocity error
   double position_integral_gain = 0.5;  ///< 1/s^3 on the integrated position error
   double integral_limit_mps2 = 2.0;     ///< |integral term| cap
   double feedback_limit_mps2 = 15.0;    ///< |feedback acceleration| cap
