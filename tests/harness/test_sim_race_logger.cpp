@@ -2,12 +2,15 @@
 // a short race on the circuit through the whole vision pipeline, read back with the log reader. One
 // line per tick, every frame written losslessly, meta.json complete, truth extras exact, and a
 // full-pipeline replay on the logged frames reproduces every command (and notices a changed frame).
+#include <algorithm>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
+#include "harness/race_checks.hpp"
 #include "log/log_test_support.hpp"
 #include "racetick/control/pid_pilot.hpp"
+#include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
 #include "racetick/harness/sim_race_logger.hpp"
@@ -174,4 +177,44 @@ TEST_CASE("sim_race_logger: a simulated race logged without frames still validat
     REQUIRE(t.frame_error == "no_frame");
   }
   CHECK(std::distance(std::filesystem::directory_iterator(dir / "frames"), {}) == 0);
+}
+
+TEST_CASE(
+    "sim_race_logger: after a repeated frame the next line's \"imu\" holds the dropped frame's samples "
+    "too",
+    "[log][sim]") {
+  // The VQ2 host repeats 5 % of the frames; the race loop drops them and hands their IMU samples
+  // over with the next frame. The log must hold every sample the ticks were given (a full-pipeline
+  // replay of a VQ2 run re-runs the ESKF on them): no gap in the logged IMU stream.
+  const auto dir = scratch_dir("sim_race_repeated_imu");
+  const sim::SimConfig sc = vq2_host_config(3);
+  sim::Simulator simulator(sc, racetick::load_track_map(circuit_file));
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
+  harness::VisionRaceTick<PidPilot, harness::SimRaceLogger, EskfEstimator> tick(
+      cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(), pilot(),
+      SamdDepthRefiner(),
+      harness::SimRaceLogger(harness::sim_logger_config(
+                                 dir, harness::sim_run_meta(simulator, cfg, {{"host", "test"}, {"seed", 3}})),
+                             &simulator, false),
+      ContinuitySelector(), EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map));
+  harness::RaceRunOptions ro;
+  ro.max_time_s = 4.0;
+  ro.vq1_telemetry = false;
+  ro.on_tick = [&](const sim::SimStep&, const TickRecord&) { tick.logger().wait_for_backlog_below(); };
+  const harness::RaceResult r = harness::run_race(simulator, tick, ro);
+  tick.logger().logger().shutdown();
+  REQUIRE(r.frames_repeated > 0);
+  const RunLog log = read_run(dir);
+  REQUIRE(log.ok());
+  std::vector<double> t_imu;
+  for (const TickLine& line : log.ticks)
+    for (const auto& sample : line.json.at("imu")) t_imu.push_back(sample.at("t").get<double>());
+  REQUIRE(t_imu.size() > 100);
+  double worst_gap_s = 0.0;
+  for (std::size_t i = 1; i < t_imu.size(); ++i) {
+    CHECK(t_imu[i] > t_imu[i - 1]);
+    worst_gap_s = std::max(worst_gap_s, t_imu[i] - t_imu[i - 1]);
+  }
+  INFO("repeated frames " << r.frames_repeated << ", IMU samples logged " << t_imu.size());
+  CHECK(worst_gap_s < 1.5 / sc.imu_rate_hz);  // one sample period, not two
 }

@@ -43,8 +43,10 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
 
 /// What only some races record (so that the others' meta.json stays as it was).
 json host_facts(const Options& o, const std::string& track_file, std::uint64_t seed, double pilot_hover,
-                const Controllers& controllers) {
+                const Controllers& controllers, const std::optional<EskfEstimator>& eskf) {
   json j = host_facts(o, track_file, seed, pilot_hover);
+  // The state estimator as flown (its drag and noise come from the airframe), for --replay.
+  if (eskf) j["eskf"] = config_to_json(eskf->config());
   if (o.controller == "trajectory") {
     j["trajectory_config"] = o.trajectory_config;
     j["trajectory_pilot"] = controllers.trajectory.to_json();
@@ -145,7 +147,7 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
   report.dir = fs::absolute(out_dir).string();
   AsyncLoggerConfig log_config = harness::sim_logger_config(
       out_dir,
-      harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover, controllers)));
+      harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover, controllers, eskf)));
   // A re-used run directory must not keep a previous run's lines or frames (ticks.jsonl is appended to).
   log_config.existing_run = ExistingRun::overwrite;
   return with_race_tick(o.pipeline, cfg, &truth, std::move(controller),

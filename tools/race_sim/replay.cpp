@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -11,6 +12,7 @@
 #include "race_tick.hpp"
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
+#include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/log/replay.hpp"
 
 namespace racetick::race_sim {
@@ -36,20 +38,49 @@ int replay_run(const Options& o) {
   // Runs logged before the learned detector existed have no "detector": the colour pipeline.
   const PerceptionChoice perception{c.value("detector", std::string("color")),
                                     c.value("model", std::string())};
+  // An IMU-only (VQ2) run estimated its drone state: the same ESKF, from the config meta.json records.
+  std::optional<EskfEstimator> eskf;
+  if (c.contains("eskf")) {
+    EskfConfig ec;
+    config_from_json(c["eskf"], json_fields::Source(meta_file), "configuration.eskf", ec, /*strict=*/true);
+    eskf.emplace(ec, cfg.track_map);
+  } else if (c.value("telemetry", "vq1") == "vq2") {
+    throw std::runtime_error(meta_file +
+                             ": field 'configuration.eskf': expected the state estimator's "
+                             "configuration (a VQ2-telemetry run; logged before race_sim recorded it)");
+  }
   auto run = [&](auto controller) {
-    return with_race_tick("vision", cfg, nullptr, std::move(controller), NullLogger(), std::nullopt,
-                          perception, [&](auto& tick) { return replay(log, tick); });
+    return with_race_tick("vision", cfg, nullptr, std::move(controller), NullLogger(), eskf, perception,
+                          [&](auto& tick) { return replay(log, tick); });
   };
   ReplayResult r;
-  if (c.value("controller", "") == "pid") {
+  const std::string controller = c.value("controller", "");
+  auto pid_pilot = [&] {
     PidPilotConfig pc = PidPilotConfig::from_json(c.at("pilot_config").get<std::string>());
     pc.hover_throttle = hover;
-    r = run(PidPilot(pc));
-  } else {
+    return PidPilot(pc);
+  };
+  if (controller == "pid") {
+    r = run(pid_pilot());
+  } else if (controller == "trajectory") {
+    // The config as flown (the airframe's vehicle section filled in), not the file it came from.
+    if (!c.contains("trajectory_pilot"))
+      throw std::runtime_error(meta_file +
+                               ": field 'configuration.trajectory_pilot': expected the trajectory "
+                               "pilot's configuration (a trajectory run's meta.json records it)");
+    const TrajectoryPilotConfig tc = TrajectoryPilotConfig::from_json(
+        c["trajectory_pilot"], meta_file + " (configuration.trajectory_pilot)");
+    r = run(TrajectoryPilot(tc, cfg.track_map, cfg.limits, pid_pilot()));
+  } else if (controller == "policy" || controller == "ppo") {
     PolicyControllerConfig pc;
     pc.hover_throttle = hover;
     const MlpPolicy policy = MlpPolicy::from_json(c.at("weights").get<std::string>());
     r = run(PolicyController(policy, pc, cfg.track_map));
+  } else {
+    throw std::runtime_error(meta_file +
+                             ": field 'configuration.controller': expected \"pid\", \"trajectory\", "
+                             "\"policy\" or \"ppo\", got \"" +
+                             controller + "\"");
   }
   std::printf(
       "pipeline: full (%s, square PnP, SAMD, IGPP, state machine, %s) on "

@@ -99,6 +99,10 @@ RaceResult run_race(sim::Simulator& sim, TickT& tick, const RaceRunOptions& opt 
         }
       }
       if (opt.alter_input) opt.alter_input(*step, in);
+      // A logger that records the tick's IMU samples gets the ones the tick is given (with a dropped
+      // frame's, or as alter_input left them), not only the simulator step's.
+      if constexpr (requires { tick.logger().set_tick_imu(in.imu_since_last_frame); })
+        tick.logger().set_tick_imu(in.imu_since_last_frame);
       rec = tick.tick(in);
       carried_imu.clear();
       last_image_id = step->image_frame_id;

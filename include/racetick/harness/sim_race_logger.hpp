@@ -1,7 +1,8 @@
 // The race log of a simulated race: SimRaceLogger is RaceTick's Logger policy for racetick::sim. It
 // hands each tick to an AsyncLogger (the same non-blocking hand-over a flight host uses) and adds the
 // simulator's ground truth to the line ("truth": position, velocity, attitude, gate) plus the IMU
-// samples since the last frame ("imu", so a full-pipeline replay re-runs the fuser exactly).
+// samples the tick was given ("imu": since the last ticked frame, so a full-pipeline replay re-runs the
+// fuser and the state estimator exactly).
 #pragma once
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -93,9 +95,16 @@ class SimRaceLogger {
   bool submit(const TickRecord& record, const ImageView& frame) noexcept {
     if (!logger_) return false;
     const std::string_view extra = sim_ ? format_truth(sim_->last()) : std::string_view{};
+    tick_imu_.reset();
     if (truncated_) ++extras_truncated_;
     return logger_->submit(record, log_frames_ ? frame : ImageView{}, extra);
   }
+
+  /// The IMU samples the next tick is given, when they are not only its frame's: after a dropped or
+  /// repeated frame the race loop hands that frame's samples over with the next one
+  /// (harness/race_loop.hpp), and the line's "imu" must hold them too, or a replay's estimator
+  /// misses them. Valid until the next submit().
+  void set_tick_imu(std::span<const ImuSample> samples) noexcept { tick_imu_ = samples; }
 
   /// False when the run directory could not be opened (see error()).
   [[nodiscard]] bool logging() const noexcept { return logger_.has_value(); }
@@ -181,8 +190,10 @@ class SimRaceLogger {
       break;
     }
     put("},\"imu\":[");
-    for (std::size_t i = 0; i < s.imu_since_last_frame.size(); ++i) {
-      const ImuSample& m = s.imu_since_last_frame[i];
+    const std::span<const ImuSample> imu =
+        tick_imu_ ? *tick_imu_ : std::span<const ImuSample>(s.imu_since_last_frame);
+    for (std::size_t i = 0; i < imu.size(); ++i) {
+      const ImuSample& m = imu[i];
       put("%s{\"t\":%.17g,", i ? "," : "", m.t_s);
       put_vec("omega", m.omega_frd_radps);
       put(",");
@@ -206,6 +217,7 @@ class SimRaceLogger {
   std::size_t len_ = 0;
   bool truncated_ = false;
   std::uint64_t extras_truncated_ = 0;
+  std::optional<std::span<const ImuSample>> tick_imu_;
 };
 
 static_assert(Logger<SimRaceLogger>);
