@@ -100,10 +100,10 @@ class SimRaceLogger {
     return logger_->submit(record, log_frames_ ? frame : ImageView{}, extra);
   }
 
-  /// The IMU samples the next tick is given, when they are not only its frame's: after a dropped or
-  /// repeated frame the race loop hands that frame's samples over with the next one
-  /// (harness/race_loop.hpp), and the line's "imu" must hold them too, or a replay's estimator
-  /// misses them. Valid until the next submit().
+  /// The IMU samples the next tick is given (run_race sets them before every tick). After a dropped
+  /// or repeated frame they include that frame's, which the simulator's step does not hold, and the
+  /// line's "imu" must too, or a replay's estimator misses them. Valid until the next submit(); not
+  /// set: the step's own samples.
   void set_tick_imu(std::span<const ImuSample> samples) noexcept { tick_imu_ = samples; }
 
   /// False when the run directory could not be opened (see error()).
