@@ -1,5 +1,5 @@
-// Test support for closed-loop races (tests/harness): a one-line description of a result, the clean
-// state sequence, and the disturbances the race tests provoke.
+// Test support for closed-loop races (tests/harness): the shipped PID pilot config for a simulator, a
+// one-line description of a result, the clean state sequence, and the disturbances the race tests provoke.
 #pragma once
 
 #include <algorithm>
@@ -8,11 +8,19 @@
 #include <string>
 #include <vector>
 
+#include "racetick/control/pid_pilot.hpp"
 #include "racetick/harness/race_loop.hpp"
 #include "racetick/sim/simulator.hpp"
 #include "support/catch.hpp"
 
 namespace racetick::test {
+
+/// data/config/pid_pilot.json with the simulated airframe's hover throttle.
+inline PidPilotConfig shipped_pid_config(const sim::Simulator& simulator) {
+  PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
+  c.hover_throttle = simulator.hover_throttle();
+  return c;
+}
 
 inline std::string track_file(const std::string& name) {
   return std::string(RACETICK_DATA_DIR) + "/tracks/" + name + ".json";

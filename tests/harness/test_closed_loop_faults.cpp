@@ -84,12 +84,6 @@ class FaultyPilot {
   FaultPlan* plan_;
 };
 
-PidPilot faults_pilot(const sim::Simulator& s) {
-  PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  c.hover_throttle = s.hover_throttle();
-  return PidPilot(c);
-}
-
 sim::SimConfig faults_sim_config(std::uint64_t seed, bool render = false) {
   sim::SimConfig sc;
   sc.seed = seed;
@@ -116,10 +110,11 @@ FaultRun faults_fly(std::uint64_t seed, FaultPlan plan, harness::RaceRunOptions 
   run.plan = std::move(plan);
   sim::Simulator simulator(faults_sim_config(seed), load_track_map(track_file("circuit")));
   harness::TruthSource truth{&simulator};
-  FaultTick tick(harness::race_tick_config_for(simulator),
-                 CatchingDetector<FaultyTruthDetector>(FaultyTruthDetector(&truth, &run.plan)),
-                 harness::TruthKeypoints(&truth), SquarePnpSolver(), IgppFuser(),
-                 CatchingController<FaultyPilot>(FaultyPilot(faults_pilot(simulator), &run.plan)));
+  FaultTick tick(
+      harness::race_tick_config_for(simulator),
+      CatchingDetector<FaultyTruthDetector>(FaultyTruthDetector(&truth, &run.plan)),
+      harness::TruthKeypoints(&truth), SquarePnpSolver(), IgppFuser(),
+      CatchingController<FaultyPilot>(FaultyPilot(PidPilot(test::shipped_pid_config(simulator)), &run.plan)));
   auto on_tick = opt.on_tick;
   opt.on_tick = [&](const sim::SimStep& s, const TickRecord& r) {
     run.states.insert(r.state);
@@ -296,7 +291,7 @@ TEST_CASE(
   sim::Simulator simulator(faults_sim_config(1, true), load_track_map(track_file("circuit")));
   harness::VisionRaceTick<PidPilot> tick(harness::race_tick_config_for(simulator), ColorGateDetector(),
                                          GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-                                         faults_pilot(simulator), SamdDepthRefiner());
+                                         PidPilot(test::shipped_pid_config(simulator)), SamdDepthRefiner());
   harness::RaceRunOptions opt;
   cv::Mat frozen;
   int frozen_ticks = 0;
@@ -343,7 +338,7 @@ LoggedFaultRun faults_fly_logged(const std::filesystem::path& dir, bool deny_ope
   }
   harness::TruthRaceTick<PidPilot, SquarePnpSolver, harness::SimRaceLogger> tick(
       cfg, harness::TruthDetector(&truth), harness::TruthKeypoints(&truth), SquarePnpSolver(),
-      harness::TruthFuser(&truth), faults_pilot(simulator), NullDepthRefiner(),
+      harness::TruthFuser(&truth), PidPilot(test::shipped_pid_config(simulator)), NullDepthRefiner(),
       harness::SimRaceLogger(harness::sim_logger_config(dir, harness::sim_run_meta(simulator, cfg)),
                              &simulator, false));
   out.logging = tick.logger().logging();

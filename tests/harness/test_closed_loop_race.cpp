@@ -23,12 +23,6 @@ using racetick::test::track_file;
 
 namespace {
 
-PidPilotConfig pilot_config(const sim::Simulator& s) {
-  PidPilotConfig c = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  c.hover_throttle = s.hover_throttle();
-  return c;
-}
-
 /// One race with the truth-fed pipeline (no rendering) and the shipped pilot config.
 harness::RaceResult fly_truth_race(const std::string& track, std::uint64_t seed,
                                    const harness::RaceRunOptions& opt = {}, bool with_map = true) {
@@ -40,7 +34,7 @@ harness::RaceResult fly_truth_race(const std::string& track, std::uint64_t seed,
   harness::TruthRaceTick<PidPilot, SquarePnpSolver> tick(
       harness::race_tick_config_for(simulator, with_map), harness::TruthDetector(&truth),
       harness::TruthKeypoints(&truth), SquarePnpSolver(), harness::TruthFuser(&truth),
-      PidPilot(pilot_config(simulator)));
+      PidPilot(test::shipped_pid_config(simulator)));
   return harness::run_race(simulator, tick, opt);
 }
 

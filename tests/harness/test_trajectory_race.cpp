@@ -4,8 +4,7 @@
 // height_turns seed 1: each succeeds, and its lap time is held against the committed figure with a 10 %
 // regression margin (a flight is deterministic per seed; a change that makes it slower by more fails here).
 // Cheap: ~0.2 s per truth-fed race, ~2 s per split_s vision race, ~4 s for circuit in the default build.
-#include <cmath>
-#include <limits>
+#include <optional>
 #include <string>
 
 #include "harness/race_checks.hpp"
@@ -57,12 +56,6 @@ TrajectoryPilotConfig shipped_trajectory_config(const sim::SimConfig& sc) {
   return tc;
 }
 
-PidPilotConfig shipped_pid_config(const sim::Simulator& simulator) {
-  PidPilotConfig pc = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  pc.hover_throttle = simulator.hover_throttle();
-  return pc;
-}
-
 harness::RaceResult fly_trajectory_vision_race(const std::string& track, std::uint64_t seed) {
   sim::SimConfig sc;
   sc.seed = seed;
@@ -74,7 +67,7 @@ harness::RaceResult fly_trajectory_vision_race(const std::string& track, std::ui
   harness::fit_to_trajectory_pilot(cfg, tc);
   harness::VisionRaceTick<TrajectoryPilot> tick(
       cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(shipped_pid_config(simulator))),
+      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(racetick::test::shipped_pid_config(simulator))),
       SamdDepthRefiner());
   harness::RaceRunOptions opt;
   opt.vq1_telemetry = true;
@@ -101,24 +94,25 @@ harness::RaceResult fly_trajectory_truth_race(const std::string& track, std::uin
   harness::TruthRaceTick<TrajectoryPilot, SquarePnpSolver> tick(
       cfg, harness::TruthDetector(&truth), harness::TruthKeypoints(&truth), SquarePnpSolver(),
       harness::TruthFuser(&truth),
-      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(shipped_pid_config(simulator))));
+      TrajectoryPilot(tc, cfg.track_map, cfg.limits,
+                      PidPilot(racetick::test::shipped_pid_config(simulator))));
   return harness::run_race(simulator, tick);
 }
 
 /// The VQ2 host (IMU only at 55 Hz, repeated frames; test::vq2_host_config) on the vision pipeline with
 /// the ESKF: the real VQ2 conditions but the vq1 look. crash_tilt_rad: the state machine's attitude-
-/// excursion limit, or NaN for the pilot's own (harness::fit_to_trajectory_pilot).
+/// excursion limit; none: the pilot's own (harness::fit_to_trajectory_pilot).
 harness::RaceResult fly_trajectory_vq2_race(const std::string& track, std::uint64_t seed,
-                                            double crash_tilt_rad) {
+                                            std::optional<double> crash_tilt_rad = std::nullopt) {
   const sim::SimConfig sc = racetick::test::vq2_host_config(seed);
   sim::Simulator simulator(sc, racetick::load_track_map(racetick::test::track_file(track)));
   const TrajectoryPilotConfig tc = shipped_trajectory_config(sc);
   RaceTickConfig cfg = harness::race_tick_config_for(simulator, true);
   harness::fit_to_trajectory_pilot(cfg, tc);
-  if (!std::isnan(crash_tilt_rad)) cfg.state.crash_tilt_rad = crash_tilt_rad;
+  if (crash_tilt_rad) cfg.state.crash_tilt_rad = *crash_tilt_rad;
   harness::VisionRaceTick<TrajectoryPilot, NullLogger, EskfEstimator> tick(
       cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(shipped_pid_config(simulator))),
+      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(racetick::test::shipped_pid_config(simulator))),
       SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
       EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map));
   harness::RaceRunOptions opt;
@@ -134,8 +128,7 @@ TEST_CASE(
   // On the ESKF's estimate the tilt through split_s' flips overshoots the 69 deg command cap to ~90 deg;
   // at the state machine's 80 deg default that is a RECOVER mid-flip and a level-off at speed (here
   // twice, 0.44 s lost; with the session-16 tracking gains it ended in the frame: 2 of 6 gates).
-  const harness::RaceResult pilot_limit =
-      fly_trajectory_vq2_race("split_s", 4, std::numeric_limits<double>::quiet_NaN());
+  const harness::RaceResult pilot_limit = fly_trajectory_vq2_race("split_s", 4);
   INFO("pilot's limit: " << racetick::test::describe(pilot_limit));
   CHECK(pilot_limit.success);
   CHECK(pilot_limit.collisions == 0);

@@ -34,11 +34,9 @@ harness::RaceResult fly_vision_race(const std::string& track, std::uint64_t seed
   sc.render_frames = true;
   sc.render.look = sim::Look::vq1;
   sim::Simulator simulator(sc, racetick::load_track_map(track_file(track)));
-  PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  pilot.hover_throttle = simulator.hover_throttle();
-  harness::VisionRaceTick<PidPilot> tick(harness::race_tick_config_for(simulator, how.map_prior),
-                                         ColorGateDetector(), GateCornerModel(), SquarePnpSolver(),
-                                         IgppFuser(), PidPilot(pilot), SamdDepthRefiner());
+  harness::VisionRaceTick<PidPilot> tick(
+      harness::race_tick_config_for(simulator, how.map_prior), ColorGateDetector(), GateCornerModel(),
+      SquarePnpSolver(), IgppFuser(), PidPilot(test::shipped_pid_config(simulator)), SamdDepthRefiner());
   harness::RaceRunOptions opt = base;
   opt.vq1_telemetry = how.vq1_telemetry;
   return harness::run_race(simulator, tick, opt);

@@ -40,13 +40,8 @@ struct LateFramesRig {
       : simulator(late_frames_sim_config(seed), racetick::load_track_map(track_file("circuit"))),
         cfg(harness::race_tick_config_for(simulator)),
         tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-             PidPilot(pilot_config()), SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
-             EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map)) {}
-  PidPilotConfig pilot_config() const {
-    PidPilotConfig p = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-    p.hover_throttle = simulator.hover_throttle();
-    return p;
-  }
+             PidPilot(test::shipped_pid_config(simulator)), SamdDepthRefiner(), NullLogger(),
+             ContinuitySelector(), EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map)) {}
   sim::Simulator simulator;
   RaceTickConfig cfg;
   harness::VisionRaceTick<PidPilot, NullLogger, EskfEstimator> tick;

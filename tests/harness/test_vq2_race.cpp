@@ -22,20 +22,14 @@ using racetick::test::track_file;
 
 namespace {
 
-PidPilotConfig shipped_pilot(const sim::Simulator& simulator) {
-  PidPilotConfig pilot = PidPilotConfig::from_json(std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json");
-  pilot.hover_throttle = simulator.hover_throttle();
-  return pilot;
-}
-
 // The VQ2 race on circuit: the simulated host, and the vision pipeline with the ESKF and the PID pilot.
 struct Vq2Rig {
   explicit Vq2Rig(std::uint64_t seed)
       : simulator(test::vq2_host_config(seed), racetick::load_track_map(track_file("circuit"))),
         cfg(harness::race_tick_config_for(simulator)),
         tick(cfg, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-             PidPilot(shipped_pilot(simulator)), SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
-             EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map)) {}
+             PidPilot(test::shipped_pid_config(simulator)), SamdDepthRefiner(), NullLogger(),
+             ContinuitySelector(), EskfEstimator(harness::eskf_config_for(simulator), cfg.track_map)) {}
   sim::Simulator simulator;
   RaceTickConfig cfg;
   harness::VisionRaceTick<PidPilot, NullLogger, EskfEstimator> tick;
