@@ -3,6 +3,7 @@
 // geometric truth of the unrandomised renderer, and the label line follows the YOLO pose layout in the
 // image's corner order (mirrored for a gate seen from its back).
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -133,4 +134,32 @@ TEST_CASE("dataset labels: YOLO pose line, TL TR BR BL as the image shows them, 
   CHECK(m[11] == Approx(400.0 / 640));  // image BR = the gate frame's BL
   CHECK(m[13] == 2);
   CHECK(m[16] == 1);  // the occluded gate-frame BR is the image's BL
+}
+
+TEST_CASE("dataset poses: racing attitudes roll about the body's x axis, off by default draw for draw") {
+  const Track track = dr_track();
+  // Off: the same poses as a generator without the option (same draws from the same seed).
+  Rng a(7), b(7);
+  for (int i = 0; i < 50; ++i)
+    CHECK(dataset_pose(track, a).matrix().isApprox(dataset_pose(track, b, RacingRoll{}).matrix(), 0.0));
+  // On for every pose: the nose keeps the base pose's direction, the bank spreads to +-100 deg.
+  constexpr double max_roll = 100.0 * std::numbers::pi / 180.0;
+  int past_45 = 0, total = 0;
+  double widest = 0.0;
+  for (int i = 0; i < 400; ++i) {
+    Rng base_rng(1000 + static_cast<std::uint64_t>(i)), rolled_rng(1000 + static_cast<std::uint64_t>(i));
+    const Eigen::Isometry3d base = dataset_pose(track, base_rng);
+    const Eigen::Isometry3d rolled = dataset_pose(track, rolled_rng, RacingRoll{1.0, max_roll});
+    CHECK((rolled.translation() - base.translation()).norm() == Approx(0.0).margin(1e-12));
+    CHECK((rolled.linear().col(0) - base.linear().col(0)).norm() == Approx(0.0).margin(1e-12));
+    // The extra roll: the angle between the two body y axes, about the shared x axis.
+    const Eigen::Vector3d yb = base.linear().col(1), yr = rolled.linear().col(1);
+    const double extra = std::atan2(yb.cross(yr).dot(base.linear().col(0)), yb.dot(yr));
+    CHECK(std::abs(extra) <= max_roll + 1e-9);
+    widest = std::max(widest, std::abs(extra));
+    past_45 += std::abs(extra) > 0.25 * std::numbers::pi ? 1 : 0;
+    ++total;
+  }
+  CHECK(widest > 0.95 * max_roll);
+  CHECK(past_45 > total / 2);  // uniform in +-100 deg: 55 % past 45 deg
 }

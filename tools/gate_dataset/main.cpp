@@ -10,11 +10,14 @@
 //   gate_dataset --out DIR [--split train|val|test] [--frames N] [--seed S]
 //                [--tracks shipped|random|NAME,...] [--random-tracks N] [--randomised P] [--vq2 P]
 //                [--format png|jpg] [--chunk N] [--first INDEX]   (file numbers start at INDEX)
+//                [--rolled P] [--max-roll-deg D]   (racing attitudes: P of the poses rolled by up to
+//                                                   +-D deg more; default 0.35 and 100)
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
@@ -33,13 +36,16 @@ struct Args {
   int frames = 1000, random_tracks = 12, chunk = 40, first = 0;
   std::uint64_t seed = 1;
   double randomised = 0.75, vq2 = 0.6;
+  // Racing attitudes (sim::RacingRoll): a third of the poses banked up to 100 deg, as in a turn.
+  double rolled = 0.35, max_roll_deg = 100.0;
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "gate_dataset: " << why << "\n"
             << "usage: gate_dataset --out DIR [--split train|val|test] [--frames N] [--seed S]\n"
             << "                    [--tracks shipped|random|NAME,...] [--random-tracks N] [--randomised P]\n"
-            << "                    [--vq2 P] [--format png|jpg] [--chunk N] [--first INDEX]\n";
+            << "                    [--vq2 P] [--format png|jpg] [--chunk N] [--first INDEX]\n"
+            << "                    [--rolled P] [--max-roll-deg D]\n";
   std::exit(2);
 }
 
@@ -71,6 +77,10 @@ Args parse(int argc, char** argv) {
       a.format = value();
     else if (s == "--first")
       a.first = std::stoi(value());
+    else if (s == "--rolled")
+      a.rolled = std::stod(value());
+    else if (s == "--max-roll-deg")
+      a.max_roll_deg = std::stod(value());
     else if (s == "--chunk")
       a.chunk = std::max(1, std::stoi(value()));
     else if (s == "-h" || s == "--help")
@@ -79,6 +89,8 @@ Args parse(int argc, char** argv) {
       usage("unknown option " + s);
   }
   if (a.out.empty()) usage("--out is required");
+  if (!(a.rolled >= 0.0 && a.rolled <= 1.0)) usage("--rolled must be a probability in [0, 1]");
+  if (!(a.max_roll_deg >= 0.0 && a.max_roll_deg <= 180.0)) usage("--max-roll-deg must be in [0, 180]");
   if (a.format != "png" && a.format != "jpg") usage("--format must be png or jpg");
   return a;
 }
@@ -136,7 +148,8 @@ int main(int argc, char** argv) {
     sim::Renderer renderer(camera, GateModel{}, rc, rseed);
     for (int i = 0; i < a.chunk && chunk * a.chunk + i < a.frames; ++i) {
       const int index = a.first + chunk * a.chunk + i;
-      const Eigen::Isometry3d T_wb = sim::dataset_pose(track, rng);
+      const Eigen::Isometry3d T_wb =
+          sim::dataset_pose(track, rng, {a.rolled, a.max_roll_deg * std::numbers::pi / 180.0});
       const sim::FrameTruth ft = renderer.render(track, T_wb, static_cast<std::uint64_t>(index), frame);
       char name[32];
       std::snprintf(name, sizeof name, "%06d", index);

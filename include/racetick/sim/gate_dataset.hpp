@@ -83,29 +83,47 @@ inline Track random_track(std::uint64_t seed) {
   return t;
 }
 
+/// Racing attitudes for a dataset: with `probability`, a pose is rolled further about the body's x
+/// axis by a uniform angle in +-`max_rad`. The poses below roll at most 23-29 deg, while a racing
+/// drone banks 60-100 deg in a turn (the trajectory pilot does) and sees the gates rotated as far in
+/// the image; a network that never saw that returns corners half way between two labellings there.
+struct RacingRoll {
+  double probability = 0.0;
+  double max_rad = 0.0;
+};
+
 /// A dataset pose: 55 % on the way to a gate (wide spread), 25 % close to it (passing through,
-/// partial views), 20 % anywhere above the track looking roughly at a gate.
-inline Eigen::Isometry3d dataset_pose(const Track& track, Rng& rng) {
+/// partial views), 20 % anywhere above the track looking roughly at a gate; then `racing` (off by
+/// default: the same poses, draw for draw, as before it existed).
+inline Eigen::Isometry3d dataset_pose(const Track& track, Rng& rng, const RacingRoll& racing = {}) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   const auto next = static_cast<std::size_t>(rng.next_u64() % track.gates.size());
   const double kind = rng.uniform();
-  if (kind < 0.55) return pose_towards_gate(track, next, rng, {-0.1, 0.95, 2.5, 1.2, 0.5, 0.25, 0.45});
-  if (kind < 0.8) return pose_towards_gate(track, next, rng, {0.75, 1.0, 1.0, 0.6, 0.4, 0.2, 0.4});
-  Eigen::Vector2d lo = track.start_p_world_ned_m.head<2>(), hi = lo;
-  for (const auto& g : track.gates) {
-    lo = lo.cwiseMin(g.p_world_ned_m.head<2>());
-    hi = hi.cwiseMax(g.p_world_ned_m.head<2>());
+  if (kind < 0.55) {
+    T = pose_towards_gate(track, next, rng, {-0.1, 0.95, 2.5, 1.2, 0.5, 0.25, 0.45});
+  } else if (kind < 0.8) {
+    T = pose_towards_gate(track, next, rng, {0.75, 1.0, 1.0, 0.6, 0.4, 0.2, 0.4});
+  } else {
+    Eigen::Vector2d lo = track.start_p_world_ned_m.head<2>(), hi = lo;
+    for (const auto& g : track.gates) {
+      lo = lo.cwiseMin(g.p_world_ned_m.head<2>());
+      hi = hi.cwiseMax(g.p_world_ned_m.head<2>());
+    }
+    const Eigen::Vector3d p(rng.uniform(lo.x() - 5, hi.x() + 5), rng.uniform(lo.y() - 5, hi.y() + 5),
+                            -rng.uniform(0.5, 8.0));
+    const Eigen::Vector3d d = track.gates[next].p_world_ned_m - p;
+    const double yaw = std::atan2(d.y(), d.x()) + rng.uniform(-1.0, 1.0);
+    const double pitch = std::atan2(-d.z(), std::hypot(d.x(), d.y())) - 0.35 + rng.uniform(-0.3, 0.3);
+    T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                  Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                  Eigen::AngleAxisd(rng.uniform(-0.5, 0.5), Eigen::Vector3d::UnitX()))
+                     .toRotationMatrix();
+    T.translation() = p;
   }
-  const Eigen::Vector3d p(rng.uniform(lo.x() - 5, hi.x() + 5), rng.uniform(lo.y() - 5, hi.y() + 5),
-                          -rng.uniform(0.5, 8.0));
-  const Eigen::Vector3d d = track.gates[next].p_world_ned_m - p;
-  const double yaw = std::atan2(d.y(), d.x()) + rng.uniform(-1.0, 1.0);
-  const double pitch = std::atan2(-d.z(), std::hypot(d.x(), d.y())) - 0.35 + rng.uniform(-0.3, 0.3);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() =
-      (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-       Eigen::AngleAxisd(rng.uniform(-0.5, 0.5), Eigen::Vector3d::UnitX()))
-          .toRotationMatrix();
-  T.translation() = p;
+  if (racing.probability > 0.0 && rng.uniform() < racing.probability)
+    T.linear() =
+        T.linear() * Eigen::AngleAxisd(rng.uniform(-racing.max_rad, racing.max_rad), Eigen::Vector3d::UnitX())
+                         .toRotationMatrix();
   return T;
 }
 
