@@ -37,6 +37,10 @@ GRID_W, GRID_H = IN_W // STRIDE, IN_H // STRIDE
 SLOTS = 2
 SLOT_BASE = (2.0, 8.0)  # box size prior per slot, in cells
 SLOT_SPLIT_PX = 40.0  # boxes whose larger side (input px) is below this go to slot 0
+# Boxes whose larger side falls in this band (input px) are positives in both slots: near the split the
+# network cannot tell which slot a gate belongs to, and a slot trained as a negative there still fired
+# with a box of the wrong size beside the right one (IoU below the NMS threshold: two boxes, one gate).
+SLOT_BAND_PX = (28.0, 56.0)
 SCALE = min(IN_W / SRC_W, IN_H / SRC_H)
 PAD_X = (IN_W - round(SRC_W * SCALE)) // 2
 PAD_Y = (IN_H - round(SRC_H * SCALE)) // 2
@@ -48,6 +52,28 @@ def letterbox(bgr):
     out = np.full((IN_H, IN_W, 3), 114, np.uint8)
     out[PAD_Y:PAD_Y + nh, PAD_X:PAD_X + nw] = cv2.resize(bgr, (nw, nh), interpolation=cv2.INTER_LINEAR)
     return out[:, :, ::-1].copy()  # RGB
+
+
+def image_order(rows):
+    """Relabel each row's corners as racetick's keypoint models label theirs
+    (perception/detail/corner_order.hpp): clockwise on screen from the corner whose direction from
+    the corners' mean is closest to the image's top-left diagonal. The dataset's labels follow the
+    gate frame (its TL is the frame's top-left however the view is rolled); past 45 deg of roll a
+    square opening gives no cue which corner that is, and a network trained on it returned corners
+    half way between two labellings. The estimator tries every quarter turn of the labels."""
+    if not len(rows):
+        return rows
+    kp = rows[:, 4:16].reshape(-1, 4, 3)
+    c = kp[:, :, :2].mean(1, keepdims=True)
+    ang = np.arctan2(kp[:, :, 1] - c[:, :, 1], kp[:, :, 0] - c[:, :, 0])
+    idx = np.argsort(ang, axis=1, kind="stable")
+    sorted_ang = np.take_along_axis(ang, idx, 1)
+    d = np.abs(np.remainder(sorted_ang + 0.75 * math.pi + math.pi, 2 * math.pi) - math.pi)
+    start = np.argmin(d, axis=1)
+    order = np.take_along_axis(idx, (start[:, None] + np.arange(4)[None, :]) % 4, 1)
+    out = rows.copy()
+    out[:, 4:16] = np.take_along_axis(kp, order[:, :, None], 1).reshape(-1, 12)
+    return out
 
 
 def load_split(root, split, limit=0):
@@ -75,7 +101,7 @@ def load_split(root, split, limit=0):
                 r[2] *= SRC_W * SCALE
                 r[3] *= SRC_H * SCALE
                 rows.append(r)
-        labels.append(np.array(rows, np.float32).reshape(-1, 16))
+        labels.append(image_order(np.array(rows, np.float32).reshape(-1, 16)))
         if i % 500 == 0:
             sys.stderr.write(f"\rloading {split}: {i}/{len(names)} ({time.time() - t0:.0f} s)")
     sys.stderr.write(f"\rloading {split}: {len(names)} images ({time.time() - t0:.0f} s)\n")
@@ -160,7 +186,7 @@ class GateNet(nn.Module):
         return torch.cat(per_slot, 2)
 
 
-def build_targets(labels):
+def build_targets(labels, band=SLOT_BAND_PX):
     """Per image: positive cells (slot, cell) -> the label row; closest centre wins a contested cell."""
     B = len(labels)
     tgt = np.zeros((B, SLOTS, GRID_H * GRID_W, 16), np.float32)
@@ -171,29 +197,34 @@ def build_targets(labels):
             cx, cy, w, h = r[:4]
             if w < 1.5 or h < 1.5:
                 continue
-            s = 0 if max(w, h) < SLOT_SPLIT_PX else 1
+            side = max(w, h)
+            slots = [0 if side < SLOT_SPLIT_PX else 1]
+            if band[0] <= side <= band[1]:
+                slots = [0, 1]
             gx, gy = cx / STRIDE - 0.5, cy / STRIDE - 0.5  # cell coordinates of the centre
-            for iy in (math.floor(gy), math.floor(gy) + 1):
-                for ix in (math.floor(gx), math.floor(gx) + 1):
-                    if not (0 <= ix < GRID_W and 0 <= iy < GRID_H):
-                        continue
-                    d = (ix - gx) ** 2 + (iy - gy) ** 2
-                    c = iy * GRID_W + ix
-                    if d < best[b, s, c]:
-                        best[b, s, c] = d
-                        tgt[b, s, c] = r
-                        pos[b, s, c] = 1.0
+            for s in slots:
+                for iy in (math.floor(gy), math.floor(gy) + 1):
+                    for ix in (math.floor(gx), math.floor(gx) + 1):
+                        if not (0 <= ix < GRID_W and 0 <= iy < GRID_H):
+                            continue
+                        d = (ix - gx) ** 2 + (iy - gy) ** 2
+                        c = iy * GRID_W + ix
+                        if d < best[b, s, c]:
+                            best[b, s, c] = d
+                            tgt[b, s, c] = r
+                            pos[b, s, c] = 1.0
     return torch.from_numpy(tgt), torch.from_numpy(pos)
 
 
-def loss_fn(model, r, tgt, pos):
+def loss_fn(model, r, tgt, pos, neg_weight=1.0):
     cx, cy, w, h, obj, kx, ky, vis = model.decode(r)
     npos = pos.sum().clamp(min=1.0)
-    # Objectness: focal BCE over every cell and slot.
+    # Objectness: focal BCE over every cell and slot. Negatives weigh neg_weight: at 0.5 (the first
+    # shipped models) a third of the boxes over the confidence threshold matched no gate.
     p = torch.sigmoid(obj)
     bce = F.binary_cross_entropy_with_logits(obj, pos, reduction="none")
     pt = torch.where(pos > 0, p, 1 - p)
-    l_obj = (bce * (1 - pt) ** 2 * torch.where(pos > 0, 1.0, 0.5)).sum() / npos * 4.0
+    l_obj = (bce * (1 - pt) ** 2 * torch.where(pos > 0, 1.0, neg_weight)).sum() / npos * 4.0
     m = pos > 0
     if not m.any():
         return l_obj, {"obj": l_obj.item()}
@@ -225,6 +256,7 @@ def augment(img, rows, rng):
             kp = rows[:, 4:16].reshape(-1, 4, 3)
             kp[:, :, 0] = IN_W - kp[:, :, 0]
             rows[:, 4:16] = kp[:, FLIP].reshape(-1, 12)
+            rows = image_order(rows)
     img = img.astype(np.float32)
     if rng.random() < 0.8:
         img = img * rng.uniform(0.7, 1.3) + rng.uniform(-25, 25)
@@ -362,6 +394,10 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--budget-min", type=float, default=0.0,
                     help="wall-clock cap: the schedule runs on max(iteration, time) progress and stops at it")
+    ap.add_argument("--neg-weight", type=float, default=1.0, help="objectness loss weight of negative cells")
+    ap.add_argument("--slot-band", default=f"{SLOT_BAND_PX[0]:g},{SLOT_BAND_PX[1]:g}",
+                    help="larger box side (input px) range whose gates are positives in both size slots; "
+                         "'0,0' for none")
     ap.add_argument("--val-every", type=int, default=1000)
     ap.add_argument("--val-limit", type=int, default=400)
     ap.add_argument("--train-limit", type=int, default=0)
@@ -369,6 +405,9 @@ def main():
     ap.add_argument("--resume", default="")
     ap.add_argument("--export-only", action="store_true")
     a = ap.parse_args()
+    band = tuple(float(v) for v in a.slot_band.split(","))
+    if len(band) != 2:
+        raise SystemExit(f"--slot-band: expected two numbers 'lo,hi', got {a.slot_band!r}")
     # One thread by default: on the shared 2-core machine two OpenMP threads ran ~10x slower than one.
     torch.set_num_threads(max(1, min(2, a.threads)))
     cv2.setNumThreads(1)
@@ -410,8 +449,8 @@ def main():
         for g in opt.param_groups:
             g["lr"] = lr
         x, labs = next(gen)
-        tgt, pos = build_targets(labs)
-        loss, parts = loss_fn(model, model.raw(x), tgt, pos)
+        tgt, pos = build_targets(labs, band)
+        loss, parts = loss_fn(model, model.raw(x), tgt, pos, a.neg_weight)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
