@@ -15,3 +15,11 @@ if(RACETICK_BUILD_EXAMPLES)
   set_tests_properties("perception/learned gate net flies the vq2 look on circuit (2 seeds)" PROPERTIES
     PASS_REGULAR_EXPRESSION "success 2/2" LABELS "perception;learned-targets" TIMEOUT 900)
 endif()
+if(RACETICK_BUILD_EXAMPLES)
+  # The real VQ2 host's conditions: the vq2 look, camera + IMU only (the ESKF, its gate-fix noise from
+  # the model's sidecar data/models/gate_net.eskf.json), the trajectory pilot, circuit, two seeds.
+  add_test(NAME "perception/learned gate net flies the vq2 look on VQ2 telemetry (trajectory pilot, circuit, 2 seeds)"
+    COMMAND $<TARGET_FILE:race_sim> --track circuit --look vq2 --controller trajectory --seeds 2 --no-log --quiet)
+  set_tests_properties("perception/learned gate net flies the vq2 look on VQ2 telemetry (trajectory pilot, circuit, 2 seeds)"
+    PROPERTIES PASS_REGULAR_EXPRESSION "success 2/2" LABELS "perception;learned-targets" TIMEOUT 900)
+endif()

@@ -3,14 +3,21 @@
 // model (data/models/gate_net.onnx) on vq2-look frames it never saw (random held-out tracks and other
 // renderer seeds), against the targets. Figures and the commands: docs/perception.md.
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "racetick/estimation/eskf_config.hpp"
 #include "racetick/geometry/square_pnp.hpp"
+#include "racetick/io/config_json.hpp"
+#include "racetick/perception/detail/corner_order.hpp"
 #include "racetick/perception/dnn/gate_net.hpp"
 #include "racetick/sim/gate_dataset.hpp"
 #include "racetick/sim/renderer.hpp"
@@ -41,9 +48,20 @@ ImageView gate_net_view(const cv::Mat& img, std::int64_t frame_id) {
   return v;
 }
 
+// The shipped model, or the one RACETICK_GATE_NET_MODEL names (to score a model of one's own on
+// the same frames: docs/perception.md).
+std::string gate_net_model_path() {
+  const char* env = std::getenv("RACETICK_GATE_NET_MODEL");
+  return env != nullptr && *env != '\0' ? std::string(env)
+                                        : std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx";
+}
+
 struct LearnedScores {
   int eligible = 0, found = 0, detections = 0, false_dets = 0, corners_missing = 0;
   std::vector<double> corner_err, pnp_rel_err;
+  // The square PnP's error per axis (camera x and y, camera z) per metre of range, and the angle
+  // between the solved and the true gate plane normals: what EskfConfig::fix (GateFixNoise) models.
+  std::vector<double> lateral_per_m, depth_per_m, normal_err_rad;
 };
 
 double gate_net_quantile(std::vector<double> v, double q) {
@@ -53,10 +71,12 @@ double gate_net_quantile(std::vector<double> v, double q) {
 }
 
 // `per_track` frames on each track, vq2 look (12 distractors, lighting changes, noise 2), the
-// colour study's poses (sim::pose_towards_gate), scored like test_sim_accuracy.cpp.
+// colour study's poses (sim::pose_towards_gate), scored like test_sim_accuracy.cpp. With
+// `extra_roll_rad`, each pose is rolled further about the body x axis by a uniform angle in that
+// range (a racing drone banks 60-100 deg in a turn).
 void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::uint64_t seed, bool refine,
-                    LearnedScores& s) {
-  dnn::GateNetConfig cfg{.model_path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx"};
+                    LearnedScores& s, double extra_roll_rad = 0.0) {
+  dnn::GateNetConfig cfg{.model_path = gate_net_model_path()};
   cfg.refine_corners = refine;
   auto [detector, keypoints] = dnn::make_gate_net(cfg);
   SquarePnpSolver pnp;
@@ -69,8 +89,12 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
     cv::Mat img;
     for (int i = 0; i < per_track; ++i, ++index) {
       const std::size_t next = static_cast<std::size_t>(i) % track.gates.size();
-      const sim::FrameTruth truth = renderer.render(track, sim::pose_towards_gate(track, next, rng),
-                                                    static_cast<std::uint64_t>(index), img);
+      Eigen::Isometry3d T_wb = sim::pose_towards_gate(track, next, rng);
+      if (extra_roll_rad > 0.0)
+        T_wb.linear() = T_wb.linear() * Eigen::AngleAxisd(rng.uniform(-extra_roll_rad, extra_roll_rad),
+                                                          Eigen::Vector3d::UnitX())
+                                            .toRotationMatrix();
+      const sim::FrameTruth truth = renderer.render(track, T_wb, static_cast<std::uint64_t>(index), img);
       const ImageView view = gate_net_view(img, index);
       const Detections d = detector.detect(view);
       s.detections += static_cast<int>(d.size());
@@ -96,12 +120,24 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
           ++s.corners_missing;
           continue;
         }
-        const sim::ImageCorners truth_c = sim::image_ordered(g);
+        // The keypoint models' labels (clockwise from the corner nearest the image's top-left
+        // diagonal), which past 45 deg of roll are not the gate frame's.
+        const sim::ImageCorners frame_c = sim::image_ordered(g);
+        std::array<std::size_t, corner_count> src{};
+        const GateCorners truth_c = detail::order_corners(frame_c.px, frame_c.visible, src);
         for (std::size_t k = 0; k < 4; ++k) s.corner_err.push_back((c->px[k] - truth_c.px[k]).norm());
         const double range_m = g.p_cam_gate_m.norm();
-        if (range_m > 15.0) continue;
         const std::optional<GatePose> none;
         const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, none, 0.0});
+        if (pose) {
+          const Eigen::Vector3d e = pose->p_cam_gate_m - g.p_cam_gate_m;
+          s.lateral_per_m.push_back(std::abs(e.x()) / range_m);
+          s.lateral_per_m.push_back(std::abs(e.y()) / range_m);
+          s.depth_per_m.push_back(std::abs(e.z()) / range_m);
+          const double cos_n = std::abs(pose->R_cam_gate.col(2).dot(g.R_cam_gate.col(2)));
+          s.normal_err_rad.push_back(std::acos(std::min(1.0, cos_n)));
+        }
+        if (range_m > 15.0) continue;
         s.pnp_rel_err.push_back(pose ? (pose->p_cam_gate_m - g.p_cam_gate_m).norm() / range_m : 1.0);
       }
     }
@@ -170,31 +206,73 @@ TEST_CASE("gate net layout: a model of another layout is rejected at load time")
 // The targets on frames the model never saw. Tagged [!mayfail][learned-targets] while the
 // shipped model misses some of them (docs/perception.md has the figures): the assertions stay the
 // targets.
-TEST_CASE("learned gate net: held-out vq2 frames meet the issue's accuracy targets",
-          "[!mayfail][learned-targets]") {
+namespace {
+
+// The held-out set: 4 random tracks the model never saw and split_s, 30 frames each, renderer seed
+// 4242; the targets asserted on it, with `extra_roll_rad` as in score_gate_net.
+void check_learned_targets(const char* what, double extra_roll_rad) {
   std::vector<sim::Track> tracks;
   for (std::uint64_t k = 0; k < 4; ++k)
     tracks.push_back(sim::random_track(sim::hash_words(0x686f6c64ull, k)));
   tracks.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/split_s.json"));
   LearnedScores raw;
-  score_gate_net(tracks, 30, 4242, false, raw);
-  WARN("learned, network corners (no edge refinement): corner median "
-       << gate_net_quantile(raw.corner_err, 0.5) << " px, p95 " << gate_net_quantile(raw.corner_err, 0.95)
-       << " px, PnP range error p95 " << gate_net_quantile(raw.pnp_rel_err, 0.95));
+  score_gate_net(tracks, 30, 4242, false, raw, extra_roll_rad);
+  WARN(what << ", network corners (no edge refinement): corner median "
+            << gate_net_quantile(raw.corner_err, 0.5) << " px, p95 "
+            << gate_net_quantile(raw.corner_err, 0.95) << " px, PnP range error p95 "
+            << gate_net_quantile(raw.pnp_rel_err, 0.95));
   LearnedScores s;
-  score_gate_net(tracks, 30, 4242, true, s);
+  score_gate_net(tracks, 30, 4242, true, s, extra_roll_rad);
   const double recall = s.eligible ? static_cast<double>(s.found) / s.eligible : 0.0;
   const double precision = s.detections ? 1.0 - static_cast<double>(s.false_dets) / s.detections : 0.0;
   const double med = gate_net_quantile(s.corner_err, 0.5), p95 = gate_net_quantile(s.corner_err, 0.95);
   const double pnp95 = gate_net_quantile(s.pnp_rel_err, 0.95);
-  WARN("learned (150 held-out vq2 frames): recall "
-       << recall << " (" << s.found << "/" << s.eligible << "), precision " << precision << " ("
-       << s.false_dets << " false of " << s.detections << "), corner median " << med << " px, p95 " << p95
-       << " px, corners missing " << s.corners_missing << ", PnP range error p95 " << pnp95);
+  WARN(what << ": recall " << recall << " (" << s.found << "/" << s.eligible << "), precision " << precision
+            << " (" << s.false_dets << " false of " << s.detections << "), corner median " << med
+            << " px, p95 " << p95 << " px, corners missing " << s.corners_missing << ", PnP range error p95 "
+            << pnp95);
+  WARN(what << ": square PnP error, 68th percentiles (about one sigma): camera x / y "
+            << gate_net_quantile(s.lateral_per_m, 0.68) << " m per m of range, camera z "
+            << gate_net_quantile(s.depth_per_m, 0.68) << " m per m, gate plane normal "
+            << gate_net_quantile(s.normal_err_rad, 0.68) * 180.0 / std::numbers::pi << " deg (p95 "
+            << gate_net_quantile(s.normal_err_rad, 0.95) * 180.0 / std::numbers::pi << ")");
   CHECK(s.eligible >= 100);
   CHECK(recall >= 0.95);
   CHECK(precision >= 0.98);
   CHECK(med <= 1.0);
   CHECK(p95 <= 3.0);
   CHECK(pnp95 <= 0.05);
+}
+
+}  // namespace
+
+// The targets on frames the model never saw. Tagged [!mayfail][learned-targets] while the
+// shipped model misses some of them (docs/perception.md has the figures): the assertions stay the
+// targets.
+TEST_CASE("learned gate net: held-out vq2 frames meet the issue's accuracy targets",
+          "[!mayfail][learned-targets]") {
+  check_learned_targets("learned (150 held-out vq2 frames)", 0.0);
+}
+
+// The same frames banked as a racing drone banks in a turn (up to 100 deg more roll): the corners'
+// labels then are not the gate frame's, and a model trained on level views alone misses them.
+TEST_CASE("learned gate net: held-out vq2 frames at racing attitudes meet the issue's accuracy targets",
+          "[!mayfail][learned-targets]") {
+  check_learned_targets("learned (150 held-out vq2 frames, rolled up to 100 deg)",
+                        100.0 * std::numbers::pi / 180.0);
+}
+
+// The shipped model's estimator sidecar (race_sim loads MODEL.eskf.json beside MODEL.onnx for a
+// VQ2-telemetry run): EskfConfig fields, strictly read, wider gate-fix noise than the colour
+// pipeline's defaults (docs/estimation.md, "The gate-fix noise is the perception's").
+TEST_CASE("gate net: the shipped model's estimator sidecar is EskfConfig fields with its wider fix noise") {
+  const std::string path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.eskf.json";
+  EskfConfig learned;
+  config_from_json(json_fields::load_file(path), path, "", learned, /*strict=*/true);
+  const EskfConfig colour;
+  CHECK(learned.fix.lateral_sigma_per_m > colour.fix.lateral_sigma_per_m);
+  CHECK(learned.fix.depth_sigma_per_m > colour.fix.depth_sigma_per_m);
+  CHECK(learned.fix.rotation_sigma_rad > colour.fix.rotation_sigma_rad);
+  CHECK(learned.fix.rotation_sigma_per_m > colour.fix.rotation_sigma_per_m);
+  CHECK(learned.fix_gate_chi2 == colour.fix_gate_chi2);  // only the noise model differs
 }

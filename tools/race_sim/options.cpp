@@ -18,7 +18,8 @@ namespace {
       << "                [--seeds N] [--out DIR] [--weights PATH] [--pilot-config PATH]\n"
       << "                [--pipeline vision|truth] [--no-frames] [--no-log] [--max-time S] [--trace CSV]\n"
       << "                [--quiet] [--no-map] [--telemetry vq1|vq2] [--imu-rate HZ] [--repeated-frames P]\n"
-      << "                [--trajectory-config PATH] [--vehicle NAME|PATH] [--sim-config FILE]\n"
+      << "                [--trajectory-config PATH] [--eskf-config PATH] [--vehicle NAME|PATH] "
+         "[--sim-config FILE]\n"
       << "                [--detector color|learned] [--model ONNX]   (learned: default for --look vq2)\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
@@ -71,6 +72,8 @@ Options parse_options(int argc, char** argv) {
       o.pilot_config = value();
     } else if (a == "--trajectory-config") {
       o.trajectory_config = value();
+    } else if (a == "--eskf-config") {
+      o.eskf_config = value();
     } else if (a == "--vehicle") {
       o.vehicle = value();
     } else if (a == "--no-map") {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <optional>
 #include <string>
 
@@ -28,6 +29,16 @@ struct Options {
   std::string weights = std::string(RACETICK_DATA_DIR) + "/weights/vq2_policy.json";
   std::string pilot_config = std::string(RACETICK_DATA_DIR) + "/config/pid_pilot.json";
   std::string trajectory_config = std::string(RACETICK_DATA_DIR) + "/config/trajectory_pilot.json";
+  /// EskfConfig fields over the simulator's (harness::eskf_config_for) for a VQ2-telemetry run.
+  /// Empty: with the learned detector, the model's sidecar (MODEL with .eskf.json for .onnx: the
+  /// gate-fix noise measured for that model) when it exists, else none. Unknown fields are an error.
+  std::string eskf_config;
+  /// The file eskf_config or the model's sidecar names; empty: none.
+  [[nodiscard]] std::string eskf_config_or_sidecar() const {
+    if (!eskf_config.empty() || detector_or_look() != "learned") return eskf_config;
+    const std::filesystem::path sidecar = std::filesystem::path(model).replace_extension(".eskf.json");
+    return std::filesystem::exists(sidecar) ? sidecar.string() : std::string();
+  }
   std::string vehicle;  ///< a vehicle preset (data/quad/NAME.json or a file); empty: the simulator's default
   bool frames = true;
   bool log = true;

@@ -4,12 +4,14 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <type_traits>
 
 #include "options.hpp"
 #include "race_tick.hpp"
 #include "racetick/control/policy/policy_controller.hpp"
 #include "racetick/harness/sim_race_logger.hpp"
+#include "racetick/io/config_json.hpp"
 #include "racetick/log/run_files.hpp"
 #include "racetick/runtime/budget_monitor_json.hpp"
 #include "report.hpp"
@@ -46,7 +48,10 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
                 const Controllers& controllers, const std::optional<EskfEstimator>& eskf) {
   json j = host_facts(o, track_file, seed, pilot_hover);
   // The state estimator as flown (its drag and noise come from the airframe), for --replay.
-  if (eskf) j["eskf"] = config_to_json(eskf->config());
+  if (eskf) {
+    j["eskf"] = config_to_json(eskf->config());
+    if (const std::string file = o.eskf_config_or_sidecar(); !file.empty()) j["eskf_config_file"] = file;
+  }
   if (o.controller == "trajectory") {
     j["trajectory_config"] = o.trajectory_config;
     j["trajectory_pilot"] = controllers.trajectory.to_json();
@@ -138,7 +143,16 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
   }
   const harness::TruthSource truth{&simulator};
   std::optional<EskfEstimator> eskf;
-  if (imu_only) eskf.emplace(harness::eskf_config_for(simulator), cfg.track_map);
+  if (!imu_only && !o.eskf_config.empty())
+    throw std::runtime_error(
+        "--eskf-config " + o.eskf_config +
+        ": the state estimator runs on VQ2 telemetry only (--telemetry vq2, or --look vq2)");
+  if (imu_only) {
+    EskfConfig eskf_config = harness::eskf_config_for(simulator);
+    if (const std::string file = o.eskf_config_or_sidecar(); !file.empty())
+      config_from_json(json_fields::load_file(file), file, "", eskf_config, /*strict=*/true);
+    eskf.emplace(eskf_config, cfg.track_map);
+  }
   auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
   const PerceptionChoice perception{o.detector_or_look(), o.model};
   if (!write_log)
