@@ -41,7 +41,14 @@ log "the VQ2 host: the shipped PPO policy (data/weights/ppo_policy.json) on acce
 log "(no attitude, position or velocity: the ESKF estimates them against the map), the same vision pipeline"
 build/demo/tools/race_sim --track circuit --controller ppo --telemetry vq2 --seed 1 --no-frames --out "$ppo_dir"
 
+vq2_dir="$RACETICK_ROOT/build/demo/runs/circuit_trajectory_vq2look_s1"
+log "the real VQ2 host's conditions: plain gates among distractors (the vq2 look) found by the learned"
+log "gate network (data/models/gate_net.onnx), camera + IMU only (the ESKF, the model's fix noise from"
+log "data/models/gate_net.eskf.json), the minimum-time trajectory pilot"
+build/demo/tools/race_sim --track circuit --controller trajectory --look vq2 --seed 1 --no-frames --out "$vq2_dir"
+
 log "run log:  $run_dir (ticks.jsonl, frames/NNNNNN.png, meta.json, summary.json)"
 log "PPO run:  $ppo_dir (ticks.jsonl without frames)"
+log "VQ2 run:  $vq2_dir (ticks.jsonl without frames)"
 log "overlay:  $pictures/overlay/overlay.avi and $pictures/overlay/overlay_NNNNNN.png"
 log "plots:    $pictures/plots/{trajectory,states,latency,commands}.png"
