@@ -11,10 +11,12 @@ decodes to the Ultralytics YOLOv8 pose layout [1, 5 + 4*3, N] in input pixels, s
 racetick::dnn::YoloPoseKeypoints (and GateNetDetector / GateNetKeypoints) read it unchanged.
 
   /usr/bin/python3 tools/train_gate_net/train.py --data DIR --out DIR [--iters N] [--batch B]
-      [--seed S] [--threads T] [--val-every N] [--export PATH] [--resume CKPT] [--export-only]
+      [--seed S] [--threads T] [--budget-min M] [--neg-weight W] [--slot-band LO,HI]
+      [--val-every N] [--export PATH] [--resume CKPT] [--export-only]
 
-Seeded (torch, numpy, python); the machine's 2 cores are shared: run it with `nice -n 10`, it uses
-at most --threads (default 2) threads. docs/perception.md has the shipped run's command and figures.
+Seeded (torch, numpy, python); the machine's 2 cores are shared: run it with `nice`, it uses at most
+--threads (default 1) threads. scripts/train_gate_net.sh renders the data and runs the shipped
+model's command; docs/perception.md and data/models/gate_net.md have its figures.
 """
 import argparse
 import json
