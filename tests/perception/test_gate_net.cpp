@@ -91,9 +91,7 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
       const std::size_t next = static_cast<std::size_t>(i) % track.gates.size();
       Eigen::Isometry3d T_wb = sim::pose_towards_gate(track, next, rng);
       if (extra_roll_rad > 0.0)
-        T_wb.linear() = T_wb.linear() * Eigen::AngleAxisd(rng.uniform(-extra_roll_rad, extra_roll_rad),
-                                                          Eigen::Vector3d::UnitX())
-                                            .toRotationMatrix();
+        T_wb = sim::rolled_about_body_x(T_wb, rng.uniform(-extra_roll_rad, extra_roll_rad));
       const sim::FrameTruth truth = renderer.render(track, T_wb, static_cast<std::uint64_t>(index), img);
       const ImageView view = gate_net_view(img, index);
       const Detections d = detector.detect(view);
@@ -129,8 +127,9 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
         const double range_m = g.p_cam_gate_m.norm();
         const std::optional<GatePose> none;
         const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, none, 0.0});
+        const Eigen::Vector3d e =
+            pose ? Eigen::Vector3d(pose->p_cam_gate_m - g.p_cam_gate_m) : Eigen::Vector3d::Zero();
         if (pose) {
-          const Eigen::Vector3d e = pose->p_cam_gate_m - g.p_cam_gate_m;
           s.lateral_per_m.push_back(std::abs(e.x()) / range_m);
           s.lateral_per_m.push_back(std::abs(e.y()) / range_m);
           s.depth_per_m.push_back(std::abs(e.z()) / range_m);
@@ -138,7 +137,7 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
           s.normal_err_rad.push_back(std::acos(std::min(1.0, cos_n)));
         }
         if (range_m > 15.0) continue;
-        s.pnp_rel_err.push_back(pose ? (pose->p_cam_gate_m - g.p_cam_gate_m).norm() / range_m : 1.0);
+        s.pnp_rel_err.push_back(pose ? e.norm() / range_m : 1.0);
       }
     }
   }
@@ -203,9 +202,6 @@ TEST_CASE("gate net layout: a model of another layout is rejected at load time")
   }
 }
 
-// The targets on frames the model never saw. Tagged [!mayfail][learned-targets] while the
-// shipped model misses some of them (docs/perception.md has the figures): the assertions stay the
-// targets.
 namespace {
 
 // The held-out set: 4 random tracks the model never saw and split_s, 30 frames each, renderer seed

@@ -45,12 +45,13 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
 
 /// What only some races record (so that the others' meta.json stays as it was).
 json host_facts(const Options& o, const std::string& track_file, std::uint64_t seed, double pilot_hover,
-                const Controllers& controllers, const std::optional<EskfEstimator>& eskf) {
+                const Controllers& controllers, const std::optional<EskfEstimator>& eskf,
+                const std::string& eskf_file) {
   json j = host_facts(o, track_file, seed, pilot_hover);
   // The state estimator as flown (its drag and noise come from the airframe), for --replay.
   if (eskf) {
     j["eskf"] = config_to_json(eskf->config());
-    if (const std::string file = o.eskf_config_or_sidecar(); !file.empty()) j["eskf_config_file"] = file;
+    if (!eskf_file.empty()) j["eskf_config_file"] = eskf_file;
   }
   if (o.controller == "trajectory") {
     j["trajectory_config"] = o.trajectory_config;
@@ -143,14 +144,15 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
   }
   const harness::TruthSource truth{&simulator};
   std::optional<EskfEstimator> eskf;
+  const std::string eskf_file = imu_only ? o.eskf_config_or_sidecar() : std::string();
   if (!imu_only && !o.eskf_config.empty())
     throw std::runtime_error(
         "--eskf-config " + o.eskf_config +
         ": the state estimator runs on VQ2 telemetry only (--telemetry vq2, or --look vq2)");
   if (imu_only) {
     EskfConfig eskf_config = harness::eskf_config_for(simulator);
-    if (const std::string file = o.eskf_config_or_sidecar(); !file.empty())
-      config_from_json(json_fields::load_file(file), file, "", eskf_config, /*strict=*/true);
+    if (!eskf_file.empty())
+      config_from_json(json_fields::load_file(eskf_file), eskf_file, "", eskf_config, /*strict=*/true);
     eskf.emplace(eskf_config, cfg.track_map);
   }
   auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
@@ -161,7 +163,8 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
   report.dir = fs::absolute(out_dir).string();
   AsyncLoggerConfig log_config = harness::sim_logger_config(
       out_dir,
-      harness::sim_run_meta(simulator, cfg, host_facts(o, track_file, seed, pilot_hover, controllers, eskf)));
+      harness::sim_run_meta(simulator, cfg,
+                            host_facts(o, track_file, seed, pilot_hover, controllers, eskf, eskf_file)));
   // A re-used run directory must not keep a previous run's lines or frames (ticks.jsonl is appended to).
   log_config.existing_run = ExistingRun::overwrite;
   return with_race_tick(o.pipeline, cfg, &truth, std::move(controller),

@@ -19,6 +19,7 @@ Seeded (torch, numpy, python); the machine's 2 cores are shared: run it with `ni
 model's command; docs/perception.md and data/models/gate_net.md have its figures.
 """
 import argparse
+import itertools
 import json
 import math
 import os
@@ -46,7 +47,6 @@ SLOT_BAND_PX = (28.0, 56.0)
 SCALE = min(IN_W / SRC_W, IN_H / SRC_H)
 PAD_X = (IN_W - round(SRC_W * SCALE)) // 2
 PAD_Y = (IN_H - round(SRC_H * SCALE)) // 2
-FLIP = [1, 0, 3, 2]
 
 
 def letterbox(bgr):
@@ -204,17 +204,16 @@ def build_targets(labels, band=SLOT_BAND_PX):
             if band[0] <= side <= band[1]:
                 slots = [0, 1]
             gx, gy = cx / STRIDE - 0.5, cy / STRIDE - 0.5  # cell coordinates of the centre
-            for s in slots:
-                for iy in (math.floor(gy), math.floor(gy) + 1):
-                    for ix in (math.floor(gx), math.floor(gx) + 1):
-                        if not (0 <= ix < GRID_W and 0 <= iy < GRID_H):
-                            continue
-                        d = (ix - gx) ** 2 + (iy - gy) ** 2
-                        c = iy * GRID_W + ix
-                        if d < best[b, s, c]:
-                            best[b, s, c] = d
-                            tgt[b, s, c] = r
-                            pos[b, s, c] = 1.0
+            cells = itertools.product((math.floor(gy), math.floor(gy) + 1), (math.floor(gx), math.floor(gx) + 1))
+            for s, (iy, ix) in itertools.product(slots, list(cells)):
+                if not (0 <= ix < GRID_W and 0 <= iy < GRID_H):
+                    continue
+                d = (ix - gx) ** 2 + (iy - gy) ** 2
+                c = iy * GRID_W + ix
+                if d < best[b, s, c]:
+                    best[b, s, c] = d
+                    tgt[b, s, c] = r
+                    pos[b, s, c] = 1.0
     return torch.from_numpy(tgt), torch.from_numpy(pos)
 
 
@@ -249,16 +248,14 @@ def loss_fn(model, r, tgt, pos, neg_weight=1.0):
 
 
 def augment(img, rows, rng):
-    """Horizontal flip (corners relabelled TL<->TR, BL<->BR), brightness / contrast, colour jitter."""
+    """Horizontal flip (the corners relabelled by image_order), brightness / contrast, colour jitter."""
     rows = rows.copy()
     if rng.random() < 0.5:
         img = img[:, ::-1]
         if len(rows):
             rows[:, 0] = IN_W - rows[:, 0]
-            kp = rows[:, 4:16].reshape(-1, 4, 3)
-            kp[:, :, 0] = IN_W - kp[:, :, 0]
-            rows[:, 4:16] = kp[:, FLIP].reshape(-1, 12)
-            rows = image_order(rows)
+            rows[:, 4:16:3] = IN_W - rows[:, 4:16:3]  # the corners' x
+            rows = image_order(rows)  # a mirror runs them anticlockwise: relabel
     img = img.astype(np.float32)
     if rng.random() < 0.8:
         img = img * rng.uniform(0.7, 1.3) + rng.uniform(-25, 25)

@@ -83,6 +83,12 @@ inline Track random_track(std::uint64_t seed) {
   return t;
 }
 
+/// `T_wb` banked further by `roll_rad` about its own body x axis (the nose keeps its direction).
+inline Eigen::Isometry3d rolled_about_body_x(Eigen::Isometry3d T_wb, double roll_rad) {
+  T_wb.linear() = T_wb.linear() * Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  return T_wb;
+}
+
 /// Racing attitudes for a dataset: with `probability`, a pose is rolled further about the body's x
 /// axis by a uniform angle in +-`max_rad`. The poses below roll at most 23-29 deg, while a racing
 /// drone banks 60-100 deg in a turn (the trajectory pilot does) and sees the gates rotated as far in
@@ -121,9 +127,7 @@ inline Eigen::Isometry3d dataset_pose(const Track& track, Rng& rng, const Racing
     T.translation() = p;
   }
   if (racing.probability > 0.0 && rng.uniform() < racing.probability)
-    T.linear() =
-        T.linear() * Eigen::AngleAxisd(rng.uniform(-racing.max_rad, racing.max_rad), Eigen::Vector3d::UnitX())
-                         .toRotationMatrix();
+    T = rolled_about_body_x(T, rng.uniform(-racing.max_rad, racing.max_rad));
   return T;
 }
 
