@@ -264,3 +264,166 @@ TEST_CASE("a nearer gate hiding a corner makes the farther gate not fully visibl
   CHECK_FALSE(truth.gates[0].fully_visible);
   CHECK(truth.gates[1].fully_visible);
 }
+
+namespace {
+// A drone 6 m before a head-on gate, the camera level, moving east (across the view) and yawing.
+struct MovingView {
+  Track track = one_gate_track(6.0, -2.0);
+  Eigen::Isometry3d T_wb = body_pose(Eigen::Vector3d(0, 0, -2), 0.0, -20.0 * std::numbers::pi / 180.0);
+  Eigen::Vector3d v_world{0.0, 25.0, 0.0};
+  Eigen::Vector3d omega{0.0, 0.0, 1.5};
+};
+
+RenderConfig sub_frames(int samples, double exposure_s, double readout_s, Look look = Look::vq1) {
+  RenderConfig o = quiet(look);
+  o.exposure_samples = samples;
+  o.exposure_time_s = exposure_s;
+  o.rolling_readout_s = readout_s;
+  return o;
+}
+}  // namespace
+
+TEST_CASE("exposure sub-frames: a still drone renders the single-pose frame and its truth") {
+  const MovingView m;
+  Renderer one(Camera::ai_grand_prix(), GateModel{}, quiet(), 3);
+  Renderer many(Camera::ai_grand_prix(), GateModel{}, sub_frames(7, 0.006, 0.015), 3);
+  cv::Mat a, b;
+  const FrameTruth ta = one.render(m.track, m.T_wb, 4, a);
+  const FrameTruth tb = many.render(m.track, m.T_wb, 4, b);
+  CHECK(cv::norm(a, b, cv::NORM_INF) <= 1.0);  // the weights' float sum
+  REQUIRE(ta.gates.size() == 1);
+  REQUIRE(tb.gates.size() == 1);
+  for (std::size_t k = 0; k < 4; ++k)
+    CHECK(ta.gates[0].inner_corners_px[k] == tb.gates[0].inner_corners_px[k]);
+}
+
+TEST_CASE(
+    "rolling shutter: with no exposure each row is the scene at that row's time, the truth at the middle "
+    "row's") {
+  const MovingView m;
+  const double readout = 0.02;
+  const int samples = 13;
+  Renderer rolling(Camera::ai_grand_prix(), GateModel{}, sub_frames(samples, 0.0, readout), 3);
+  Renderer still(Camera::ai_grand_prix(), GateModel{}, quiet(), 3);
+  cv::Mat img, at;
+  const FrameTruth truth = rolling.render(m.track, m.T_wb, 2, img, m.omega, m.v_world);
+  const racetick::sim::detail::ExposureTimes times{samples, 0.0, readout};
+  const int rows = img.rows;
+  int rows_checked = 0;
+  for (const int y : {0, 40, 120, 179, 180, 250, 359}) {
+    // The sub-frame nearest the row's time.
+    int nearest = 0;
+    for (int i = 1; i < samples; ++i)
+      if (std::abs(times.sample_time_s(i) - times.row_centre_s(y, rows)) <
+          std::abs(times.sample_time_s(nearest) - times.row_centre_s(y, rows)))
+        nearest = i;
+    const FrameTruth t_i = still.render(
+        m.track,
+        racetick::sim::detail::constant_motion_pose(m.T_wb, m.v_world, m.omega, times.sample_time_s(nearest)),
+        2, at);
+    (void)t_i;
+    INFO("row " << y << " sub-frame " << nearest);
+    CHECK(cv::norm(img.row(y), at.row(y), cv::NORM_INF) == 0.0);
+    ++rows_checked;
+  }
+  CHECK(rows_checked == 7);
+  // Rows across the gate's side bars above and below the middle see it moved (3.3 ms, 8 cm, 4 px).
+  const FrameTruth t0 = still.render(m.track, m.T_wb, 2, at);
+  CHECK(cv::norm(img.row(120), at.row(120), cv::NORM_INF) > 0.0);
+  CHECK(cv::norm(img.row(240), at.row(240), cv::NORM_INF) > 0.0);
+  // The truth is the middle row's time: the pose given.
+  REQUIRE(truth.gates.size() == 1);
+  REQUIRE(t0.gates.size() == 1);
+  for (std::size_t k = 0; k < 4; ++k)
+    CHECK(truth.gates[0].inner_corners_px[k] == t0.gates[0].inner_corners_px[k]);
+}
+
+TEST_CASE(
+    "global shutter: moving across the view smears an edge over the distance it moves in the exposure") {
+  // At 25 m/s across a gate 6 m ahead a 6 ms exposure moves the image 0.15 m * 320 px / 6 m = 8 px,
+  // and the yaw rate 1.5 rad/s * 6 ms * 320 px = 2.9 px more: the scene moves left both as the drone
+  // moves right and as it yaws right. A linear ramp of L px has 0.8 L px between 10 % and 90 %.
+  const MovingView m;
+  const double exposure = 0.006;
+  Renderer blurred(Camera::ai_grand_prix(), GateModel{}, sub_frames(17, exposure, 0.0), 3);
+  Renderer still(Camera::ai_grand_prix(), GateModel{}, quiet(), 3);
+  cv::Mat img, sharp, at;
+  const FrameTruth truth = blurred.render(m.track, m.T_wb, 2, img, m.omega, m.v_world);
+  (void)still.render(m.track, m.T_wb, 2, sharp);
+  REQUIRE(truth.gates.size() == 1);
+  // How far the gate's left inner corner moves in the image over the exposure.
+  const FrameTruth a = still.render(
+      m.track, racetick::sim::detail::constant_motion_pose(m.T_wb, m.v_world, m.omega, -0.5 * exposure), 2,
+      at);
+  const FrameTruth b = still.render(
+      m.track, racetick::sim::detail::constant_motion_pose(m.T_wb, m.v_world, m.omega, 0.5 * exposure), 2,
+      at);
+  REQUIRE(a.gates.size() == 1);
+  REQUIRE(b.gates.size() == 1);
+  const double moved_px = std::abs(b.gates[0].inner_corners_px[0].x() - a.gates[0].inner_corners_px[0].x());
+  INFO("moved " << moved_px << " px");
+  REQUIRE(moved_px > 6.0);
+  // Across the left bar's inner edge on the opening's middle row: pixels between the bar's and the
+  // opening's red (the channel the orange bar lifts most), neither fully one nor the other.
+  const GateTruth& g = truth.gates[0];
+  const int y = static_cast<int>(std::lround(0.5 * (g.inner_corners_px[0].y() + g.inner_corners_px[3].y())));
+  const int x_edge =
+      static_cast<int>(std::lround(0.5 * (g.inner_corners_px[0].x() + g.inner_corners_px[3].x())));
+  auto mixed = [&](const cv::Mat& im) {
+    const int bar = im.at<cv::Vec3b>(y, x_edge - 12)[2], open = im.at<cv::Vec3b>(y, x_edge + 12)[2];
+    int n = 0;
+    for (int x = x_edge - 11; x <= x_edge + 11; ++x) {
+      const double f = (im.at<cv::Vec3b>(y, x)[2] - open) / static_cast<double>(bar - open);
+      n += f > 0.1 && f < 0.9 ? 1 : 0;
+    }
+    return n;
+  };
+  INFO("mixed pixels: blurred " << mixed(img) << ", sharp " << mixed(sharp));
+  CHECK(mixed(sharp) <= 2);
+  CHECK(mixed(img) >= moved_px * 0.8 - 2.0);
+  CHECK(mixed(img) <= moved_px + 2.0);
+}
+
+TEST_CASE("exposure settings out of range are refused, naming the field") {
+  auto refused = [](RenderConfig o) {
+    try {
+      Renderer r(Camera::ai_grand_prix(), GateModel{}, o, 1);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK(refused(sub_frames(65, 0.006, 0.0)).find("exposure_samples") != std::string::npos);
+  CHECK(refused(sub_frames(-1, 0.006, 0.0)).find("exposure_samples") != std::string::npos);
+  CHECK(refused(sub_frames(5, -0.001, 0.0)).find("exposure_time_s") != std::string::npos);
+  CHECK(refused(sub_frames(5, 0.006, std::nan(""))).find("rolling_readout_s") != std::string::npos);
+  CHECK(refused(sub_frames(9, 0.004, 0.016)).empty());
+}
+
+TEST_CASE("exposure sub-frames: the truth is the pose given's, occlusion by a nearer gate included") {
+  Track t;
+  t.gates.push_back(GateSpec{0, Eigen::Vector3d(10.0, 0.0, -2.0), 0.0, 0.0, 0.0});
+  // A nearer gate covering the far gate's top-left corner.
+  t.gates.push_back(GateSpec{1, Eigen::Vector3d(5.0, -0.55, -2.55), 0.0, 0.0, 0.0});
+  const Eigen::Isometry3d T_wb = body_pose(Eigen::Vector3d(0, 0, -2), 0.0, -20.0 * std::numbers::pi / 180.0);
+  Renderer still(Camera::ai_grand_prix(), GateModel{}, quiet(), 3);
+  cv::Mat img;
+  const FrameTruth expected = still.render(t, T_wb, 0, img);
+  REQUIRE(expected.gates.size() == 2);
+  REQUIRE_FALSE(expected.gates[0].fully_visible);
+  // Fast across the view with a long readout: the sub-frames 27 ms either side see the near gate
+  // 22 px away, and the truth must not take its occlusion from any of them.
+  Renderer moving(Camera::ai_grand_prix(), GateModel{}, sub_frames(9, 0.004, 0.05), 3);
+  for (const Eigen::Vector3d& v :
+       {Eigen::Vector3d(0, 25, 0), Eigen::Vector3d(0, -25, 0), Eigen::Vector3d(0, 0, 25),
+        Eigen::Vector3d(0, 0, -25), Eigen::Vector3d(0, 25, 25)}) {
+    INFO("v " << v.transpose());
+    const FrameTruth truth = moving.render(t, T_wb, 0, img, Eigen::Vector3d::Zero(), v);
+    REQUIRE(truth.gates.size() == 2);
+    for (std::size_t g = 0; g < 2; ++g) {
+      CHECK(truth.gates[g].fully_visible == expected.gates[g].fully_visible);
+      CHECK(truth.gates[g].bbox.cx == expected.gates[g].bbox.cx);
+      CHECK(truth.gates[g].bbox.w == expected.gates[g].bbox.w);
+    }
+  }
+}

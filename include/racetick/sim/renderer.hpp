@@ -9,9 +9,12 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -20,6 +23,7 @@
 #include "racetick/sim/detail/frame_style.hpp"
 #include "racetick/sim/detail/ground_truth.hpp"
 #include "racetick/sim/detail/polygon_painter.hpp"
+#include "racetick/sim/detail/row_exposure.hpp"
 #include "racetick/sim/detail/scene_background.hpp"
 #include "racetick/sim/detail/scene_faces.hpp"
 #include "racetick/sim/detail/scene_lighting.hpp"
@@ -39,8 +43,16 @@ enum class Look { vq1, vq2 };
 struct RenderConfig {
   Look look = Look::vq1;
   double noise_sigma = 2.0;        ///< sensor noise, grey levels (std dev, per channel)
-  bool motion_blur = false;        ///< blur along the image motion caused by the body rates
-  double exposure_time_s = 0.006;  ///< used by the motion blur
+  bool motion_blur = false;        ///< blur along the image motion caused by the body rates (one kernel)
+  double exposure_time_s = 0.006;  ///< used by the motion blur and by the sub-frame exposure below
+  /// The exposure at speed (issue 16): > 1 renders this many sub-frames along the body's motion over
+  /// the frame's exposure and readout (constant velocity and body rate) and integrates each row over
+  /// its own exposure: motion blur from translation and rotation, right per pixel, and with
+  /// rolling_readout_s > 0 a rolling shutter. Replaces `motion_blur`'s kernel. 0 or 1: one pose.
+  int exposure_samples = 0;
+  /// Rolling shutter: the time from the first row's exposure to the last row's (0: global shutter).
+  /// The pose given to render() is the middle row's mid-exposure, and the ground truth is at it.
+  double rolling_readout_s = 0.0;
   double exposure_jitter = 0.0;    ///< relative std dev of a per-frame exposure gain (0.1 = 10 %)
   int distractors = -1;            ///< number of distractor objects; -1 = the look's default (vq1 0, vq2 12)
   double lighting_variation = -1;  ///< amplitude of slow scene brightness changes; -1 = look default
@@ -59,11 +71,13 @@ class Renderer {
   static constexpr double vq2_lighting_variation = 0.25;
   /// Faces reserved up front (gates x bars x visible faces + glow + distractors of a large track).
   static constexpr std::size_t face_reserve = 256;
+  /// At most this many sub-frames per frame (RenderConfig::exposure_samples).
+  static constexpr int max_exposure_samples = 64;
 
   Renderer(Camera camera, GateModel gate, RenderConfig options, std::uint64_t seed)
       : camera_(std::move(camera)),
         gate_(gate),
-        options_(with_look_defaults(options)),
+        options_(with_look_defaults(validated(options))),
         seed_(seed),
         width_(camera_.intrinsics.width_px),
         height_(camera_.intrinsics.height_px),
@@ -80,9 +94,11 @@ class Renderer {
   [[nodiscard]] const std::vector<Distractor>& distractors() const noexcept { return distractors_; }
 
   /// Renders the frame seen from body pose T_world_body into out_bgr (CV_8UC3, camera size) and returns
-  /// the ground truth. Deterministic for (seed, frame_index). omega_frd_radps drives the motion blur.
+  /// the ground truth. Deterministic for (seed, frame_index). omega_frd_radps drives the motion blur;
+  /// with exposure_samples > 1 the body's motion (v_world_ned_mps, omega_frd_radps) places the sub-frames.
   FrameTruth render(const Track& track, const Eigen::Isometry3d& T_world_body, std::uint64_t frame_index,
-                    cv::Mat& out_bgr, const Eigen::Vector3d& omega_frd_radps = Eigen::Vector3d::Zero()) {
+                    cv::Mat& out_bgr, const Eigen::Vector3d& omega_frd_radps = Eigen::Vector3d::Zero(),
+                    const Eigen::Vector3d& v_world_ned_mps = Eigen::Vector3d::Zero()) {
     ensure_distractors(track);
     out_bgr.create(height_, width_, CV_8UC3);
     const Eigen::Isometry3d T_world_cam = T_world_body * camera_.T_body_cam;
@@ -93,21 +109,22 @@ class Renderer {
         style.gain * detail::frame_gain({options_.lighting_variation, options_.lighting_period_s,
                                          options_.exposure_jitter, camera_.rate_hz},
                                         seed_, frame_index);
-    const detail::Palette& pal = style.pal;
-
-    detail::draw_background(out_bgr, painter_, T_cam_world, pal, gain);
-    const bool ground = style.randomised ? style.ground_texture : options_.ground_texture;
-    if (ground) {
-      const double tile_m = style.randomised ? style.ground_tile_m : options_.ground_tile_m;
-      detail::draw_ground_tiles(out_bgr, painter_, T_cam_world, T_world_cam.translation(),
-                                {tile_m, options_.ground_range_m, options_.near_plane_m}, pal, gain, seed_);
+    const bool sub_frames = options_.exposure_samples > 1;
+    if (sub_frames) {
+      exposure_.begin(height_, width_);
+      const detail::ExposureTimes times{options_.exposure_samples, options_.exposure_time_s,
+                                        options_.rolling_readout_s};
+      for (int i = 0; i < times.samples; ++i) {
+        const double tau = times.sample_time_s(i);
+        const Eigen::Isometry3d T_wb_i =
+            detail::constant_motion_pose(T_world_body, v_world_ned_mps, omega_frd_radps, tau);
+        paint_scene(track, T_wb_i, style, gain, sub_frame_);
+        exposure_.add(sub_frame_, times, i);
+      }
+      exposure_.finish(out_bgr);
     }
-    faces_.collect(track, gate_, bars_, distractors_, T_cam_world, style.gate, gain, style.sun_world);
-    for (std::size_t k : faces_.painter_order()) {
-      detail::Face& f = faces_[k];
-      painter_.clip_and_normalise(f.v.data(), static_cast<int>(f.v.size()), f.poly_norm);
-      painter_.fill_normalised(out_bgr, f.poly_norm, f.bgr, false, /*inset=*/true);
-    }
+    // The ground truth's occlusion test reads the faces of the pose given (painted, without sub-frames).
+    paint_scene(track, T_world_body, style, gain, out_bgr, /*collect_only=*/sub_frames);
 
     FrameTruth truth;
     truth.gates.reserve(track.gates.size());
@@ -119,7 +136,7 @@ class Renderer {
     }
     detail::distractor_truth(faces_, distractors_.size(), painter_, width_, height_, truth.distractors);
 
-    if (options_.motion_blur)
+    if (options_.motion_blur && !sub_frames)
       detail::apply_motion_blur(out_bgr, camera_, omega_frd_radps, options_.exposure_time_s);
     if (style.randomised && !style.omega_frd_radps.isZero())
       detail::apply_motion_blur(out_bgr, camera_, style.omega_frd_radps, options_.exposure_time_s);
@@ -134,6 +151,46 @@ class Renderer {
   }
 
  private:
+  // Background, ground and the faces (gates, distractors) far to near, seen from T_world_body. With
+  // collect_only the faces are only collected and projected (the ground truth's occlusion test reads
+  // their projected polygons), nothing is painted.
+  void paint_scene(const Track& track, const Eigen::Isometry3d& T_world_body, const detail::FrameStyle& style,
+                   double gain, cv::Mat& out_bgr, bool collect_only = false) {
+    const Eigen::Isometry3d T_world_cam = T_world_body * camera_.T_body_cam;
+    const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
+    faces_.collect(track, gate_, bars_, distractors_, T_cam_world, style.gate, gain, style.sun_world);
+    if (!collect_only) {
+      out_bgr.create(height_, width_, CV_8UC3);
+      detail::draw_background(out_bgr, painter_, T_cam_world, style.pal, gain);
+      const bool ground = style.randomised ? style.ground_texture : options_.ground_texture;
+      if (ground) {
+        const double tile_m = style.randomised ? style.ground_tile_m : options_.ground_tile_m;
+        detail::draw_ground_tiles(out_bgr, painter_, T_cam_world, T_world_cam.translation(),
+                                  {tile_m, options_.ground_range_m, options_.near_plane_m}, style.pal, gain,
+                                  seed_);
+      }
+    }
+    for (std::size_t k : faces_.painter_order()) {
+      detail::Face& f = faces_[k];
+      painter_.clip_and_normalise(f.v.data(), static_cast<int>(f.v.size()), f.poly_norm);
+      if (!collect_only) painter_.fill_normalised(out_bgr, f.poly_norm, f.bgr, false, /*inset=*/true);
+    }
+  }
+
+  static RenderConfig validated(const RenderConfig& o) {
+    if (o.exposure_samples < 0 || o.exposure_samples > max_exposure_samples)
+      throw std::invalid_argument("RenderConfig: exposure_samples must be in 0.." +
+                                  std::to_string(max_exposure_samples) + ", got " +
+                                  std::to_string(o.exposure_samples));
+    if (!std::isfinite(o.exposure_time_s) || o.exposure_time_s < 0.0 || o.exposure_time_s > 0.1)
+      throw std::invalid_argument("RenderConfig: exposure_time_s must be in [0, 0.1] s, got " +
+                                  std::to_string(o.exposure_time_s));
+    if (!std::isfinite(o.rolling_readout_s) || o.rolling_readout_s < 0.0 || o.rolling_readout_s > 0.1)
+      throw std::invalid_argument("RenderConfig: rolling_readout_s must be in [0, 0.1] s, got " +
+                                  std::to_string(o.rolling_readout_s));
+    return o;
+  }
+
   static RenderConfig with_look_defaults(RenderConfig o) {
     if (o.distractors < 0) o.distractors = o.look == Look::vq2 ? vq2_distractors : 0;
     if (o.lighting_variation < 0) o.lighting_variation = o.look == Look::vq2 ? vq2_lighting_variation : 0.0;
@@ -168,7 +225,9 @@ class Renderer {
   std::vector<Distractor> distractors_;
   std::uint64_t track_fingerprint_ = 0;
   bool track_fingerprint_valid_ = false;
-  detail::FaceList faces_;  ///< this frame's faces (storage reused)
+  detail::FaceList faces_;        ///< this frame's faces (storage reused)
+  cv::Mat sub_frame_;             ///< one sub-frame of the exposure (exposure_samples > 1)
+  detail::RowExposure exposure_;  ///< their per-row integral
 };
 
 }  // namespace racetick::sim

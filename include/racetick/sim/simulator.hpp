@@ -414,7 +414,7 @@ class Simulator {
     const QuadState& seen = captured_state(step_.image_t_s);
     if (config_.render_frames) {
       step_.truth = renderer_.render(track_, seen.T_world_body(), static_cast<std::uint64_t>(step_.frame_id),
-                                     step_.frame_bgr, seen.omega_frd_radps);
+                                     step_.frame_bgr, seen.omega_frd_radps, seen.v_world_ned_mps);
     } else {
       step_.truth = FrameTruth{};
     }
