@@ -83,6 +83,7 @@ RaceTickConfig changed_race_config() {
   c.camera.T_body_cam = Camera::default_mount(35.0);
   c.camera.T_body_cam.translation() = Eigen::Vector3d(0.05, -0.01, 0.02);
   c.camera.rate_hz = 60.0;
+  c.camera.rolling_readout_s = 0.012;
   c.gate = {1.2, 2.2, 0.3};
   RaceStateConfig& s = c.state;
   s = {7, 3.0, 0.2, 4, 0.25, 120, 1.3, 5, 15, 2, 50.0, 1.2, 0.3, 50.0, 0.7, 0.3, 1.7, 8};

@@ -181,3 +181,20 @@ TEST_CASE("vq1 telemetry noise has the stated spread and leaves exact telemetry 
   CHECK(sample_std(ep) == Approx(0.5).epsilon(0.15));
   CHECK(sample_std(ev) == Approx(0.2).epsilon(0.15));
 }
+
+TEST_CASE(
+    "a sim config's camera exposure reaches the renderer, and the shipped rolling-shutter host states it") {
+  const SimHostConfig host = SimHostConfig::from_json(host_file("vq1_rolling_shutter.json"));
+  SimConfig applied;
+  apply_host_config(host, applied);
+  CHECK(applied.render.exposure_time_s == 0.004);
+  CHECK(applied.render.rolling_readout_s == 0.016);
+  CHECK(applied.render.exposure_samples == 9);
+  CHECK(applied.telemetry == TelemetryProfile::vq1);
+  CHECK(applied.camera.rate_hz == 30.0);
+  const std::string e =
+      host_error("bad_exposure.json",
+                 R"({"format": "racetick.sim_host", "version": 1, "camera": {"exposure_samples": 100}})");
+  CHECK(e.find("bad_exposure.json") != std::string::npos);
+  CHECK(e.find("camera.exposure_samples") != std::string::npos);
+}

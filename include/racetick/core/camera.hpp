@@ -57,6 +57,10 @@ struct Camera {
   /// Pose of the camera in the body frame: p_body = T_body_cam * p_cam.
   Eigen::Isometry3d T_body_cam = default_mount();
   double rate_hz = 30.0;
+  /// Rolling shutter: the time from the first row's exposure to the last row's, s (0: a global
+  /// shutter). A frame's time stamp is its middle row's; RaceTick moves the target's corners to it
+  /// before the pose (geometry/rolling_shutter.hpp).
+  double rolling_readout_s = 0.0;
 
   static Eigen::Isometry3d default_mount(double up_tilt_deg = 20.0) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -85,6 +89,32 @@ struct Camera {
     return {intrinsics.fx_px * xd + intrinsics.cx_px, intrinsics.fy_px * yd + intrinsics.cy_px};
   }
 
+  /// Normalised, undistorted image coordinates of a distorted pixel (the inverse of project up to
+  /// the division by z): fixed-point iteration as cv::undistortPoints does.
+  [[nodiscard]] Eigen::Vector2d undistort_normalized(const Eigen::Vector2d& px) const noexcept {
+    const CameraIntrinsics& in = intrinsics;
+    const double xd = (px.x() - in.cx_px) / in.fx_px;
+    const double yd = (px.y() - in.cy_px) / in.fy_px;
+    if (!in.has_distortion()) return {xd, yd};
+    const auto& d = in.distortion;
+    double x = xd;
+    double y = yd;
+    for (int it = 0; it < 20; ++it) {
+      const double r2 = x * x + y * y;
+      const double radial = 1.0 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
+      const double dx = 2.0 * d[2] * x * y + d[3] * (r2 + 2.0 * x * x);
+      const double dy = d[2] * (r2 + 2.0 * y * y) + 2.0 * d[3] * x * y;
+      if (!(radial > 1e-6)) break;
+      const double xn = (xd - dx) / radial;
+      const double yn = (yd - dy) / radial;
+      const double step = std::abs(xn - x) + std::abs(yn - y);
+      x = xn;
+      y = yn;
+      if (step < 1e-12) break;
+    }
+    return {x, y};
+  }
+
   /// Unit bearing (camera frame) through an undistorted pixel.
   [[nodiscard]] Eigen::Vector3d bearing_pinhole(const Eigen::Vector2d& px) const noexcept {
     return Eigen::Vector3d((px.x() - intrinsics.cx_px) / intrinsics.fx_px,
@@ -94,12 +124,14 @@ struct Camera {
 };
 
 /// The field table (io/config_json.hpp) of meta.json's "camera": the intrinsics' keys, then the
-/// mount as a row-major 4x4 (p_body = T_body_cam * p_cam) and the frame rate.
+/// mount as a row-major 4x4 (p_body = T_body_cam * p_cam), the frame rate and the rolling shutter's
+/// readout.
 template <class V>
 void fields(V& v, Camera& c) {
   fields(v, c.intrinsics);
   v.field("rate_hz", c.rate_hz);
   v.field("T_body_cam", c.T_body_cam);
+  v.field("rolling_readout_s", c.rolling_readout_s, 0.0, 0.1);
 }
 
 }  // namespace racetick

@@ -184,31 +184,10 @@ class SquarePnpSolver {
     return chosen;
   }
 
-  /// Normalised, undistorted image coordinates of a distorted pixel (the inverse of
-  /// Camera::project up to the division by z): fixed-point iteration as cv::undistortPoints does.
+  /// Normalised, undistorted image coordinates of a distorted pixel: Camera::undistort_normalized.
   [[nodiscard]] static Eigen::Vector2d undistort_normalized(const Camera& camera,
                                                             const Eigen::Vector2d& px) noexcept {
-    const CameraIntrinsics& in = camera.intrinsics;
-    const double xd = (px.x() - in.cx_px) / in.fx_px;
-    const double yd = (px.y() - in.cy_px) / in.fy_px;
-    if (!in.has_distortion()) return {xd, yd};
-    const auto& d = in.distortion;
-    double x = xd;
-    double y = yd;
-    for (int it = 0; it < 20; ++it) {
-      const double r2 = x * x + y * y;
-      const double radial = 1.0 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
-      const double dx = 2.0 * d[2] * x * y + d[3] * (r2 + 2.0 * x * x);
-      const double dy = d[2] * (r2 + 2.0 * y * y) + 2.0 * d[3] * x * y;
-      if (!(radial > 1e-6)) break;
-      const double xn = (xd - dx) / radial;
-      const double yn = (yd - dy) / radial;
-      const double step = std::abs(xn - x) + std::abs(yn - y);
-      x = xn;
-      y = yn;
-      if (step < 1e-12) break;
-    }
-    return {x, y};
+    return camera.undistort_normalized(px);
   }
 
   /// RMS distance (px) between the observed corners and the model's corners projected with `pose`

@@ -31,6 +31,7 @@
 #include "racetick/core/tick_record.hpp"
 #include "racetick/core/track_map.hpp"
 #include "racetick/estimation/pass_through_estimator.hpp"
+#include "racetick/geometry/rolling_shutter.hpp"
 #include "racetick/perception/target_selector.hpp"
 #include "racetick/runtime/budget_monitor.hpp"
 #include "racetick/runtime/map_prior_config.hpp"
@@ -187,17 +188,31 @@ class RaceTick {
       rec.corners = keypoints_.locate(in.frame, rec.detections[*rec.target_index]);
       rec.times.set(Stage::keypoints, seconds_since(t0));
     }
+    // The corners the pose is solved from: a rolling shutter's moved to the frame's time (the record
+    // keeps the keypoint model's, which lie on the image).
+    GateCorners corners_at_frame_time;
     if (rec.corners && rec.corners->complete()) {
       t0 = clock::now();
+      corners_at_frame_time = *rec.corners;
       rec.pnp_pose =
           solver_.solve(PoseQuery{*rec.corners, camera, config_.gate, previous_pose_, in.telemetry.t_s});
+      if (rec.pnp_pose && camera.rolling_readout_s > 0.0) {
+        corners_at_frame_time =
+            to_reference_time(*rec.corners, camera, config_.gate, *rec.pnp_pose,
+                              camera_motion(camera, in.telemetry.omega_frd_radps, drone_));
+        if (auto p = solver_.solve(
+                PoseQuery{corners_at_frame_time, camera, config_.gate, previous_pose_, in.telemetry.t_s}))
+          rec.pnp_pose = p;
+        else
+          corners_at_frame_time = *rec.corners;
+      }
       rec.times.set(Stage::pnp, seconds_since(t0));
     }
     if (rec.pnp_pose) {
       GatePose pose = *rec.pnp_pose;
       t0 = clock::now();
-      refiner_.observe(DepthObservation{*rec.corners, *rec.pnp_pose, camera, config_.gate, in.telemetry,
-                                        drone_, prior, in.telemetry.t_s});
+      refiner_.observe(DepthObservation{corners_at_frame_time, *rec.pnp_pose, camera, config_.gate,
+                                        in.telemetry, drone_, prior, in.telemetry.t_s});
       if (refiner_.has_estimate()) {
         const Eigen::Vector3d refined = refiner_.estimate();
         if (refined.allFinite() && refined.z() > 0.0) {

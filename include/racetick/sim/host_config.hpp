@@ -25,12 +25,18 @@ struct HostCamera {
   CameraIntrinsics intrinsics{};
   double up_tilt_deg = 20.0;  ///< forward camera pitched up by this much (Camera::default_mount)
   double rate_hz = 30.0;
+  /// The exposure at speed (RenderConfig): each row's exposure, the rolling shutter's readout (0:
+  /// global), and the sub-frames rendered over them (0: one pose per frame, no motion in the frame).
+  double exposure_time_s = 0.006;
+  double rolling_readout_s = 0.0;
+  int exposure_samples = 0;
 
   [[nodiscard]] Camera camera() const {
     Camera c;
     c.intrinsics = intrinsics;
     c.T_body_cam = Camera::default_mount(up_tilt_deg);
     c.rate_hz = rate_hz;
+    c.rolling_readout_s = rolling_readout_s;
     return c;
   }
 };
@@ -40,6 +46,9 @@ void fields(V& v, HostCamera& c) {
   v.group("intrinsics", c.intrinsics);
   v.field("up_tilt_deg", c.up_tilt_deg, -60.0, 60.0);
   v.field("rate_hz", c.rate_hz, 1.0, 1000.0);
+  v.field("exposure_time_s", c.exposure_time_s, 0.0, 0.1);
+  v.field("rolling_readout_s", c.rolling_readout_s, 0.0, 0.1);
+  v.field("exposure_samples", c.exposure_samples, 0, 64);
 }
 
 /// What the host reports besides the camera. vq1: attitude, position and velocity (with the noise
@@ -141,6 +150,9 @@ void fields(V& v, SimHostConfig& c) {
 /// what the library is given and on the race loop, not on the simulator.)
 inline void apply_host_config(const SimHostConfig& host, SimConfig& sim) {
   sim.camera = host.camera.camera();
+  sim.render.exposure_time_s = host.camera.exposure_time_s;
+  sim.render.rolling_readout_s = host.camera.rolling_readout_s;
+  sim.render.exposure_samples = host.camera.exposure_samples;
   sim.imu = host.imu;
   sim.imu.attitude_noise_std_rad = host.telemetry.attitude_noise_std_rad;
   sim.imu_rate_hz = host.imu.rate_hz;
