@@ -14,6 +14,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "perception/frame_scores.hpp"
 #include "racetick/estimation/eskf_config.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/io/config_json.hpp"
@@ -56,18 +57,10 @@ std::string gate_net_model_path() {
                                         : std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx";
 }
 
-struct LearnedScores {
-  int eligible = 0, found = 0, detections = 0, false_dets = 0, corners_missing = 0;
-  std::vector<double> corner_err, pnp_rel_err;
-  // The square PnP's error per axis (camera x and y, camera z) per metre of range, and the angle
-  // between the solved and the true gate plane normals: what EskfConfig::fix (GateFixNoise) models.
-  std::vector<double> lateral_per_m, depth_per_m, normal_err_rad;
-};
+using LearnedScores = test::FrameScores;
 
-double gate_net_quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 1e9;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+double gate_net_quantile(const std::vector<double>& v, double q) {
+  return test::score_quantile(v, q);
 }
 
 // `per_track` frames on each track, vq2 look (12 distractors, lighting changes, noise 2), the
@@ -93,52 +86,8 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
       if (extra_roll_rad > 0.0)
         T_wb = sim::rolled_about_body_x(T_wb, rng.uniform(-extra_roll_rad, extra_roll_rad));
       const sim::FrameTruth truth = renderer.render(track, T_wb, static_cast<std::uint64_t>(index), img);
-      const ImageView view = gate_net_view(img, index);
-      const Detections d = detector.detect(view);
-      s.detections += static_cast<int>(d.size());
-      for (const Detection& det : d) {
-        bool matches = false;
-        for (const sim::GateTruth& g : truth.gates)
-          matches = matches || dnn::GateNet::box_iou(det.bbox, g.bbox) > 0.3;
-        if (!matches) ++s.false_dets;
-      }
-      for (const sim::GateTruth& g : truth.gates) {
-        if (!g.fully_visible || g.inner_width_px < 20.0) continue;
-        ++s.eligible;
-        const Detection* best = nullptr;
-        double best_iou = 0.5;
-        for (const Detection& det : d) {
-          const double u = dnn::GateNet::box_iou(det.bbox, g.bbox);
-          if (u > best_iou) best_iou = u, best = &det;
-        }
-        if (best == nullptr) continue;
-        ++s.found;
-        const auto c = keypoints.locate(view, *best);
-        if (!c || !c->complete()) {
-          ++s.corners_missing;
-          continue;
-        }
-        // The keypoint models' labels (clockwise from the corner nearest the image's top-left
-        // diagonal), which past 45 deg of roll are not the gate frame's.
-        const sim::ImageCorners frame_c = sim::image_ordered(g);
-        std::array<std::size_t, corner_count> src{};
-        const GateCorners truth_c = detail::order_corners(frame_c.px, frame_c.visible, src);
-        for (std::size_t k = 0; k < 4; ++k) s.corner_err.push_back((c->px[k] - truth_c.px[k]).norm());
-        const double range_m = g.p_cam_gate_m.norm();
-        const std::optional<GatePose> none;
-        const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, none, 0.0});
-        const Eigen::Vector3d e =
-            pose ? Eigen::Vector3d(pose->p_cam_gate_m - g.p_cam_gate_m) : Eigen::Vector3d::Zero();
-        if (pose) {
-          s.lateral_per_m.push_back(std::abs(e.x()) / range_m);
-          s.lateral_per_m.push_back(std::abs(e.y()) / range_m);
-          s.depth_per_m.push_back(std::abs(e.z()) / range_m);
-          const double cos_n = std::abs(pose->R_cam_gate.col(2).dot(g.R_cam_gate.col(2)));
-          s.normal_err_rad.push_back(std::acos(std::min(1.0, cos_n)));
-        }
-        if (range_m > 15.0) continue;
-        s.pnp_rel_err.push_back(pose ? e.norm() / range_m : 1.0);
-      }
+      test::score_frame(gate_net_view(img, index), truth, detector, keypoints, pnp,
+                        test::CornerLabels::keypoint_convention, s);
     }
   }
 }

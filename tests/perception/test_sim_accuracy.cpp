@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "perception/frame_scores.hpp"
 #include "perception/sim_frames.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/perception/color_gate_detector.hpp"
@@ -17,57 +18,18 @@ using namespace racetick;
 
 namespace {
 
-struct Scores {
-  int eligible = 0, found = 0;  // gates fully visible, opening >= 20 px wide
-  int detections = 0, false_dets = 0;
-  std::vector<double> corner_err;  // px, all four corners of found eligible gates
-  int corners_missing = 0;
-  std::vector<double> pnp_rel_err;  // |p - p_true| / range of found eligible gates within 15 m
-};
+using Scores = test::FrameScores;
 
 void evaluate(const sim::RenderConfig& options, int per_track, std::uint64_t seed, Scores& s) {
   ColorGateDetector detector;
   GateCornerModel corners;
   SquarePnpSolver pnp;
-  for (const test::SimFrame& f : test::sim_frames(options, per_track, seed)) {
-    const Detections d = detector.detect(f.view());
-    s.detections += static_cast<int>(d.size());
-    for (const Detection& det : d) {
-      bool matches_gate = false;  // any gate, partial views included
-      for (const sim::GateTruth& g : f.truth.gates)
-        matches_gate = matches_gate || test::iou(det.bbox, g.bbox) > 0.3;
-      if (!matches_gate) ++s.false_dets;
-    }
-    for (const sim::GateTruth& g : f.truth.gates) {
-      if (!g.fully_visible || g.inner_width_px < 20.0) continue;
-      ++s.eligible;
-      const Detection* best = nullptr;
-      double best_iou = 0.5;
-      for (const Detection& det : d) {
-        const double u = test::iou(det.bbox, g.bbox);
-        if (u > best_iou) best_iou = u, best = &det;
-      }
-      if (best == nullptr) continue;
-      ++s.found;
-      const auto c = corners.locate(f.view(), *best);
-      if (!c || !c->complete()) {
-        ++s.corners_missing;
-        continue;
-      }
-      const auto truth = test::image_ordered_corners(g);  // a gate seen from its back is mirrored
-      for (std::size_t k = 0; k < 4; ++k) s.corner_err.push_back((c->px[k] - truth[k]).norm());
-      const double range_m = g.p_cam_gate_m.norm();
-      if (range_m > 15.0) continue;
-      const std::optional<GatePose> no_previous;
-      const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, no_previous, 0.0});
-      s.pnp_rel_err.push_back(pose ? (pose->p_cam_gate_m - g.p_cam_gate_m).norm() / range_m : 1.0);
-    }
-  }
+  for (const test::SimFrame& f : test::sim_frames(options, per_track, seed))
+    test::score_frame(f.view(), f.truth, detector, corners, pnp, test::CornerLabels::mirrored, s);
 }
 
-double quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+double quantile(const std::vector<double>& v, double q) {
+  return test::score_quantile(v, q);
 }
 
 // One frame of a one-gate track (gate 0 at N 10 m, 2 m up, facing north), seen from body pose T_wb.
