@@ -40,15 +40,22 @@ int main(int argc, char** argv) {
     Look look;
     bool render;
     bool blur;
+    int exposure_samples = 0;  ///< the exposure at speed (data/sim/vq1_rolling_shutter.json's camera)
   };
   for (const Case& c :
        {Case{"step+render vq1", Look::vq1, true, false}, Case{"step+render vq2", Look::vq2, true, false},
         Case{"step+render vq2 motion blur", Look::vq2, true, true},
+        Case{"step+render vq1 at speed (9)", Look::vq1, true, false, 9},
         Case{"step only (no render)", Look::vq1, false, false}}) {
     SimConfig cfg;
     cfg.render.look = c.look;
     cfg.render.motion_blur = c.blur;
     if (c.blur) cfg.render.exposure_time_s = 0.03;  // long exposure so the gentle rates really blur
+    if (c.exposure_samples > 0) {
+      cfg.render.exposure_samples = c.exposure_samples;
+      cfg.render.exposure_time_s = 0.004;
+      cfg.render.rolling_readout_s = 0.016;
+    }
     cfg.render.exposure_jitter = c.look == Look::vq2 ? 0.05 : 0.0;
     cfg.render_frames = c.render;
     Simulator sim(cfg, track);
