@@ -173,8 +173,8 @@ TEST_CASE(
 }
 
 // The colour pipeline's targets at rest (test_sim_accuracy.cpp: corner median <= 0.5 px, p95 <= 1.5
-// px, PnP range p95 <= 3 %) at 15 and 25 m/s: missed (the blur of 2 rad/s body rates moves the
-// edges the corner model finds by ~0.4 px; figures above). [!mayfail]: the assertions stay the targets.
+// px, PnP range p95 <= 3 %) at 15 and 25 m/s: missed (with 2 rad/s body rates the median is 0.57-0.59
+// px; figures above). [!mayfail]: the assertions stay the targets.
 TEST_CASE("perception at speed: the colour pipeline meets its at-rest targets at 15-25 m/s",
           "[!mayfail][speed-targets]") {
   ColorGateDetector detector;
