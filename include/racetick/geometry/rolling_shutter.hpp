@@ -3,7 +3,7 @@
 // middle row's, so the four corners of one gate are seen up to the readout apart, by a camera that has
 // turned and moved in between. At racing body rates (2 rad/s, a 16 ms readout) the top and bottom of a
 // gate 100 px tall shear by 3 px, and at 25 m/s a gate 5 m ahead changes scale by 2 % between them:
-// square PnP on the raw corners is off by 5-6 % of the range (docs/perception.md, "At speed").
+// on the raw corners the square PnP's range error p95 doubles, to 5-6 % (docs/perception.md, "At speed").
 //
 // to_reference_time moves each corner to where the camera would have seen it at the frame's time, from
 // the camera's angular rate and velocity (the gyro and the drone state) and the corner's depth (a first
