@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
+#include "estimation/gate_scenario.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "support/catch.hpp"
 
@@ -31,10 +33,7 @@ GateCorners rolling_view(const Camera& camera, const GatePose& at_frame_time, co
     double tau = 0.0;
     Eigen::Vector2d px = camera.project(p_ref);
     for (int it = 0; it < 30; ++it) {
-      const double angle = m.omega_cam_radps.norm() * tau;
-      const Eigen::Matrix3d R =
-          angle != 0.0 ? Eigen::AngleAxisd(angle, m.omega_cam_radps.normalized()).toRotationMatrix()
-                       : Eigen::Matrix3d::Identity();
+      const Eigen::Matrix3d R = racetick::detail::exp_so3(m.omega_cam_radps * tau);
       px = camera.project(R.transpose() * (p_ref - m.v_cam_mps * tau));
       tau = rolling_row_time_s(camera, px.y());
     }
@@ -50,14 +49,10 @@ double max_error_px(const GateCorners& a, const GateCorners& b) {
   return e;
 }
 
+// The corners at the frame's time: exact projections (no noise).
 GateCorners projected(const Camera& camera, const GatePose& pose) {
-  GateCorners c;
-  const auto model = GateModel{}.inner_corners_gate();
-  for (std::size_t k = 0; k < corner_count; ++k) {
-    c.px[k] = camera.project(pose.p_cam_gate_m + pose.R_cam_gate * model[k]);
-    c.visible[k] = true;
-  }
-  return c;
+  std::mt19937 rng(1);
+  return test::project_corners(camera, GateModel{}, pose, 0.0, rng);
 }
 
 }  // namespace

@@ -32,17 +32,22 @@ inline std::vector<std::string> shipped_tracks() {
 /// +-12 deg heading, +-8 deg pitch, +-15 deg roll.
 using sim::pose_towards_gate;
 
+/// The library's view of an 8-bit BGR image (valid while `bgr` lives and is not reallocated).
+inline ImageView bgr_view(const cv::Mat& bgr, std::int64_t frame_id = -1, double t_capture_s = 0.0) {
+  ImageView v;
+  v.data = bgr.data;
+  v.width_px = bgr.cols;
+  v.height_px = bgr.rows;
+  v.stride_bytes = bgr.step[0];
+  v.frame_id = frame_id;
+  v.t_capture_s = t_capture_s;
+  return v;
+}
+
 struct SimFrame {
   cv::Mat bgr;
   sim::FrameTruth truth;
-  [[nodiscard]] ImageView view() const {
-    ImageView v;
-    v.data = bgr.data;
-    v.width_px = bgr.cols;
-    v.height_px = bgr.rows;
-    v.stride_bytes = bgr.step[0];
-    return v;
-  }
+  [[nodiscard]] ImageView view() const { return bgr_view(bgr); }
 };
 
 /// `per_track` frames on each shipped track, rendered with `options` (noise on by default), seeded.

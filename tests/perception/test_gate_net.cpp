@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "perception/frame_scores.hpp"
+#include "perception/sim_frames.hpp"
 #include "racetick/estimation/eskf_config.hpp"
 #include "racetick/geometry/square_pnp.hpp"
 #include "racetick/io/config_json.hpp"
@@ -37,16 +38,6 @@ std::string write_gate_net_model(const std::string& name, const std::vector<std:
   test::onnx::write_file(path, test::onnx::constant_output_model(
                                    192, 320, {1, static_cast<std::int64_t>(rows.size()), 3}, flat));
   return path;
-}
-
-ImageView gate_net_view(const cv::Mat& img, std::int64_t frame_id) {
-  ImageView v;
-  v.data = img.data;
-  v.width_px = img.cols;
-  v.height_px = img.rows;
-  v.stride_bytes = img.step[0];
-  v.frame_id = frame_id;
-  return v;
 }
 
 // The shipped model, or the one RACETICK_GATE_NET_MODEL names (to score a model of one's own on
@@ -86,7 +77,7 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
       if (extra_roll_rad > 0.0)
         T_wb = sim::rolled_about_body_x(T_wb, rng.uniform(-extra_roll_rad, extra_roll_rad));
       const sim::FrameTruth truth = renderer.render(track, T_wb, static_cast<std::uint64_t>(index), img);
-      test::score_frame(gate_net_view(img, index), truth, detector, keypoints, pnp,
+      test::score_frame(test::bgr_view(img, index), truth, detector, keypoints, pnp,
                         test::CornerLabels::keypoint_convention, s);
     }
   }
@@ -106,7 +97,7 @@ TEST_CASE("gate net layout: boxes in frame pixels, NMS, the target's corners fro
   auto [detector, keypoints] =
       dnn::make_gate_net({.model_path = write_gate_net_model("gate_net_const.onnx", rows)});
   const cv::Mat img(360, 640, CV_8UC3, cv::Scalar(60, 90, 120));
-  const ImageView view = gate_net_view(img, 7);
+  const ImageView view = test::bgr_view(img, 7);
   const Detections d = detector.detect(view);
   REQUIRE(d.size() == 1);
   CHECK(d[0].bbox.cx == Approx(320.0 / 640.0).margin(1e-6));
@@ -125,18 +116,18 @@ TEST_CASE("gate net layout: boxes in frame pixels, NMS, the target's corners fro
   CHECK_FALSE(c->visible[2]);
   CHECK_FALSE(c->complete());
   // Another frame: the keypoint stage runs the net itself.
-  CHECK(keypoints.locate(gate_net_view(img, 8), d[0]));
+  CHECK(keypoints.locate(test::bgr_view(img, 8), d[0]));
   CHECK(detector.net().forward_count() == 2);
   // No candidate on a box elsewhere.
   Detection elsewhere = d[0];
   elsewhere.bbox.cx = 0.1;
-  CHECK_FALSE(keypoints.locate(gate_net_view(img, 8), elsewhere));
+  CHECK_FALSE(keypoints.locate(test::bgr_view(img, 8), elsewhere));
   // min_box_px drops boxes by their longer side in frame pixels (this one is 80 x 80).
   for (const auto& [min_box_px, expected] :
        {std::pair{79.0, std::size_t{1}}, std::pair{81.0, std::size_t{0}}}) {
     auto [small_cut, unused] = dnn::make_gate_net(
         {.model_path = write_gate_net_model("gate_net_const.onnx", rows), .min_box_px = min_box_px});
-    CHECK(small_cut.detect(gate_net_view(img, 9)).size() == expected);
+    CHECK(small_cut.detect(test::bgr_view(img, 9)).size() == expected);
   }
 }
 

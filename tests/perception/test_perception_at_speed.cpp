@@ -68,6 +68,8 @@ test::FrameScores score_at_speed(const SpeedCase& c, sim::Look look, DetectorT& 
     rc.exposure_time_s = at_speed_exposure_s;
     rc.rolling_readout_s = c.readout_s;
   }
+  Camera camera = Camera::ai_grand_prix();  // the library told the readout, for the correction
+  camera.rolling_readout_s = c.readout_s;
   SquarePnpSolver pnp;
   test::FrameScores s;
   std::uint64_t index = 0;
@@ -89,20 +91,14 @@ test::FrameScores score_at_speed(const SpeedCase& c, sim::Look look, DetectorT& 
           c.body_rate_radps *
           Eigen::Vector3d(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
       const sim::FrameTruth truth = renderer.render(track, T_wb, index, img, omega, c.speed_mps * v_dir);
-      ImageView view;
-      view.data = img.data;
-      view.width_px = img.cols;
-      view.height_px = img.rows;
-      view.stride_bytes = img.step[0];
-      view.frame_id = static_cast<std::int64_t>(index);
       // The camera's motion as the gyro and the drone state give it (here exact).
-      Camera camera = Camera::ai_grand_prix();
-      camera.rolling_readout_s = c.readout_s;
-      const Eigen::Matrix3d R_world_cam = T_wb.linear() * camera.T_body_cam.linear();
-      const CameraMotion motion{camera.T_body_cam.linear().transpose() * omega,
-                                R_world_cam.transpose() * (c.speed_mps * v_dir)};
-      test::score_frame(view, truth, detector, keypoints, pnp, labels, s, camera,
-                        c.corrected ? &motion : nullptr);
+      DroneState drone;
+      drone.attitude_valid = drone.velocity_valid = true;
+      drone.q_wb = Eigen::Quaterniond(T_wb.linear());
+      drone.v_world_ned_mps = c.speed_mps * v_dir;
+      const CameraMotion motion = camera_motion(camera, omega, drone);
+      test::score_frame(test::bgr_view(img, static_cast<std::int64_t>(index)), truth, detector, keypoints,
+                        pnp, labels, s, camera, c.corrected ? &motion : nullptr);
     }
   }
   return s;

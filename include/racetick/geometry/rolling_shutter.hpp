@@ -20,6 +20,7 @@
 #include "racetick/core/camera.hpp"
 #include "racetick/core/drone_state.hpp"
 #include "racetick/core/gate.hpp"
+#include "racetick/geometry/detail/so3.hpp"
 
 namespace racetick {
 
@@ -65,11 +66,8 @@ struct CameraMotion {
     // The camera at the row's time tau, seen from the camera at the reference time: turned by
     // omega tau, moved by v tau. A fixed point's coordinates then: R(tau) p + v tau.
     const double tau = rolling_row_time_s(camera, seen.px[k].y());
-    const double angle = motion.omega_cam_radps.norm() * tau;
-    Eigen::Vector3d p_ref = p_at_row;
-    if (std::abs(angle) > 1e-12)
-      p_ref = Eigen::AngleAxisd(angle, motion.omega_cam_radps.normalized()) * p_ref;
-    p_ref += motion.v_cam_mps * tau;
+    const Eigen::Vector3d p_ref =
+        detail::exp_so3(motion.omega_cam_radps * tau) * p_at_row + motion.v_cam_mps * tau;
     if (!(p_ref.z() > 0.05) || !p_ref.allFinite()) continue;
     out.px[k] = camera.project(p_ref);
   }

@@ -188,8 +188,8 @@ class RaceTick {
       rec.corners = keypoints_.locate(in.frame, rec.detections[*rec.target_index]);
       rec.times.set(Stage::keypoints, seconds_since(t0));
     }
-    // The corners the pose is solved from: a rolling shutter's moved to the frame's time (the record
-    // keeps the keypoint model's, which lie on the image).
+    // The corners the pose is solved from: with a rolling shutter, moved to the frame's time when
+    // the pose solves from them (the record keeps the keypoint model's, which lie on the image).
     GateCorners corners_at_frame_time;
     if (rec.corners && rec.corners->complete()) {
       t0 = clock::now();
@@ -197,14 +197,14 @@ class RaceTick {
       rec.pnp_pose =
           solver_.solve(PoseQuery{*rec.corners, camera, config_.gate, previous_pose_, in.telemetry.t_s});
       if (rec.pnp_pose && camera.rolling_readout_s > 0.0) {
-        corners_at_frame_time =
+        const GateCorners moved =
             to_reference_time(*rec.corners, camera, config_.gate, *rec.pnp_pose,
                               camera_motion(camera, in.telemetry.omega_frd_radps, drone_));
-        if (auto p = solver_.solve(
-                PoseQuery{corners_at_frame_time, camera, config_.gate, previous_pose_, in.telemetry.t_s}))
+        if (auto p =
+                solver_.solve(PoseQuery{moved, camera, config_.gate, previous_pose_, in.telemetry.t_s})) {
           rec.pnp_pose = p;
-        else
-          corners_at_frame_time = *rec.corners;
+          corners_at_frame_time = moved;
+        }
       }
       rec.times.set(Stage::pnp, seconds_since(t0));
     }

@@ -10,7 +10,7 @@
 
 #include "racetick/core/telemetry.hpp"
 #include "racetick/estimation/detail/eskf_update.hpp"
-#include "racetick/estimation/detail/so3.hpp"
+#include "racetick/geometry/detail/so3.hpp"
 
 namespace racetick::detail {
 

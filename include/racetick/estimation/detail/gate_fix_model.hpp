@@ -20,7 +20,7 @@
 #include "racetick/core/gate.hpp"
 #include "racetick/core/track_map.hpp"
 #include "racetick/estimation/detail/eskf_update.hpp"
-#include "racetick/estimation/detail/so3.hpp"
+#include "racetick/geometry/detail/so3.hpp"
 
 namespace racetick {
 

@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <opencv2/core.hpp>
 
+#include "racetick/geometry/detail/so3.hpp"
+
 namespace racetick::sim::detail {
 
 /// When the sub-frames are taken and what each row takes of them. Times are relative to the middle
@@ -52,10 +54,7 @@ struct ExposureTimes {
                                                             double tau_s) {
   Eigen::Isometry3d T = T_world_body;
   T.translation() += v_world_ned_mps * tau_s;
-  const double angle = omega_frd_radps.norm() * tau_s;
-  if (std::abs(angle) > 1e-12)
-    T.linear() =
-        T_world_body.linear() * Eigen::AngleAxisd(angle, omega_frd_radps.normalized()).toRotationMatrix();
+  T.linear() = T_world_body.linear() * racetick::detail::exp_so3(omega_frd_radps * tau_s);
   return T;
 }
 

@@ -1,5 +1,6 @@
-// SO(3) helpers of the error-state filter: the skew matrix, the exponential and logarithm maps of
-// rotation vectors (rad), exact near zero. Right perturbations: R = R_hat * exp(dtheta).
+// SO(3) helpers: the skew matrix, the exponential and logarithm maps of rotation vectors (rad), exact
+// near zero. Right perturbations: R = R_hat * exp(dtheta). Used by the error-state filter, the
+// rolling-shutter correction and the renderer's sub-frames.
 #pragma once
 
 #include <Eigen/Core>
