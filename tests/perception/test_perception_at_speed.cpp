@@ -143,7 +143,7 @@ double speed_p95(const std::vector<double>& v) {
 // corners moved to the frame's time (the camera's true motion, as the gyro and the drone state give
 // it) a rolling shutter at 25 m/s is within 1.5x of a global one in corner p95 and PnP range p95, and
 // 20 % better than uncorrected in PnP range. Measured (docs/perception.md): still 0.19 / 1.01 px,
-// 1.4 %; 25 m/s global 0.59 / 2.03 px, 3.1 %; rolling 1.22 / 5.50 px, 6.0 %; corrected 0.66 / 2.57 px,
+// 1.4 %; 25 m/s global 0.59 / 2.03 px, 3.1 %; rolling 1.22 / 5.64 px, 6.0 %; corrected 0.66 / 2.75 px,
 // 4.0 %.
 TEST_CASE(
     "perception at speed: the colour pipeline keeps the gate at 15-25 m/s, the rolling-shutter correction "
