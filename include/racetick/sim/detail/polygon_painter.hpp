@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <opencv2/calib3d.hpp>
@@ -127,9 +128,7 @@ class PolygonPainter {
                          static_cast<int>(std::lround(p.y() * scale)));
     }
     if (distorted_) {
-      const cv::Point* pts = ipts_.data();
-      const int npts = static_cast<int>(ipts_.size());
-      cv::fillPoly(img, &pts, &npts, 1, colour, cv::LINE_8, shift);
+      fill_curved(img, colour, shift);
     } else {
       cv::fillConvexPoly(img, ipts_.data(), static_cast<int>(ipts_.size()), colour, cv::LINE_8, shift);
     }
@@ -171,6 +170,51 @@ class PolygonPainter {
       for (int s = 0; s < steps; ++s)
         px.push_back(normalised_to_px(a + (b - a) * (static_cast<double>(s) / steps)));
     }
+  }
+
+  // A face under distortion (ipts_, its sides curved). cv::fillPoly leaves out boundary pixels on
+  // slanted edges that cv::fillConvexPoly fills (the half-pixel inset is made for the latter): with it
+  // the colour corner median rose from 0.20 to 0.35 px as soon as any distortion was set. So: one
+  // convex fill when the polygon is convex (a barrel lens bulges the sides outwards); else a fan of
+  // convex fills from the vertices' mean when the polygon is star-shaped from it (a pincushion bows
+  // them in a little); else fillPoly.
+  void fill_curved(cv::Mat& img, const cv::Scalar& colour, int shift) {
+    const std::size_t n = ipts_.size();
+    auto cross = [](const cv::Point& o, const cv::Point& a, const cv::Point& b) {
+      return static_cast<double>(a.x - o.x) * (b.y - o.y) - static_cast<double>(a.y - o.y) * (b.x - o.x);
+    };
+    double area2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i) area2 += cross(cv::Point(0, 0), ipts_[i], ipts_[(i + 1) % n]);
+    const double sign = area2 >= 0.0 ? 1.0 : -1.0;
+    // Convex up to the fixed-point rounding: no vertex more than 1/16 px inside the chord of its two
+    // neighbours (a side subdivided along a nearly straight curve has vertices dented by the rounding).
+    bool convex = true;
+    for (std::size_t i = 0; i < n && convex; ++i) {
+      const cv::Point& a = ipts_[i];
+      const cv::Point& c = ipts_[(i + 2) % n];
+      const double chord = std::hypot(static_cast<double>(c.x - a.x), static_cast<double>(c.y - a.y));
+      convex = sign * cross(a, ipts_[(i + 1) % n], c) >= -0.0625 * (1 << shift) * std::max(chord, 1.0);
+    }
+    if (convex) {
+      cv::fillConvexPoly(img, ipts_.data(), static_cast<int>(n), colour, cv::LINE_8, shift);
+      return;
+    }
+    double mx = 0.0, my = 0.0;
+    for (const cv::Point& p : ipts_) mx += p.x, my += p.y;
+    const cv::Point c(static_cast<int>(std::lround(mx / static_cast<double>(n))),
+                      static_cast<int>(std::lround(my / static_cast<double>(n))));
+    bool star = true;
+    for (std::size_t i = 0; i < n && star; ++i) star = sign * cross(c, ipts_[i], ipts_[(i + 1) % n]) >= 0.0;
+    if (star) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::array<cv::Point, 3> tri{c, ipts_[i], ipts_[(i + 1) % n]};
+        cv::fillConvexPoly(img, tri.data(), 3, colour, cv::LINE_8, shift);
+      }
+      return;
+    }
+    const cv::Point* pts = ipts_.data();
+    const int npts = static_cast<int>(n);
+    cv::fillPoly(img, &pts, &npts, 1, colour, cv::LINE_8, shift);
   }
 
   Camera camera_;
