@@ -43,9 +43,9 @@ decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig&
     }
     if (pipeline == "vision") {
       harness::VisionRaceTick<Controller, Logger, Estimator> tick(
-          config, ColorGateDetector(), GateCornerModel(), SquarePnpSolver(), IgppFuser(),
-          std::move(controller), SamdDepthRefiner(), std::move(logger), ContinuitySelector(),
-          std::move(estimator));
+          config, ColorGateDetector(), GateCornerModel(harness::corner_model_config_for(config)),
+          SquarePnpSolver(), IgppFuser(), std::move(controller), SamdDepthRefiner(), std::move(logger),
+          ContinuitySelector(), std::move(estimator));
       return fly(tick);
     }
     harness::TruthRaceTick<Controller, SquarePnpSolver, Logger, Estimator> tick(

@@ -35,6 +35,15 @@ inline RaceTickConfig race_tick_config_for(const sim::Simulator& sim, bool with_
   return c;
 }
 
+/// The colour corner model for a RaceTick's camera and gate (the camera the library is told: its
+/// distortion is undone before the side lines are fitted, and the parallax model projects with it).
+inline GateCornerModelConfig corner_model_config_for(const RaceTickConfig& c) {
+  GateCornerModelConfig m;
+  m.camera = c.camera;
+  m.gate = c.gate;
+  return m;
+}
+
 /// A race flown by the trajectory pilot (rate mode): the state machine's attitude-excursion RECOVER
 /// moves from angle mode's 80 deg to the pilot's own limit (TrajectoryPilotConfig::excursion_tilt_rad).
 inline void fit_to_trajectory_pilot(RaceTickConfig& c, const TrajectoryPilotConfig& pilot) noexcept {

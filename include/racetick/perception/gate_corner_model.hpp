@@ -2,7 +2,9 @@
 // finds the gate's inner opening, places sub-pixel edge points across each of its sides (area under a
 // continuous colour score), fits one line per side and intersects neighbouring lines: the 4 inner
 // corners, TL TR BR BL. Each side's edge is then moved onto the 0.26 m deep frame's mid-plane, where
-// GATE_3D lies, with the gate's 3D model at the pose the corners give (square PnP, twice).
+// GATE_3D lies, with the gate's 3D model at the pose the corners give (square PnP, twice). Through a
+// lens with distortion (config camera) a straight side is a curve in the image: the lines are fitted
+// to the edge points undistorted, intersected there and the corners distorted back.
 #pragma once
 
 #include <algorithm>
@@ -60,6 +62,8 @@ struct GateCornerModelConfig {
   /// Move each side's measured edge onto the frame's mid-plane with the gate's 3D model (see
   /// detail::correct_depth_parallax); needs the camera the frames come from and the gate's dimensions.
   bool compensate_parallax = true;
+  /// The camera the frames come from (RaceTickConfig::camera): its distortion is undone before the
+  /// side lines are fitted (edge_lines), and the parallax model projects with it.
   Camera camera = Camera::ai_grand_prix();
   GateModel gate{};
   /// Shaded inner side face's score relative to the front face (GateColor puts it at 0.5): the area
@@ -71,7 +75,10 @@ struct GateCornerModelConfig {
 
 class GateCornerModel {
  public:
-  explicit GateCornerModel(GateCornerModelConfig config = {}) : config_(config) {}
+  explicit GateCornerModel(GateCornerModelConfig config = {})
+      : config_(config), pinhole_(config.camera), distorted_(config.camera.intrinsics.has_distortion()) {
+    pinhole_.intrinsics.distortion = {};
+  }
 
   [[nodiscard]] const GateCornerModelConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::size_t failure_count() const noexcept { return failures_; }
@@ -130,6 +137,8 @@ class GateCornerModel {
     const Eigen::Vector2d& centroid = sides_.centroid;
 
     double rms_sum = 0.0;
+    const bool undistort = distorted_ && config_.refinement == CornerRefinement::edge_lines;
+    ideal_fitted_ = {};
     if (config_.refinement == CornerRefinement::edge_lines) {
       // Two passes: the polygon's vertices are only pixel-accurate (and where the border cuts the
       // opening, several pixels off), so the second pass samples along the refined sides, between
@@ -138,25 +147,32 @@ class GateCornerModel {
       for (int pass = 0; pass < 2; ++pass) {
         if (pass == 1) detail::resegment(sides_);
         rms_sum = 0.0;
-        for (detail::OpeningSide& s : sides_.side) {
+        for (std::size_t j = 0; j < corner_count; ++j) {
           double rms = 0.0;
-          if (refine_side(frame, s, centroid, stride, pass == 1, rms)) rms_sum += rms;
+          if (refine_side(frame, j, centroid, stride, pass == 1, rms)) rms_sum += rms;
         }
       }
     }
 
-    // Corner k joins side k-1 and side k (the polygon's vertex shared by them).
-    Corners px;
+    // Corner k joins side k-1 and side k (the polygon's vertex shared by them). Through a lens, in
+    // undistorted pixels (ideal), then distorted back.
+    if (undistort && !ideal_side_lines()) return std::nullopt;
+    Corners px, ideal;
     std::array<bool, corner_count> vis{};
     for (std::size_t k = 0; k < 4; ++k) {
       const detail::OpeningSide& prev = sides_.side[(k + 3) % 4];
       const detail::OpeningSide& cur = sides_.side[k];
+      vis[k] = !sides_.gap_before[k];
       if (config_.refinement == CornerRefinement::none && !sides_.gap_before[k]) {
         px[k] = cur.a;
+      } else if (undistort) {
+        if (!detail::intersect(ideal_lines_[(k + 3) % 4], ideal_lines_[k], ideal[k])) return std::nullopt;
+        px[k] = to_image(ideal[k]);
+        // Far outside the image the lens polynomial may fold back: such a corner is not seen.
+        if (!((to_ideal(px[k]) - ideal[k]).norm() < 0.5)) vis[k] = false;
       } else if (!detail::intersect(prev.line, cur.line, px[k])) {
         return std::nullopt;
       }
-      vis[k] = !sides_.gap_before[k];
     }
     if (config_.refinement == CornerRefinement::corner_subpix)
       subpix_.refine(as_mat(frame), roi, config_.color, px, vis);
@@ -180,9 +196,18 @@ class GateCornerModel {
     if (config_.refinement == CornerRefinement::edge_lines && config_.compensate_parallax) {
       if (const auto side_of = detail::labelled_sides(label_src)) {
         std::array<detail::Line2, corner_count> measured;
-        for (std::size_t j = 0; j < 4; ++j) measured[j] = sides_.side[(*side_of)[j]].line;
-        detail::correct_depth_parallax(out, measured, {config_.camera, config_.gate, config_.side_face_score},
-                                       pnp_);
+        for (std::size_t j = 0; j < 4; ++j)
+          measured[j] = undistort ? ideal_lines_[(*side_of)[j]] : sides_.side[(*side_of)[j]].line;
+        if (undistort) {  // the model in undistorted pixels, with the pinhole camera
+          GateCorners in_ideal = out;
+          for (std::size_t j = 0; j < 4; ++j) in_ideal.px[j] = ideal[label_src[j]];
+          detail::correct_depth_parallax(in_ideal, measured,
+                                         {pinhole_, config_.gate, config_.side_face_score}, pnp_);
+          for (std::size_t j = 0; j < 4; ++j) out.px[j] = to_image(in_ideal.px[j]);
+        } else {
+          detail::correct_depth_parallax(out, measured,
+                                         {config_.camera, config_.gate, config_.side_face_score}, pnp_);
+        }
       }
     }
     const double fit = config_.refinement == CornerRefinement::edge_lines ? std::exp(-last_rms_ / 0.8) : 0.8;
@@ -190,11 +215,14 @@ class GateCornerModel {
     return out;
   }
 
-  // Moves side s onto the sub-pixel edge (detail::sample_edge_points): a total least squares line
+  // Moves side j onto the sub-pixel edge (detail::sample_edge_points): a total least squares line
   // with one pass of outlier rejection (noise spikes, a gate behind this one touching the edge).
-  // Keeps the coarse line when too few points.
-  bool refine_side(const ImageView& f, detail::OpeningSide& s, const Eigen::Vector2d& centroid, int stride,
+  // Keeps the coarse line when too few points. Through a lens, the final pass also fits the side's
+  // line to the points undistorted (ideal_lines_), where the side is straight; the image line (a
+  // chord of the curved edge) still guides where the next profiles are sampled.
+  bool refine_side(const ImageView& f, std::size_t j, const Eigen::Vector2d& centroid, int stride,
                    bool refined, double& rms) noexcept {
+    detail::OpeningSide& s = sides_.side[j];
     const detail::EdgeProfileSettings settings{config_.samples_per_side, config_.first_pass_samples_per_side,
                                                config_.refined_inside_px};
     const std::size_t np = detail::sample_edge_points(f, s.a, s.b, centroid, stride, refined, config_.color,
@@ -203,7 +231,40 @@ class GateCornerModel {
     detail::Line2 l;
     if (!detail::fit_line_rejecting_outliers(profiles_.points.data(), np, keep_.data(), l, rms)) return false;
     s.line = l;
+    if (distorted_ && refined) {
+      for (std::size_t i = 0; i < np; ++i) ideal_points_[i] = to_ideal(profiles_.points[i]);
+      double ideal_rms = 0.0;
+      ideal_fitted_[j] = detail::fit_line_rejecting_outliers(ideal_points_.data(), np, keep_.data(),
+                                                             ideal_lines_[j], ideal_rms);
+      if (ideal_fitted_[j]) rms = ideal_rms;
+    }
     return true;
+  }
+
+  // The undistorted line of every side: the final pass's fit, else the image line's chord between
+  // the side's ends undistorted. False when a side has no length.
+  bool ideal_side_lines() noexcept {
+    for (std::size_t j = 0; j < corner_count; ++j) {
+      if (ideal_fitted_[j]) continue;
+      const detail::OpeningSide& s = sides_.side[j];
+      const Eigen::Vector2d a = to_ideal(detail::foot_on(s.line, s.a));
+      const Eigen::Vector2d b = to_ideal(detail::foot_on(s.line, s.b));
+      if (!((b - a).norm() > 1e-6)) return false;
+      ideal_lines_[j] = detail::line_through(a, b);
+    }
+    return true;
+  }
+
+  // Undistorted (ideal pinhole) pixels of an image pixel, and back.
+  [[nodiscard]] Eigen::Vector2d to_ideal(const Eigen::Vector2d& px) const noexcept {
+    const CameraIntrinsics& in = config_.camera.intrinsics;
+    const Eigen::Vector2d n = config_.camera.undistort_normalized(px);
+    return {in.fx_px * n.x() + in.cx_px, in.fy_px * n.y() + in.cy_px};
+  }
+  [[nodiscard]] Eigen::Vector2d to_image(const Eigen::Vector2d& ideal) const noexcept {
+    const CameraIntrinsics& in = config_.camera.intrinsics;
+    return config_.camera.project(
+        Eigen::Vector3d((ideal.x() - in.cx_px) / in.fx_px, (ideal.y() - in.cy_px) / in.fy_px, 1.0));
   }
 
   static SquarePnpConfig pnp_config() noexcept {
@@ -213,6 +274,11 @@ class GateCornerModel {
   }
 
   GateCornerModelConfig config_;
+  Camera pinhole_;  // config_.camera without its distortion: the parallax model on undistorted pixels
+  bool distorted_ = false;
+  std::array<detail::Line2, corner_count> ideal_lines_{};  // through a lens: the sides, undistorted
+  std::array<bool, corner_count> ideal_fitted_{};
+  std::array<Eigen::Vector2d, detail::max_edge_points> ideal_points_{};
   detail::CoarseOpening coarse_;  // buffers sized for the whole frame on the first call with that size
   detail::OpeningSides sides_;
   detail::EdgeProfileBuffers profiles_;
