@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "racetick/sim/gate_dataset.hpp"
+#include "racetick/sim/lens_distortion.hpp"
 #include "racetick/sim/renderer.hpp"
 #include "support/catch.hpp"
 
@@ -162,4 +163,38 @@ TEST_CASE("dataset poses: racing attitudes roll about the body's x axis, off by 
   }
   CHECK(widest > 0.95 * max_roll);
   CHECK(past_45 > total / 2);  // uniform in +-100 deg: 55 % past 45 deg
+}
+
+TEST_CASE("random lenses: seeded, inside the spread, barrel and pincushion, never folding over the image") {
+  const CameraIntrinsics in = Camera::ai_grand_prix().intrinsics;
+  CameraIntrinsics folding = in;
+  folding.distortion = {-0.5, 0.0, 0.0, 0.0, 0.0};  // slope 1 - 1.5 r^2: zero at r 0.82, inside the image
+  CHECK_FALSE(radial_map_monotone(folding));
+  CHECK(radial_map_monotone(in));
+  const LensDistortionSpread spread;
+  Rng a(7), b(7), c(8);
+  CHECK(random_lens_distortion(in, a) == random_lens_distortion(in, b));
+  CHECK(random_lens_distortion(in, a) != random_lens_distortion(in, c));
+  int barrel = 0, pincushion = 0;
+  for (int i = 0; i < 200; ++i) {
+    CameraIntrinsics drawn = in;
+    drawn.distortion = random_lens_distortion(in, a);
+    INFO("draw " << i << ": k1 " << drawn.distortion[0] << ", k2 " << drawn.distortion[1]);
+    REQUIRE(drawn.has_distortion());
+    CHECK(radial_map_monotone(drawn));
+    CHECK(drawn.distortion[0] >= spread.k1_min);
+    CHECK(drawn.distortion[0] <= spread.k1_max);
+    CHECK(std::abs(drawn.distortion[2]) <= spread.tangential_max);
+    CHECK(drawn.distortion[4] == 0.0);
+    // The image's corner undistorted and seen through the lens again: the library's fixed-point
+    // undistortion (20 iterations) inverts it (within 0.0013 px for the strongest of these draws).
+    Camera cam = Camera::ai_grand_prix();
+    cam.intrinsics = drawn;
+    const Eigen::Vector2d corner_px(0.0, 0.0);
+    const Eigen::Vector2d n = cam.undistort_normalized(corner_px);
+    CHECK((cam.project(Eigen::Vector3d(n.x(), n.y(), 1.0)) - corner_px).norm() < 0.01);
+    (drawn.distortion[0] < 0.0 ? barrel : pincushion) += 1;
+  }
+  CHECK(barrel > 100);
+  CHECK(pincushion > 10);
 }

@@ -3,8 +3,8 @@
 // tracks), in both looks, most of them domain-randomised (sim/domain_randomisation.hpp):
 //   OUT/images/SPLIT/NNNNNN.{png,jpg}, OUT/labels/SPLIT/NNNNNN.txt (one line per gate:
 //   `0 cx cy w h` + TL TR BR BL `x y v`, normalised; v = 2 visible, 1 occluded, 0 out of the image),
-//   OUT/truth_SPLIT.jsonl (per frame: track, look, randomised, gates with id, fully_visible, opening
-//   width and the corners in pixels), OUT/data.yaml.
+//   OUT/truth_SPLIT.jsonl (per frame: track, look, randomised, the lens (distortion, when drawn), gates
+//   with id, fully_visible, opening width and the corners in pixels), OUT/data.yaml.
 // Reproducible: the same arguments write the same files.
 //
 //   gate_dataset --out DIR [--split train|val|test] [--frames N] [--seed S]
@@ -12,6 +12,8 @@
 //                [--format png|jpg] [--chunk N] [--first INDEX]   (file numbers start at INDEX)
 //                [--rolled P] [--max-roll-deg D]   (racing attitudes: P of the poses rolled by up to
 //                                                   +-D deg more; default 0.35 and 100)
+//                [--distorted P]   (lens distortion: P of the chunks through a random lens,
+//                                   sim/lens_distortion.hpp; default 0, the shipped model's data)
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -24,6 +26,7 @@
 #include <vector>
 
 #include "racetick/sim/gate_dataset.hpp"
+#include "racetick/sim/lens_distortion.hpp"
 #include "racetick/sim/renderer.hpp"
 
 namespace {
@@ -38,6 +41,9 @@ struct Args {
   double randomised = 0.75, vq2 = 0.6;
   // Racing attitudes (sim::RacingRoll): a third of the poses banked up to 100 deg, as in a turn.
   double rolled = 0.35, max_roll_deg = 100.0;
+  // Lens distortion (sim::random_lens_distortion): off by default, so the model card's command still
+  // writes the shipped model's data draw for draw (the lens has its own random stream).
+  double distorted = 0.0;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -45,7 +51,7 @@ struct Args {
             << "usage: gate_dataset --out DIR [--split train|val|test] [--frames N] [--seed S]\n"
             << "                    [--tracks shipped|random|NAME,...] [--random-tracks N] [--randomised P]\n"
             << "                    [--vq2 P] [--format png|jpg] [--chunk N] [--first INDEX]\n"
-            << "                    [--rolled P] [--max-roll-deg D]\n";
+            << "                    [--rolled P] [--max-roll-deg D] [--distorted P]\n";
   std::exit(2);
 }
 
@@ -81,6 +87,8 @@ Args parse(int argc, char** argv) {
       a.rolled = std::stod(value());
     else if (s == "--max-roll-deg")
       a.max_roll_deg = std::stod(value());
+    else if (s == "--distorted")
+      a.distorted = std::stod(value());
     else if (s == "--chunk")
       a.chunk = std::max(1, std::stoi(value()));
     else if (s == "-h" || s == "--help")
@@ -90,6 +98,7 @@ Args parse(int argc, char** argv) {
   }
   if (a.out.empty()) usage("--out is required");
   if (!(a.rolled >= 0.0 && a.rolled <= 1.0)) usage("--rolled must be a probability in [0, 1]");
+  if (!(a.distorted >= 0.0 && a.distorted <= 1.0)) usage("--distorted must be a probability in [0, 1]");
   if (!(a.max_roll_deg >= 0.0 && a.max_roll_deg <= 180.0)) usage("--max-roll-deg must be in [0, 180]");
   if (a.format != "png" && a.format != "jpg") usage("--format must be png or jpg");
   return a;
@@ -132,8 +141,8 @@ int main(int argc, char** argv) {
   write_yaml(out);
   const std::vector<sim::Track> tracks = tracks_for(a);
   std::ofstream truth(out / ("truth_" + a.split + ".jsonl"));
-  const Camera camera = Camera::ai_grand_prix();
-  const int W = camera.intrinsics.width_px, H = camera.intrinsics.height_px;
+  const Camera pinhole = Camera::ai_grand_prix();
+  const int W = pinhole.intrinsics.width_px, H = pinhole.intrinsics.height_px;
   sim::Rng rng(sim::hash_words(a.seed, 0x64617461ull));
   cv::Mat frame;
   int labels = 0;
@@ -145,6 +154,11 @@ int main(int argc, char** argv) {
     rc.randomise.enabled = rng.uniform() < a.randomised;
     if (rc.randomise.enabled && rng.uniform() < 0.5) rc.distractors = static_cast<int>(rng.uniform(0, 20));
     const std::uint64_t rseed = sim::hash_words(a.seed, static_cast<std::uint64_t>(chunk), 0x726e64ull);
+    Camera camera = pinhole;
+    sim::Rng lens_rng(sim::hash_words(a.seed, static_cast<std::uint64_t>(chunk), 0x6c656e73ull));
+    if (a.distorted > 0.0 && lens_rng.uniform() < a.distorted)
+      camera.intrinsics.distortion = sim::random_lens_distortion(camera.intrinsics, lens_rng);
+    const bool distorted = camera.intrinsics.has_distortion();
     sim::Renderer renderer(camera, GateModel{}, rc, rseed);
     for (int i = 0; i < a.chunk && chunk * a.chunk + i < a.frames; ++i) {
       const int index = a.first + chunk * a.chunk + i;
@@ -161,7 +175,15 @@ int main(int argc, char** argv) {
       std::ofstream lab(out / "labels" / a.split / (std::string(name) + ".txt"));
       truth << "{\"image\":\"" << name << "." << a.format << "\",\"track\":\"" << track.name
             << "\",\"look\":\"" << (rc.look == sim::Look::vq2 ? "vq2" : "vq1")
-            << "\",\"randomised\":" << (rc.randomise.enabled ? "true" : "false") << ",\"gates\":[";
+            << "\",\"randomised\":" << (rc.randomise.enabled ? "true" : "false");
+      if (distorted) {  // the lens the corners were projected through (k1 k2 p1 p2 k3)
+        const auto& d = camera.intrinsics.distortion;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, ",\"distortion\":[%.6g,%.6g,%.6g,%.6g,%.6g]", d[0], d[1], d[2], d[3],
+                      d[4]);
+        truth << buf;
+      }
+      truth << ",\"gates\":[";
       bool first = true;
       for (const sim::GateTruth& g : ft.gates) {
         if (!sim::labelled(g, W, H)) continue;
