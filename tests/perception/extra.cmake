@@ -23,3 +23,13 @@ if(RACETICK_BUILD_EXAMPLES)
   set_tests_properties("perception/learned gate net flies the vq2 look on VQ2 telemetry (trajectory pilot, circuit, 2 seeds)"
     PROPERTIES PASS_REGULAR_EXPRESSION "success 2/2" LABELS "perception;learned-targets" TIMEOUT 900)
 endif()
+if(RACETICK_BUILD_EXAMPLES)
+  # The colour pipeline through a wide-angle lens it is told (data/sim/vq2_wide_lens.json: the VQ2 host,
+  # camera + IMU only), the trajectory pilot, height_turns, three seeds (10/10 on 10 seeds; told a
+  # pinhole 5/10: docs/perception.md, "Lens distortion").
+  add_test(NAME "perception/the colour pipeline flies the VQ2 host through a wide-angle lens (height_turns, 3 seeds)"
+    COMMAND $<TARGET_FILE:race_sim> --track height_turns --controller trajectory
+            --sim-config ${CMAKE_SOURCE_DIR}/data/sim/vq2_wide_lens.json --seeds 3 --no-log --quiet)
+  set_tests_properties("perception/the colour pipeline flies the VQ2 host through a wide-angle lens (height_turns, 3 seeds)"
+    PROPERTIES PASS_REGULAR_EXPRESSION "success 3/3" LABELS "perception" TIMEOUT 600)
+endif()

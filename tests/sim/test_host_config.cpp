@@ -1,5 +1,6 @@
 #include "racetick/sim/host_config.hpp"
 
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -197,4 +198,15 @@ TEST_CASE(
                  R"({"format": "racetick.sim_host", "version": 1, "camera": {"exposure_samples": 100}})");
   CHECK(e.find("bad_exposure.json") != std::string::npos);
   CHECK(e.find("camera.exposure_samples") != std::string::npos);
+}
+
+TEST_CASE("the shipped wide-lens host renders through its lens and tells the library the same lens") {
+  const SimHostConfig host = SimHostConfig::from_json(host_file("vq2_wide_lens.json"));
+  SimConfig applied;
+  apply_host_config(host, applied);
+  const std::array<double, 5> lens{-0.25, 0.06, 0.0005, -0.0005, 0.0};
+  CHECK(applied.camera.intrinsics.distortion == lens);
+  CHECK(host.camera_told.camera().intrinsics.distortion == lens);  // camera_told inherits the true one
+  CHECK(applied.camera.intrinsics.fx_px == 320.0);                 // the rest at the defaults
+  CHECK(applied.telemetry == TelemetryProfile::vq2);
 }
