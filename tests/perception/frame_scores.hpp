@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstddef>
 #include <optional>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "perception/sim_frames.hpp"
@@ -42,6 +44,16 @@ inline double score_quantile(std::vector<double> v, double q) {
   if (v.empty()) return 1e9;
   std::sort(v.begin(), v.end());
   return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+/// A study's row: recall, precision, corner median and p95, corners missing, PnP range error p95.
+inline std::string describe(const FrameScores& s) {
+  std::ostringstream o;
+  o << "recall " << s.recall() << " (" << s.found << "/" << s.eligible << "), precision " << s.precision()
+    << ", corner median " << score_quantile(s.corner_err, 0.5) << " px, p95 "
+    << score_quantile(s.corner_err, 0.95) << " px, corners missing " << s.corners_missing
+    << ", PnP range error p95 (<= 15 m) " << 100.0 * score_quantile(s.pnp_rel_err, 0.95) << " %";
+  return o.str();
 }
 
 /// Which truth labels a keypoint model's corners are compared with.

@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "bgr_view.hpp"  // same directory: benchmarks and examples include this header by path
 #include "racetick/core/image_view.hpp"
 #include "racetick/sim/gate_dataset.hpp"
 #include "racetick/sim/random.hpp"
@@ -31,18 +32,6 @@ inline std::vector<std::string> shipped_tracks() {
 /// from the previous gate (or the start) to it, nose on the gate, +-1.2 m across, +-0.6 m vertically,
 /// +-12 deg heading, +-8 deg pitch, +-15 deg roll.
 using sim::pose_towards_gate;
-
-/// The library's view of an 8-bit BGR image (valid while `bgr` lives and is not reallocated).
-inline ImageView bgr_view(const cv::Mat& bgr, std::int64_t frame_id = -1, double t_capture_s = 0.0) {
-  ImageView v;
-  v.data = bgr.data;
-  v.width_px = bgr.cols;
-  v.height_px = bgr.rows;
-  v.stride_bytes = bgr.step[0];
-  v.frame_id = frame_id;
-  v.t_capture_s = t_capture_s;
-  return v;
-}
 
 struct SimFrame {
   cv::Mat bgr;

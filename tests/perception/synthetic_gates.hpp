@@ -13,21 +13,12 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bgr_view.hpp"
 #include "racetick/core/camera.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/image_view.hpp"
 
 namespace racetick::test {
-
-/// An ImageView over a BGR8 cv::Mat (no copy).
-inline ImageView view(const cv::Mat& img) {
-  ImageView v;
-  v.data = img.data;
-  v.width_px = img.cols;
-  v.height_px = img.rows;
-  v.stride_bytes = img.step[0];
-  return v;
-}
 
 struct SynthGateTruth {
   std::array<Eigen::Vector2d, 4> inner_px;  // TL TR BR BL

@@ -78,15 +78,6 @@ test::FrameScores score_lens(const LensCase& c, sim::Look look, DetectorT& detec
   return s;
 }
 
-void print_lens_row(const char* pipeline, const LensCase& c, const test::FrameScores& s) {
-  WARN(pipeline << ", " << c.name << ": recall " << s.recall() << " (" << s.found << "/" << s.eligible
-                << "), precision " << s.precision() << ", corner median "
-                << test::score_quantile(s.corner_err, 0.5) << " px, p95 "
-                << test::score_quantile(s.corner_err, 0.95) << " px, corners missing " << s.corners_missing
-                << ", PnP range error p95 (<= 15 m) " << 100.0 * test::score_quantile(s.pnp_rel_err, 0.95)
-                << " %");
-}
-
 }  // namespace
 
 // The colour pipeline's at-rest targets (test_sim_accuracy.cpp: corner median <= 0.5 px, p95 <= 1.5 px,
@@ -105,7 +96,7 @@ TEST_CASE("lens distortion: the colour pipeline keeps its accuracy through a len
   std::vector<test::FrameScores> s;
   for (const LensCase& c : lens_cases) {
     s.push_back(score_lens(c, sim::Look::vq1, detector, make, test::CornerLabels::mirrored, 60, 23));
-    print_lens_row("colour, vq1 look", c, s.back());
+    WARN("colour, vq1 look, " << c.name << ": " << test::describe(s.back()));
   }
   for (std::size_t i = 0; i < lens_cases.size(); ++i) {
     INFO(lens_cases[i].name);
@@ -147,7 +138,7 @@ TEST_CASE("lens distortion: the learned pipeline through the lenses", "[learned-
   for (const LensCase& c : lens_cases) {
     s.push_back(
         score_lens(c, sim::Look::vq2, detector, make, test::CornerLabels::keypoint_convention, 40, 23));
-    print_lens_row("learned, vq2 look", c, s.back());
+    WARN("learned, vq2 look, " << c.name << ": " << test::describe(s.back()));
   }
   for (std::size_t i = 0; i < lens_cases.size(); ++i) {
     INFO(lens_cases[i].name);

@@ -104,15 +104,6 @@ test::FrameScores score_at_speed(const SpeedCase& c, sim::Look look, DetectorT& 
   return s;
 }
 
-void print_speed_row(const char* pipeline, const SpeedCase& c, const test::FrameScores& s) {
-  WARN(pipeline << ", " << c.name << ": recall " << s.recall() << " (" << s.found << "/" << s.eligible
-                << "), precision " << s.precision() << ", corner median "
-                << test::score_quantile(s.corner_err, 0.5) << " px, p95 "
-                << test::score_quantile(s.corner_err, 0.95) << " px, corners missing " << s.corners_missing
-                << ", PnP range error p95 (<= 15 m) " << 100.0 * test::score_quantile(s.pnp_rel_err, 0.95)
-                << " %");
-}
-
 // Every case's scores, printed, in the order of speed_cases.
 template <class DetectorT, class KeypointsT>
 std::vector<test::FrameScores> score_cases(const char* pipeline, sim::Look look, DetectorT& detector,
@@ -120,7 +111,7 @@ std::vector<test::FrameScores> score_cases(const char* pipeline, sim::Look look,
   std::vector<test::FrameScores> out;
   for (const SpeedCase& c : speed_cases) {
     out.push_back(score_at_speed(c, look, detector, keypoints, labels, per_track, 17));
-    print_speed_row(pipeline, c, out.back());
+    WARN(pipeline << ", " << c.name << ": " << test::describe(out.back()));
   }
   return out;
 }

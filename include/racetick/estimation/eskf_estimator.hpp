@@ -26,8 +26,8 @@
 #include "racetick/estimation/detail/eskf_propagation.hpp"
 #include "racetick/estimation/detail/eskf_update.hpp"
 #include "racetick/estimation/detail/gate_fix_model.hpp"
-#include "racetick/geometry/detail/so3.hpp"
 #include "racetick/estimation/eskf_config.hpp"
+#include "racetick/geometry/detail/so3.hpp"
 
 namespace racetick {
 

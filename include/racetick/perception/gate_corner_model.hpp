@@ -198,16 +198,14 @@ class GateCornerModel {
         std::array<detail::Line2, corner_count> measured;
         for (std::size_t j = 0; j < 4; ++j)
           measured[j] = undistort ? ideal_lines_[(*side_of)[j]] : sides_.side[(*side_of)[j]].line;
-        if (undistort) {  // the model in undistorted pixels, with the pinhole camera
-          GateCorners in_ideal = out;
-          for (std::size_t j = 0; j < 4; ++j) in_ideal.px[j] = ideal[label_src[j]];
-          detail::correct_depth_parallax(in_ideal, measured,
-                                         {pinhole_, config_.gate, config_.side_face_score}, pnp_);
-          for (std::size_t j = 0; j < 4; ++j) out.px[j] = to_image(in_ideal.px[j]);
-        } else {
-          detail::correct_depth_parallax(out, measured,
-                                         {config_.camera, config_.gate, config_.side_face_score}, pnp_);
-        }
+        // Through a lens the model runs on the undistorted corners with the pinhole camera.
+        GateCorners in_model = out;
+        if (undistort)
+          for (std::size_t j = 0; j < 4; ++j) in_model.px[j] = ideal[label_src[j]];
+        detail::correct_depth_parallax(
+            in_model, measured,
+            {undistort ? pinhole_ : config_.camera, config_.gate, config_.side_face_score}, pnp_);
+        for (std::size_t j = 0; j < 4; ++j) out.px[j] = undistort ? to_image(in_model.px[j]) : in_model.px[j];
       }
     }
     const double fit = config_.refinement == CornerRefinement::edge_lines ? std::exp(-last_rms_ / 0.8) : 0.8;
@@ -257,14 +255,11 @@ class GateCornerModel {
 
   // Undistorted (ideal pinhole) pixels of an image pixel, and back.
   [[nodiscard]] Eigen::Vector2d to_ideal(const Eigen::Vector2d& px) const noexcept {
-    const CameraIntrinsics& in = config_.camera.intrinsics;
     const Eigen::Vector2d n = config_.camera.undistort_normalized(px);
-    return {in.fx_px * n.x() + in.cx_px, in.fy_px * n.y() + in.cy_px};
+    return config_.camera.project_pinhole(Eigen::Vector3d(n.x(), n.y(), 1.0));
   }
   [[nodiscard]] Eigen::Vector2d to_image(const Eigen::Vector2d& ideal) const noexcept {
-    const CameraIntrinsics& in = config_.camera.intrinsics;
-    return config_.camera.project(
-        Eigen::Vector3d((ideal.x() - in.cx_px) / in.fx_px, (ideal.y() - in.cy_px) / in.fy_px, 1.0));
+    return config_.camera.project(config_.camera.bearing_pinhole(ideal));
   }
 
   static SquarePnpConfig pnp_config() noexcept {
