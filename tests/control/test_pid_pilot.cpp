@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 
@@ -132,6 +133,30 @@ TEST_CASE("pid_pilot: the aim point pursues the gate's through-axis at range, th
   rig.run(close);
   const double low = close.config().low_offset_m * 2.0 / close.config().low_fade_m;
   CHECK(close.debug().aim_heading_m.isApprox(Eigen::Vector3d(2.0, 0.0, low)));
+}
+
+// A wrong fix can tilt the estimated normal by 10-15 deg; the aim sits up to max_carrot_m back along
+// it, so the tilt alone would move the aim metres up or down (circuit, vq2 look, VQ1 telemetry, seed 5:
+// after one wrong fix the throttle fell to 0.02 and the drone sank 1.4 m into the ground; with the axis
+// level it flies). Upright gates (the default) take the axis level.
+TEST_CASE("pid_pilot: with upright gates a tilted normal estimate does not move the aim's height") {
+  PilotRig rig;
+  rig.gate.p_body_gate_m = {12.0, 0.0, -0.5};
+  const double tilt = 15.0 * std::numbers::pi / 180.0;
+  PidPilot level, upright;
+  rig.run(level);
+  rig.gate.n_body_gate = Eigen::Vector3d(std::cos(tilt), 0.0, std::sin(tilt));  // the axis dips 15 deg
+  const Command c_upright = rig.run(upright);
+  CHECK(upright.debug().aim_heading_m.isApprox(level.debug().aim_heading_m, 1e-9));
+  PidPilotConfig free_axis;
+  free_axis.upright_gates = false;
+  PidPilot tilted(free_axis);
+  const Command c_tilted = rig.run(tilted);
+  // The carrot is 5.73 m back along an axis dipping 15 deg (tau = -11.46 m, lookahead half of it): the
+  // aim 1.48 m higher, a climb the gate does not need.
+  const double raised_m = level.debug().aim_heading_m.z() - tilted.debug().aim_heading_m.z();
+  CHECK(raised_m == Approx(5.73 * std::sin(tilt)).margin(0.02));
+  CHECK(c_tilted.throttle > c_upright.throttle + 0.01);
 }
 
 TEST_CASE("pid_pilot: extreme errors saturate inside the configured loop limits") {
