@@ -48,6 +48,18 @@ std::string gate_net_model_path() {
                                         : std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx";
 }
 
+// The detector's thresholds for the held-out scoring: GateNetConfig's defaults, or
+// RACETICK_GATE_NET_CONFIDENCE / RACETICK_GATE_NET_MIN_BOX (to measure an operating point chosen on the
+// validation set below, docs/perception.md "Operating points").
+dnn::GateNetConfig held_out_thresholds() {
+  dnn::GateNetConfig cfg;
+  if (const char* c = std::getenv("RACETICK_GATE_NET_CONFIDENCE"); c != nullptr && *c != '\0')
+    cfg.confidence_threshold = std::stof(c);
+  if (const char* m = std::getenv("RACETICK_GATE_NET_MIN_BOX"); m != nullptr && *m != '\0')
+    cfg.min_box_px = std::stod(m);
+  return cfg;
+}
+
 using LearnedScores = test::FrameScores;
 
 double gate_net_quantile(const std::vector<double>& v, double q) {
@@ -59,8 +71,8 @@ double gate_net_quantile(const std::vector<double>& v, double q) {
 // `extra_roll_rad`, each pose is rolled further about the body x axis by a uniform angle in that
 // range (a racing drone banks 60-100 deg in a turn).
 void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::uint64_t seed, bool refine,
-                    LearnedScores& s, double extra_roll_rad = 0.0) {
-  dnn::GateNetConfig cfg{.model_path = gate_net_model_path()};
+                    LearnedScores& s, double extra_roll_rad = 0.0, dnn::GateNetConfig cfg = {}) {
+  cfg.model_path = gate_net_model_path();
   cfg.refine_corners = refine;
   auto [detector, keypoints] = dnn::make_gate_net(cfg);
   SquarePnpSolver pnp;
@@ -152,13 +164,16 @@ void check_learned_targets(const char* what, double extra_roll_rad) {
     tracks.push_back(sim::random_track(sim::hash_words(0x686f6c64ull, k)));
   tracks.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/split_s.json"));
   LearnedScores raw;
-  score_gate_net(tracks, 30, 4242, false, raw, extra_roll_rad);
+  const dnn::GateNetConfig thresholds = held_out_thresholds();
+  WARN(what << ": confidence threshold " << thresholds.confidence_threshold << ", min box "
+            << thresholds.min_box_px << " px");
+  score_gate_net(tracks, 30, 4242, false, raw, extra_roll_rad, thresholds);
   WARN(what << ", network corners (no edge refinement): corner median "
             << gate_net_quantile(raw.corner_err, 0.5) << " px, p95 "
             << gate_net_quantile(raw.corner_err, 0.95) << " px, PnP range error p95 "
             << gate_net_quantile(raw.pnp_rel_err, 0.95));
   LearnedScores s;
-  score_gate_net(tracks, 30, 4242, true, s, extra_roll_rad);
+  score_gate_net(tracks, 30, 4242, true, s, extra_roll_rad, thresholds);
   const double recall = s.eligible ? static_cast<double>(s.found) / s.eligible : 0.0;
   const double precision = s.detections ? 1.0 - static_cast<double>(s.false_dets) / s.detections : 0.0;
   const double med = gate_net_quantile(s.corner_err, 0.5), p95 = gate_net_quantile(s.corner_err, 0.95);
@@ -211,4 +226,26 @@ TEST_CASE("gate net: the shipped model's estimator sidecar is EskfConfig fields 
   CHECK(learned.fix.rotation_sigma_rad > colour.fix.rotation_sigma_rad);
   CHECK(learned.fix.rotation_sigma_per_m > colour.fix.rotation_sigma_per_m);
   CHECK(learned.fix_gate_chi2 == colour.fix_gate_chi2);  // only the noise model differs
+}
+
+// Opt-in study: what the detector's two thresholds buy on a validation set (4 other random tracks and
+// height_turns, renderer seed 777, level and banked views), to choose an operating point before it is
+// measured once on the held-out set above. `test_perception '[gate-net-operating-points]' -s`.
+TEST_CASE("learned gate net: operating points on the validation set", "[.][gate-net-operating-points]") {
+  std::vector<sim::Track> tracks;
+  for (std::uint64_t k = 0; k < 4; ++k)
+    tracks.push_back(sim::random_track(sim::hash_words(0x76616c69ull, k)));
+  tracks.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json"));
+  for (const float confidence : {0.4f, 0.5f, 0.55f, 0.58f, 0.6f, 0.65f, 0.7f}) {
+    for (const double min_box : {0.0, 16.0, 20.0, 24.0}) {
+      dnn::GateNetConfig cfg;
+      cfg.confidence_threshold = confidence;
+      cfg.min_box_px = min_box;
+      LearnedScores level, banked;
+      score_gate_net(tracks, 30, 777, true, level, 0.0, cfg);
+      score_gate_net(tracks, 30, 777, true, banked, 100.0 * std::numbers::pi / 180.0, cfg);
+      WARN("confidence " << confidence << ", min box " << min_box << " px: level " << test::describe(level)
+                         << "; banked " << test::describe(banked));
+    }
+  }
 }

@@ -21,6 +21,7 @@ namespace {
       << "                [--trajectory-config PATH] [--eskf-config PATH] [--vehicle NAME|PATH] "
          "[--sim-config FILE]\n"
       << "                [--detector color|learned] [--model ONNX]   (learned: default for --look vq2)\n"
+      << "                [--gate-confidence C] [--gate-min-box PX]   (the learned detector's thresholds)\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -59,6 +60,14 @@ Options parse_options(int argc, char** argv) {
       if (o.detector != "color" && o.detector != "learned") usage("--detector must be color or learned");
     } else if (a == "--model") {
       o.model = value();
+    } else if (a == "--gate-confidence") {
+      o.gate_confidence = std::stof(value());
+      if (!(o.gate_confidence > 0.0f && o.gate_confidence < 1.0f))
+        usage("--gate-confidence must be in (0, 1)");
+    } else if (a == "--gate-min-box") {
+      o.gate_min_box_px = std::stod(value());
+      if (!(o.gate_min_box_px >= 0.0 && o.gate_min_box_px < 1000.0))
+        usage("--gate-min-box must be in [0, 1000) px");
     } else if (a == "--seed") {
       o.seed = std::stoull(value());
     } else if (a == "--seeds") {

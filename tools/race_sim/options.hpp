@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "racetick/perception/dnn/gate_net.hpp"
 #include "racetick/sim/host_config.hpp"
 
 namespace racetick::race_sim {
@@ -22,6 +23,9 @@ struct Options {
   std::string pipeline = "vision";
   std::string detector;  ///< color or learned (GateNet, --model); empty: learned for the vq2 look, else color
   std::string model = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx";
+  /// The learned detector's operating point (GateNetConfig; docs/perception.md, "Operating points").
+  float gate_confidence = dnn::GateNetConfig{}.confidence_threshold;
+  double gate_min_box_px = dnn::GateNetConfig{}.min_box_px;
   bool map = true;
   std::uint64_t seed = 1;
   int seeds = 1;

@@ -34,6 +34,8 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"pipeline", o.pipeline},
               {"detector", o.detector_or_look()},
               {"model", o.detector_or_look() == "learned" ? o.model : std::string()},
+              {"gate_confidence", o.gate_confidence},
+              {"gate_min_box_px", o.gate_min_box_px},
               {"use_track_map", o.map},
               {"seed", seed},
               {"pilot_config", o.pilot_config},
@@ -156,7 +158,7 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
     eskf.emplace(eskf_config, cfg.track_map);
   }
   auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
-  const PerceptionChoice perception{o.detector_or_look(), o.model};
+  const PerceptionChoice perception{o.detector_or_look(), o.model, o.gate_confidence, o.gate_min_box_px};
   if (!write_log)
     return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, perception,
                           fly_tick);

@@ -21,6 +21,8 @@ namespace racetick::race_sim {
 struct PerceptionChoice {
   std::string detector = "color";
   std::string model;
+  float confidence_threshold = dnn::GateNetConfig{}.confidence_threshold;
+  double min_box_px = dnn::GateNetConfig{}.min_box_px;
 };
 
 /// `pipeline` is "vision" or "truth"; `truth` is read only by the truth-fed stages. With `eskf` the
@@ -34,7 +36,10 @@ decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig&
     using Estimator = decltype(estimator);
     if (pipeline == "vision" && perception.detector == "learned") {
       cv::setNumThreads(1);  // the network's forward pass on the calling thread (one core)
-      auto [detector, keypoints] = dnn::make_gate_net(dnn::GateNetConfig{.model_path = perception.model});
+      auto [detector, keypoints] =
+          dnn::make_gate_net(dnn::GateNetConfig{.model_path = perception.model,
+                                                .confidence_threshold = perception.confidence_threshold,
+                                                .min_box_px = perception.min_box_px});
       harness::LearnedRaceTick<Controller, Logger, Estimator> tick(
           config, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
           std::move(controller), SamdDepthRefiner(), std::move(logger), ContinuitySelector(),
