@@ -137,26 +137,30 @@ TEST_CASE("pid_pilot: the aim point pursues the gate's through-axis at range, th
 
 // A wrong fix can tilt the estimated normal by 10-15 deg; the aim sits up to max_carrot_m back along
 // it, so the tilt alone would move the aim metres up or down (circuit, vq2 look, VQ1 telemetry, seed 5:
-// after one wrong fix the throttle fell to 0.02 and the drone sank 1.4 m into the ground; with the axis
-// level it flies). Upright gates (the default) take the axis level.
-TEST_CASE("pid_pilot: with upright gates a tilted normal estimate does not move the aim's height") {
+// after one wrong fix the throttle fell to 0.02 and the drone sank 1.4 m into the ground; with the
+// axis's elevation limited it flies). The default limit is 0.1 rad; 0 takes the axis level.
+TEST_CASE("pid_pilot: a tilted normal estimate moves the aim's height only within the elevation limit") {
   PilotRig rig;
   rig.gate.p_body_gate_m = {12.0, 0.0, -0.5};
   const double tilt = 15.0 * std::numbers::pi / 180.0;
-  PidPilot level, upright;
+  PidPilotConfig level_axis, free_axis;
+  level_axis.max_axis_elevation_rad = 0.0;
+  free_axis.max_axis_elevation_rad = std::numbers::pi / 2.0;
+  PidPilot level, limited, levelled(level_axis), tilted(free_axis);
   rig.run(level);
   rig.gate.n_body_gate = Eigen::Vector3d(std::cos(tilt), 0.0, std::sin(tilt));  // the axis dips 15 deg
-  const Command c_upright = rig.run(upright);
-  CHECK(upright.debug().aim_heading_m.isApprox(level.debug().aim_heading_m, 1e-9));
-  PidPilotConfig free_axis;
-  free_axis.upright_gates = false;
-  PidPilot tilted(free_axis);
+  const Command c_limited = rig.run(limited);
+  rig.run(levelled);
   const Command c_tilted = rig.run(tilted);
-  // The carrot is 5.73 m back along an axis dipping 15 deg (tau = -11.46 m, lookahead half of it): the
-  // aim 1.48 m higher, a climb the gate does not need.
-  const double raised_m = level.debug().aim_heading_m.z() - tilted.debug().aim_heading_m.z();
-  CHECK(raised_m == Approx(5.73 * std::sin(tilt)).margin(0.02));
-  CHECK(c_tilted.throttle > c_upright.throttle + 0.01);
+  const auto raised_m = [&](const PidPilot& p) {
+    return level.debug().aim_heading_m.z() - p.debug().aim_heading_m.z();
+  };
+  CHECK(levelled.debug().aim_heading_m.isApprox(level.debug().aim_heading_m, 1e-9));
+  // The carrot is 5.73 m back along the axis as estimated (tau = -11.46 m, lookahead half of it): the
+  // aim 1.48 m higher, a climb the gate does not need; limited to 0.1 rad, 5.95 m back, 0.59 m.
+  CHECK(raised_m(tilted) == Approx(5.73 * std::sin(tilt)).margin(0.02));
+  CHECK(raised_m(limited) == Approx(5.945 * std::sin(0.1)).margin(0.02));
+  CHECK(c_tilted.throttle > c_limited.throttle + 0.01);
 }
 
 TEST_CASE("pid_pilot: extreme errors saturate inside the configured loop limits") {

@@ -201,7 +201,7 @@ TEST_CASE("PidPilotConfig round-trips every field through its file layout") {
   c.lookahead_min_m = 2.5;
   c.lookahead_gain = 0.6;
   c.max_carrot_m = 9.0;
-  c.upright_gates = false;
+  c.max_axis_elevation_rad = 0.3;
   c.low_offset_m = 0.3;
   c.low_fade_m = 6.0;
   c.lateral_velocity_gain = 0.35;

@@ -47,11 +47,14 @@ struct PidPilotConfig {
   double lookahead_min_m = 2.0;
   double lookahead_gain = 0.5;
   double max_carrot_m = 8.0;
-  /// Race gates stand upright (every shipped track's, AI Grand Prix's, A2RL's): the through-axis is
-  /// taken level, its vertical part from the estimate dropped. The aim sits up to max_carrot_m back
-  /// along the axis, so a normal tilted by a wrong fix (10-15 deg is one bad PnP solve) would move the
-  /// aim 1.5-2 m up or down and dive the drone; false for courses with tilted gates.
-  bool upright_gates = true;
+  /// Race gates stand upright (every shipped track's, AI Grand Prix's, A2RL's), so the through-axis'
+  /// elevation in the level heading frame is limited to this (rad). The aim sits up to max_carrot_m
+  /// back along the axis: a normal tilted by one wrong fix (the learned PnP's normal p95 is ~40 deg)
+  /// would move the aim metres up or down and dive the drone. Not 0: a camera mount or attitude error
+  /// rotates the gate's position and normal together, and following the rotated axis up to ~6 deg keeps
+  /// the aim consistent with the rotated position (0 lost races with the camera tilt told 5 deg wrong,
+  /// docs/racing.md). pi/2: the axis as estimated (courses with tilted gates).
+  double max_axis_elevation_rad = 0.1;
   /// The aim sits this far below the gate centre (m) at range, fading linearly to zero at the gate
   /// over low_fade_m: the camera is tilted up, so a drone level with a close gate loses its bottom
   /// corners (the frame's lower edge is ~9 deg below the horizon) long before TRANSIT; coming in
@@ -121,7 +124,7 @@ void fields(V& v, PidPilotConfig& c) {
     v.field("lookahead_min_m", c.lookahead_min_m, 0.0, 100.0);
     v.field("lookahead_gain", c.lookahead_gain, 0.0, 1.0);
     v.field("max_carrot_m", c.max_carrot_m, 0.0, 100.0);
-    v.field("upright_gates", c.upright_gates);
+    v.field("max_axis_elevation_rad", c.max_axis_elevation_rad, 0.0, 1.5708);
     v.field("low_offset_m", c.low_offset_m, 0.0, 0.7);
     v.field("low_fade_m", c.low_fade_m, 0.1, 100.0);
   });
@@ -215,7 +218,10 @@ class PidPilot {
 
     const Eigen::Vector3d p_gate_h = R_heading_body * g.p_body_gate_m;
     Eigen::Vector3d n_h = R_heading_body * g.n_body_gate;
-    if (config_.upright_gates) n_h.z() = 0.0;  // the heading frame is level: drop the axis' vertical part
+    if (config_.max_axis_elevation_rad < 1.5707) {  // the heading frame is level: limit the elevation
+      const double max_up = std::hypot(n_h.x(), n_h.y()) * std::tan(config_.max_axis_elevation_rad);
+      n_h.z() = std::clamp(n_h.z(), -max_up, max_up);
+    }
     if (n_h.norm() > 1e-6) {
       n_h.normalize();
       // The through-axis points away from the drone (flight direction); a flipped estimate would
