@@ -52,8 +52,8 @@ struct PidPilotConfig {
   /// back along the axis: a normal tilted by one wrong fix (the learned PnP's normal p95 is ~40 deg)
   /// would move the aim metres up or down and dive the drone. Not 0: a camera mount or attitude error
   /// rotates the gate's position and normal together, and following the rotated axis up to ~6 deg keeps
-  /// the aim consistent with the rotated position (0 lost races with the camera tilt told 5 deg wrong,
-  /// docs/racing.md). pi/2: the axis as estimated (courses with tilted gates).
+  /// the aim consistent with the rotated position (a limit of 0 lost races with the camera tilt told 5 deg
+  /// wrong, docs/racing.md). pi/2: the axis as estimated (courses with tilted gates).
   double max_axis_elevation_rad = 0.1;
   /// The aim sits this far below the gate centre (m) at range, fading linearly to zero at the gate
   /// over low_fade_m: the camera is tilted up, so a drone level with a close gate loses its bottom
