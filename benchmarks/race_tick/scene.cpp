@@ -135,8 +135,4 @@ const sim::GateTruth* target_truth(const Scene& s, std::size_t k) {
   return nullptr;
 }
 
-ImageView view_of(const cv::Mat& m, std::int64_t id, double t) {
-  return ImageView{m.data, m.cols, m.rows, m.step[0], id, t};
-}
-
 }  // namespace racetick::bench

@@ -10,6 +10,7 @@
 
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/core/image_view.hpp"
+#include "racetick/core/image_view_mat.hpp"  // view_of
 #include "racetick/core/telemetry.hpp"
 #include "racetick/sim/renderer.hpp"
 #include "racetick/sim/simulator.hpp"
@@ -44,7 +45,5 @@ Scene race_scene(const std::string& track_name, sim::Look look, int n_frames, co
 
 /// The truth of the target gate in frame k if all its corners are in front of the camera.
 const sim::GateTruth* target_truth(const Scene& s, std::size_t k);
-
-ImageView view_of(const cv::Mat& m, std::int64_t id, double t);
 
 }  // namespace racetick::bench

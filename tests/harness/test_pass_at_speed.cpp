@@ -122,7 +122,7 @@ FastPassResult fly_legs(double speed_mps, double readout_s, bool map_prior) {
       if (r.crossing_frame[g] < 0 && p.x() >= track.gates[g].p_world_ned_m.x()) r.crossing_frame[g] = frame;
 
     TickInput in;
-    in.frame = test::bgr_view(img, frame, t);
+    in.frame = view_of(img, frame, t);
     in.telemetry.t_s = t;
     in.telemetry.q_wb = q_wb;
     in.telemetry.accel_frd_mps2 = f_body;

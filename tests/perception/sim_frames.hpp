@@ -14,8 +14,8 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "bgr_view.hpp"  // same directory: benchmarks and examples include this header by path
 #include "racetick/core/image_view.hpp"
+#include "racetick/core/image_view_mat.hpp"
 #include "racetick/sim/gate_dataset.hpp"
 #include "racetick/sim/random.hpp"
 #include "racetick/sim/renderer.hpp"
@@ -36,7 +36,7 @@ using sim::pose_towards_gate;
 struct SimFrame {
   cv::Mat bgr;
   sim::FrameTruth truth;
-  [[nodiscard]] ImageView view() const { return bgr_view(bgr); }
+  [[nodiscard]] ImageView view() const { return view_of(bgr); }
 };
 
 /// `per_track` frames on each shipped track, rendered with `options` (noise on by default), seeded.

@@ -13,10 +13,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "bgr_view.hpp"
 #include "racetick/core/camera.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/image_view.hpp"
+#include "racetick/core/image_view_mat.hpp"
 
 namespace racetick::test {
 

@@ -8,7 +8,6 @@
 
 using namespace racetick;
 using racetick::test::SynthGateTruth;
-using racetick::test::bgr_view;
 
 namespace {
 
@@ -55,7 +54,7 @@ TEST_CASE("an upright gate ahead is found with a tight box of its inner opening"
   const SynthGateTruth t = s.gate(test::gate_pose(0.3, -0.2, 8.0));
   test::add_noise(s.img, 6.0, s.rng);
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(s.img));
+  const Detections d = det.detect(view_of(s.img));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
   CHECK(d[0].confidence > 0.7);
@@ -70,7 +69,7 @@ TEST_CASE("several gates in one frame are all found, rolled and yawed ones inclu
   const SynthGateTruth c = s.gate(test::gate_pose(0.0, -1.5, 20.0, -0.3, -0.2));
   test::add_noise(s.img, 6.0, s.rng);
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(s.img));
+  const Detections d = det.detect(view_of(s.img));
   CHECK(d.size() == 3);
   CHECK(best_iou(d, a, 640, 360) > 0.8);
   CHECK(best_iou(d, b, 640, 360) > 0.8);
@@ -83,7 +82,7 @@ TEST_CASE("a distant gate with a 20 px opening is found at the default half scal
   test::add_noise(s.img, 6.0, s.rng);
   REQUIRE(t.x1 - t.x0 == Approx(20.0).margin(1.0));
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(s.img));
+  const Detections d = det.detect(view_of(s.img));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.7);
 }
@@ -100,12 +99,12 @@ TEST_CASE("gate-coloured blobs that are not square frames are rejected") {
   cv::fillPoly(s.img, std::vector<std::vector<cv::Point>>{l}, o);  // L shape
   test::add_noise(s.img, 6.0, s.rng);
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(s.img));
+  const Detections d = det.detect(view_of(s.img));
   CHECK(d.size() == 0);
 
   // The same clutter with a real gate in it: exactly the gate comes out.
   const SynthGateTruth t = s.gate(test::gate_pose(3.0, 0.5, 9.0));
-  const Detections d2 = det.detect(bgr_view(s.img));
+  const Detections d2 = det.detect(view_of(s.img));
   REQUIRE(d2.size() == 1);
   CHECK(iou(d2[0].bbox, t, 640, 360) > 0.8);
 }
@@ -118,7 +117,7 @@ TEST_CASE("an opening cut by the image border is still found, with a lower confi
   test::add_noise(s.img, 6.0, s.rng);
   REQUIRE(cut.x0 < 0.0);
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(s.img));
+  const Detections d = det.detect(view_of(s.img));
   REQUIRE(d.size() == 2);
   // Sorted by confidence: the whole gate first.
   CHECK(iou(d[0].bbox, whole, 640, 360) > 0.8);
@@ -131,12 +130,12 @@ TEST_CASE("frames without gates give no detections, empty views are safe") {
   Scene s(6);
   test::add_noise(s.img, 10.0, s.rng);
   ColorGateDetector det(synthetic_config());
-  CHECK(det.detect(bgr_view(s.img)).empty());
+  CHECK(det.detect(view_of(s.img)).empty());
   CHECK(det.detect(ImageView{}).empty());
   // A gate of another colour (blue) is not a highlighted gate.
   const SynthGateTruth t = test::project_gate(s.cam, test::gate_pose(0.0, 0.0, 6.0));
   test::draw_gate(s.img, t, cv::Scalar(255, 60, 20));
-  CHECK(det.detect(bgr_view(s.img)).empty());
+  CHECK(det.detect(view_of(s.img)).empty());
   CHECK(det.failure_count() == 0);
 }
 
@@ -148,19 +147,19 @@ TEST_CASE("a frame too big for the buffers, or too busy for them, is dropped and
     for (int x = (y / 4) % 2 * 2; x < busy.cols; x += 4)
       busy(cv::Rect(x, y, 2, 2)).setTo(cv::Scalar(0, 110, 255));
   ColorGateDetector det;
-  CHECK(det.detect(bgr_view(busy)).empty());
+  CHECK(det.detect(view_of(busy)).empty());
   CHECK(det.failure_count() == 1);
   // After a dropped frame the next one is searched as usual.
   Scene s(8);
   s.gate(test::gate_pose(0.0, 0.0, 6.0));
   ColorGateDetector synth(synthetic_config());
-  CHECK(synth.detect(bgr_view(busy)).empty());
-  CHECK(synth.detect(bgr_view(s.img)).size() == 1);
+  CHECK(synth.detect(view_of(busy)).empty());
+  CHECK(synth.detect(view_of(s.img)).size() == 1);
   // A frame whose mask is larger than max_mask_pixels is not searched.
   ColorGateDetectorConfig small_cfg = synthetic_config();
   small_cfg.max_mask_pixels = 320.0 * 180.0 - 1.0;
   ColorGateDetector small(small_cfg);
-  CHECK(small.detect(bgr_view(s.img)).empty());
+  CHECK(small.detect(view_of(s.img)).empty());
   CHECK(small.failure_count() == 1);
 }
 
@@ -171,8 +170,8 @@ TEST_CASE("full resolution and half scale agree on the box") {
   ColorGateDetectorConfig full_cfg = synthetic_config();
   full_cfg.scale = 1.0;
   ColorGateDetector full(full_cfg), half(synthetic_config());
-  const Detections a = full.detect(bgr_view(s.img));
-  const Detections b = half.detect(bgr_view(s.img));
+  const Detections a = full.detect(view_of(s.img));
+  const Detections b = half.detect(view_of(s.img));
   REQUIRE(a.size() == 1);
   REQUIRE(b.size() == 1);
   CHECK(iou(a[0].bbox, t, 640, 360) > 0.9);
@@ -186,7 +185,7 @@ TEST_CASE("a strided view (a crop of a larger buffer) is read correctly") {
   const SynthGateTruth t = test::project_gate(cam, test::gate_pose(0.0, 0.0, 6.0));
   test::draw_gate(frame, t);
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(frame));
+  const Detections d = det.detect(view_of(frame));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
 }
@@ -207,7 +206,7 @@ TEST_CASE("the background beside a close gate, closed by the image border, is no
 
   ColorGateDetectorConfig without = synthetic_config();
   without.drop_background_beside_rings = false;
-  const Detections d_without = ColorGateDetector(without).detect(bgr_view(s.img));
+  const Detections d_without = ColorGateDetector(without).detect(view_of(s.img));
   REQUIRE(d_without.size() == 2);  // the gate and the background region
   const auto background = std::find_if(d_without.begin(), d_without.end(),
                                        [&](const Detection& d) { return iou(d.bbox, t, 640, 360) < 0.1; });
@@ -215,7 +214,7 @@ TEST_CASE("the background beside a close gate, closed by the image border, is no
   CHECK(background->bbox.cx < 0.3);
 
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(s.img));
+  const Detections d = det.detect(view_of(s.img));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
 }
@@ -232,11 +231,11 @@ TEST_CASE("an opening split by a pole seen through it is one gate") {
 
   ColorGateDetectorConfig without = synthetic_config();
   without.merge_split_openings = false;
-  const Detections halves = ColorGateDetector(without).detect(bgr_view(s.img));
+  const Detections halves = ColorGateDetector(without).detect(view_of(s.img));
   REQUIRE_FALSE(halves.empty());
   for (const Detection& d : halves) CHECK(iou(d.bbox, t, 640, 360) < 0.7);  // each half: a poor box
   ColorGateDetector det(synthetic_config());
-  const Detections d = det.detect(bgr_view(s.img));
+  const Detections d = det.detect(view_of(s.img));
   REQUIRE(d.size() == 1);
   CHECK(iou(d[0].bbox, t, 640, 360) > 0.85);
   CHECK(d[0].confidence >= 0.3);

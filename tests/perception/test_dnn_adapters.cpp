@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "perception/bgr_view.hpp"
+#include "racetick/core/image_view_mat.hpp"
 #include "racetick/perception/dnn/yolo_detector.hpp"
 #include "racetick/perception/dnn/yolo_pose_keypoints.hpp"
 #include "support/catch.hpp"
@@ -33,7 +33,7 @@ std::string write_model(const std::string& name, const std::vector<std::vector<f
 
 struct DnnFrame {
   cv::Mat img = cv::Mat(360, 640, CV_8UC3, cv::Scalar(40, 80, 120));
-  [[nodiscard]] ImageView view() const { return test::bgr_view(img); }
+  [[nodiscard]] ImageView view() const { return view_of(img); }
 };
 
 // 640x360 letterboxed into 320x320: scale 0.5, 70 px of padding above and below.

@@ -9,7 +9,6 @@
 
 using namespace racetick;
 using racetick::test::SynthGateTruth;
-using racetick::test::bgr_view;
 
 namespace {
 
@@ -69,7 +68,7 @@ std::vector<double> errors_over_poses(CornerRefinement refinement, int n, std::s
     const double r = ur(rng);
     const CornerFrame f = render(test::gate_pose(ux(rng) * 0.25 * r, ux(rng) * 0.12 * r, r, ua(rng), ul(rng)),
                                  100 + static_cast<std::uint64_t>(i));
-    const auto c = model.locate(bgr_view(f.img), target_of(f.truth));
+    const auto c = model.locate(view_of(f.img), target_of(f.truth));
     if (!c || !c->complete()) {
       ++*misses;
       continue;
@@ -84,7 +83,7 @@ std::vector<double> errors_over_poses(CornerRefinement refinement, int n, std::s
 TEST_CASE("the four corners of an upright gate come out TL TR BR BL at sub-pixel accuracy") {
   const CornerFrame f = render(test::gate_pose(0.4, -0.3, 7.0), 1);
   GateCornerModel model(flat_config());
-  const auto c = model.locate(bgr_view(f.img), target_of(f.truth));
+  const auto c = model.locate(view_of(f.img), target_of(f.truth));
   REQUIRE(c.has_value());
   CHECK(c->complete());
   CHECK(c->confidence > 0.5);
@@ -101,7 +100,7 @@ TEST_CASE("rolled and yawed gates keep the GATE_3D corner order") {
   for (double roll : {-0.6, -0.3, 0.3, 0.6}) {
     const CornerFrame f = render(test::gate_pose(0.0, 0.0, 6.0, 0.5, roll), 2);
     GateCornerModel model(flat_config());
-    const auto c = model.locate(bgr_view(f.img), target_of(f.truth));
+    const auto c = model.locate(view_of(f.img), target_of(f.truth));
     REQUIRE(c.has_value());
     for (std::size_t k = 0; k < 4; ++k) {
       INFO("roll " << roll << " corner " << k);
@@ -135,7 +134,7 @@ TEST_CASE("a corner cut by the image border is extrapolated and flagged not visi
   REQUIRE(f.truth.inner_px[1].y() < -5.0);
   for (std::size_t k : {0u, 2u, 3u}) REQUIRE(f.truth.inner_px[k].y() > 20.0);
   GateCornerModel model(flat_config());
-  const auto c = model.locate(bgr_view(f.img), target_of(f.truth, 640, 360, 0.0));
+  const auto c = model.locate(view_of(f.img), target_of(f.truth, 640, 360, 0.0));
   REQUIRE(c.has_value());
   CHECK_FALSE(c->complete());
   CHECK(c->visible[0]);
@@ -153,7 +152,7 @@ TEST_CASE("a whole side out of view gives no corners") {
   REQUIRE(f.truth.inner_px[0].x() < 0.0);
   REQUIRE(f.truth.inner_px[3].x() < 0.0);
   GateCornerModel model(flat_config());
-  CHECK_FALSE(model.locate(bgr_view(f.img), target_of(f.truth, 640, 360, 0.0)).has_value());
+  CHECK_FALSE(model.locate(view_of(f.img), target_of(f.truth, 640, 360, 0.0)).has_value());
 }
 
 TEST_CASE("a target box with no gate behind it gives no corners") {
@@ -161,9 +160,9 @@ TEST_CASE("a target box with no gate behind it gives no corners") {
   GateCornerModel model(flat_config());
   Detection elsewhere;
   elsewhere.bbox = BBoxNorm{0.8, 0.5, 0.1, 0.15};
-  CHECK_FALSE(model.locate(bgr_view(f.img), elsewhere).has_value());
+  CHECK_FALSE(model.locate(view_of(f.img), elsewhere).has_value());
   Detection degenerate;
-  CHECK_FALSE(model.locate(bgr_view(f.img), degenerate).has_value());
+  CHECK_FALSE(model.locate(view_of(f.img), degenerate).has_value());
   CHECK_FALSE(model.locate(ImageView{}, target_of(f.truth)).has_value());
   CHECK(model.failure_count() == 0);
 }

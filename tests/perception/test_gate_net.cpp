@@ -89,7 +89,7 @@ void score_gate_net(const std::vector<sim::Track>& tracks, int per_track, std::u
       if (extra_roll_rad > 0.0)
         T_wb = sim::rolled_about_body_x(T_wb, rng.uniform(-extra_roll_rad, extra_roll_rad));
       const sim::FrameTruth truth = renderer.render(track, T_wb, static_cast<std::uint64_t>(index), img);
-      test::score_frame(test::bgr_view(img, index), truth, detector, keypoints, pnp,
+      test::score_frame(view_of(img, index), truth, detector, keypoints, pnp,
                         test::CornerLabels::keypoint_convention, s);
     }
   }
@@ -109,7 +109,7 @@ TEST_CASE("gate net layout: boxes in frame pixels, NMS, the target's corners fro
   auto [detector, keypoints] =
       dnn::make_gate_net({.model_path = write_gate_net_model("gate_net_const.onnx", rows)});
   const cv::Mat img(360, 640, CV_8UC3, cv::Scalar(60, 90, 120));
-  const ImageView view = test::bgr_view(img, 7);
+  const ImageView view = view_of(img, 7);
   const Detections d = detector.detect(view);
   REQUIRE(d.size() == 1);
   CHECK(d[0].bbox.cx == Approx(320.0 / 640.0).margin(1e-6));
@@ -128,18 +128,18 @@ TEST_CASE("gate net layout: boxes in frame pixels, NMS, the target's corners fro
   CHECK_FALSE(c->visible[2]);
   CHECK_FALSE(c->complete());
   // Another frame: the keypoint stage runs the net itself.
-  CHECK(keypoints.locate(test::bgr_view(img, 8), d[0]));
+  CHECK(keypoints.locate(view_of(img, 8), d[0]));
   CHECK(detector.net().forward_count() == 2);
   // No candidate on a box elsewhere.
   Detection elsewhere = d[0];
   elsewhere.bbox.cx = 0.1;
-  CHECK_FALSE(keypoints.locate(test::bgr_view(img, 8), elsewhere));
+  CHECK_FALSE(keypoints.locate(view_of(img, 8), elsewhere));
   // min_box_px drops boxes by their longer side in frame pixels (this one is 80 x 80).
   for (const auto& [min_box_px, expected] :
        {std::pair{79.0, std::size_t{1}}, std::pair{81.0, std::size_t{0}}}) {
     auto [small_cut, unused] = dnn::make_gate_net(
         {.model_path = write_gate_net_model("gate_net_const.onnx", rows), .min_box_px = min_box_px});
-    CHECK(small_cut.detect(test::bgr_view(img, 9)).size() == expected);
+    CHECK(small_cut.detect(view_of(img, 9)).size() == expected);
   }
 }
 

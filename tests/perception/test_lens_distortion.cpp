@@ -71,8 +71,8 @@ test::FrameScores score_lens(const LensCase& c, sim::Look look, DetectorT& detec
       const std::size_t next = static_cast<std::size_t>(i) % track.gates.size();
       const sim::FrameTruth truth =
           renderer.render(track, sim::pose_towards_gate(track, next, rng), index, img);
-      test::score_frame(test::bgr_view(img, static_cast<std::int64_t>(index)), truth, detector, keypoints,
-                        pnp, labels, s, told);
+      test::score_frame(view_of(img, static_cast<std::int64_t>(index)), truth, detector, keypoints, pnp,
+                        labels, s, told);
     }
   }
   return s;

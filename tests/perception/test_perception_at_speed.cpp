@@ -97,8 +97,8 @@ test::FrameScores score_at_speed(const SpeedCase& c, sim::Look look, DetectorT& 
       drone.q_wb = Eigen::Quaterniond(T_wb.linear());
       drone.v_world_ned_mps = c.speed_mps * v_dir;
       const CameraMotion motion = camera_motion(camera, omega, drone);
-      test::score_frame(test::bgr_view(img, static_cast<std::int64_t>(index)), truth, detector, keypoints,
-                        pnp, labels, s, camera, c.corrected ? &motion : nullptr);
+      test::score_frame(view_of(img, static_cast<std::int64_t>(index)), truth, detector, keypoints, pnp,
+                        labels, s, camera, c.corrected ? &motion : nullptr);
     }
   }
   return s;

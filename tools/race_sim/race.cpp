@@ -158,7 +158,9 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
     eskf.emplace(eskf_config, cfg.track_map);
   }
   auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
-  const PerceptionChoice perception{o.detector_or_look(), o.model, o.gate_confidence, o.gate_min_box_px};
+  const PerceptionChoice perception{
+      o.detector_or_look(),
+      {.model_path = o.model, .confidence_threshold = o.gate_confidence, .min_box_px = o.gate_min_box_px}};
   if (!write_log)
     return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, perception,
                           fly_tick);

@@ -17,12 +17,10 @@
 namespace racetick::race_sim {
 
 /// The vision pipeline's perception: "color" (colour detector + corner model) or "learned" (GateNet
-/// from `model`, OpenCV dnn on one thread).
+/// as `gate_net` configures it, OpenCV dnn on one thread).
 struct PerceptionChoice {
   std::string detector = "color";
-  std::string model;
-  float confidence_threshold = dnn::GateNetConfig{}.confidence_threshold;
-  double min_box_px = dnn::GateNetConfig{}.min_box_px;
+  dnn::GateNetConfig gate_net{};
 };
 
 /// `pipeline` is "vision" or "truth"; `truth` is read only by the truth-fed stages. With `eskf` the
@@ -36,10 +34,7 @@ decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig&
     using Estimator = decltype(estimator);
     if (pipeline == "vision" && perception.detector == "learned") {
       cv::setNumThreads(1);  // the network's forward pass on the calling thread (one core)
-      auto [detector, keypoints] =
-          dnn::make_gate_net(dnn::GateNetConfig{.model_path = perception.model,
-                                                .confidence_threshold = perception.confidence_threshold,
-                                                .min_box_px = perception.min_box_px});
+      auto [detector, keypoints] = dnn::make_gate_net(perception.gate_net);
       harness::LearnedRaceTick<Controller, Logger, Estimator> tick(
           config, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
           std::move(controller), SamdDepthRefiner(), std::move(logger), ContinuitySelector(),

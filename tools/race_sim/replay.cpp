@@ -37,10 +37,12 @@ int replay_run(const Options& o) {
   const double hover = c.value("pilot_hover_throttle", sim::QuadConfig{}.hover_throttle());
   // Runs logged before the learned detector existed have no "detector": the colour pipeline.
   // Runs logged before the thresholds were recorded flew the defaults.
-  const PerceptionChoice perception{c.value("detector", std::string("color")),
-                                    c.value("model", std::string()),
-                                    c.value("gate_confidence", dnn::GateNetConfig{}.confidence_threshold),
-                                    c.value("gate_min_box_px", dnn::GateNetConfig{}.min_box_px)};
+  const dnn::GateNetConfig defaults;
+  const PerceptionChoice perception{
+      c.value("detector", std::string("color")),
+      {.model_path = c.value("model", std::string()),
+       .confidence_threshold = c.value("gate_confidence", defaults.confidence_threshold),
+       .min_box_px = c.value("gate_min_box_px", defaults.min_box_px)}};
   // An IMU-only (VQ2) run estimated its drone state: the same ESKF, from the config meta.json records.
   std::optional<EskfEstimator> eskf;
   if (c.contains("eskf")) {

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "racetick/core/image_view_mat.hpp"
 #include "racetick/io/json_fields.hpp"
 #include "racetick/log/log_reader.hpp"
 #include "racetick/log/tick_json.hpp"
@@ -123,8 +124,7 @@ ReplayResult replay(const RunLog& log, RaceTickT& tick, const ReplayOptions& opt
     const std::vector<ImuSample> imu = imu_from_json(line.json);
     in.imu_since_last_frame = imu;
     if (!image.empty()) {
-      in.frame = ImageView{image.data,    image.cols,    image.rows,
-                           image.step[0], line.frame_id, line.json.value("t_capture", line.t_s)};
+      in.frame = view_of(image, line.frame_id, line.json.value("t_capture", line.t_s));
     } else {
       in.frame.frame_id = line.frame_id;
     }

@@ -10,6 +10,7 @@
 #include <opencv2/core/hal/intrin.hpp>
 
 #include "racetick/core/image_view.hpp"
+#include "racetick/core/image_view_mat.hpp"  // as_mat: the policies read frames through a cv::Mat
 
 namespace racetick {
 
@@ -228,14 +229,6 @@ inline void gate_color_mask_halved(const cv::Mat& bgr, cv::Mat& mask, const Gate
 inline double gate_score(int b, int g, int r, const GateColor& c) noexcept {
   const double v = c.score_wb * b + c.score_wg * g + c.score_wr * r - c.score_lo;
   return std::clamp(v / (c.score_hi - c.score_lo), 0.0, 1.0);
-}
-
-/// A cv::Mat header over an ImageView (no copy). OpenCV's Mat takes a non-const pointer; the
-/// policies only ever read through it.
-inline cv::Mat as_mat(const ImageView& frame) noexcept {
-  return cv::Mat(frame.height_px, frame.width_px, CV_8UC3,
-                 const_cast<std::uint8_t*>(frame.data),  // NOLINT: read-only use
-                 frame.stride_bytes);
 }
 
 }  // namespace racetick

@@ -19,6 +19,7 @@
 #include "racetick/core/command.hpp"
 #include "racetick/core/gate.hpp"
 #include "racetick/core/image_view.hpp"
+#include "racetick/core/image_view_mat.hpp"
 #include "racetick/core/telemetry.hpp"
 #include "racetick/sim/flight_controller.hpp"
 #include "racetick/sim/imu.hpp"
@@ -105,15 +106,7 @@ struct SimStep {
 
   /// The frame as the library's ImageView (valid while this SimStep lives and is not stepped).
   [[nodiscard]] ImageView view() const noexcept {
-    ImageView v;
-    if (frame_bgr.empty()) return v;
-    v.data = frame_bgr.ptr<std::uint8_t>(0);
-    v.width_px = frame_bgr.cols;
-    v.height_px = frame_bgr.rows;
-    v.stride_bytes = frame_bgr.step[0];
-    v.frame_id = image_frame_id;
-    v.t_capture_s = image_t_s;
-    return v;
+    return frame_bgr.empty() ? ImageView{} : view_of(frame_bgr, image_frame_id, image_t_s);
   }
 };
 
