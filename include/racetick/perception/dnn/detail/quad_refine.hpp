@@ -1,7 +1,8 @@
 // Colour-agnostic refinement of a gate opening's four corners from a network's estimate: along each
-// side, profiles across the estimated line find the strongest colour edge near it (sub-pixel, parabola
-// through the gradient peak), a line is fitted through those points (one pass of outlier rejection)
-// and neighbouring lines are intersected. A side with too few edge points keeps the estimate.
+// side, profiles across the estimated line find an edge near it (QuadEdge: the strongest colour edge,
+// sub-pixel by a parabola through the gradient peak, or the front face's inner edge, where the bar's
+// colour ends), a line is fitted through those points (one pass of outlier rejection) and
+// neighbouring lines are intersected. A side with too few edge points keeps the estimate.
 #pragma once
 
 #include <Eigen/Core>
@@ -9,11 +10,24 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 
 #include "racetick/core/gate.hpp"
 #include "racetick/core/image_view.hpp"
 
 namespace racetick::dnn::detail {
+
+/// Which edge a profile across an estimated side takes.
+enum class QuadEdge : std::uint8_t {
+  /// The strongest colour gradient near the estimate. Where the frame's inner side face is seen (a
+  /// band between the opening's visible boundary and the front face), that is either of the band's
+  /// two edges, whichever contrasts more.
+  strongest,
+  /// The front face's inner edge: from a sample of the bar's colour outside the side, inwards to
+  /// where the colour leaves it. The same edge whether the side face is seen or not (the near face's
+  /// inner edge), so a parallax correction with side-face score 0 puts it on the mid-plane.
+  front_face,
+};
 
 struct QuadRefineConfig {
   int profiles_per_side = 16;
@@ -22,6 +36,13 @@ struct QuadRefineConfig {
   double max_search_px = 14.0;
   double min_gradient = 12.0;  ///< colour gradient (grey levels per px, L1 over BGR) to count as an edge
   double max_move_px = 10.0;   ///< a refined corner further than this from the estimate: keep the estimate
+  QuadEdge edge = QuadEdge::strongest;
+  /// front_face: the bar's colour is sampled this fraction of the side's length outside the estimated
+  /// side (the bar is 0.4 of the opening wide seen square-on), at least 3 px.
+  double face_offset_fraction = 0.15;
+  /// front_face: a sample further than this from the bar's colour (L1 over BGR, grey levels) is off
+  /// the face; the edge is where the colour is half-way to the first such sample's.
+  double face_tolerance = 20.0;
 };
 
 namespace quad_refine_impl {
@@ -74,13 +95,63 @@ inline bool intersect(const Line& l1, const Line& l2, Eigen::Vector2d& p) noexce
   return true;
 }
 
+/// front_face: the front face's inner edge on the profile through `base` along the outward normal
+/// `n`, searched from `face_s` (px outward, where the bar's colour is sampled) inwards down to
+/// `-inward_px`; false when the sample is not of one colour or no edge is found.
+inline bool front_face_edge(const ImageView& f, const Eigen::Vector2d& base, const Eigen::Vector2d& n,
+                            double face_s, double inward_px, double tolerance,
+                            Eigen::Vector2d& edge) noexcept {
+  const auto at = [&](double s) {
+    const Eigen::Vector2d q = base + s * n;
+    return sample(f, q.x(), q.y());
+  };
+  const auto inside = [&](double s) {
+    const Eigen::Vector2d q = base + s * n;
+    return q.x() >= 1 && q.y() >= 1 && q.x() < f.width_px - 2 && q.y() < f.height_px - 2;
+  };
+  if (!inside(face_s + 1.0) || !inside(-inward_px)) return false;
+  const Eigen::Vector3d c0 = at(face_s - 1.0), c1 = at(face_s), c2 = at(face_s + 1.0);
+  const Eigen::Vector3d face = (c0 + c1 + c2) / 3.0;
+  const double spread =
+      std::max({(c0 - face).cwiseAbs().sum(), (c1 - face).cwiseAbs().sum(), (c2 - face).cwiseAbs().sum()});
+  if (spread > 0.5 * tolerance) return false;  // a pattern or an edge, not a face
+  constexpr double step = 0.5;
+  double s_off = 0.0;
+  bool left = false;
+  for (double s = face_s - step; s >= -inward_px; s -= step) {
+    if ((at(s) - face).cwiseAbs().sum() > tolerance) {
+      s_off = s;
+      left = true;
+      break;
+    }
+  }
+  if (!left) return false;
+  // The colour beyond the edge, 2 px further in; the edge is where the distance from the face's
+  // colour crosses half of that colour's (linear between the 0.5 px samples).
+  const double beyond = (at(s_off - 2.0) - face).cwiseAbs().sum();
+  const double half = 0.5 * std::max(beyond, tolerance);
+  double prev_s = s_off + 2.0, prev_d = (at(prev_s) - face).cwiseAbs().sum();
+  for (double s = prev_s - step; s >= s_off - 2.0; s -= step) {
+    const double d = (at(s) - face).cwiseAbs().sum();
+    if (d >= half && prev_d < half) {
+      const double t = (half - prev_d) / (d - prev_d);
+      edge = base + (prev_s - t * step) * n;
+      return true;
+    }
+    prev_s = s;
+    prev_d = d;
+  }
+  edge = base + s_off * n;
+  return true;
+}
+
 }  // namespace quad_refine_impl
 
 /// Refines `c` (TL TR BR BL) in place on `frame`; returns the number of sides refined (0..4).
 inline int refine_quad(const ImageView& frame, GateCorners& c, const QuadRefineConfig& cfg = {}) noexcept {
   using namespace quad_refine_impl;
   constexpr int max_profiles = 64;
-  constexpr int max_steps = 64;
+  constexpr int max_steps = 193;  // a profile of +-48 px at 0.5 px steps
   std::array<Line, 4> lines{};
   std::array<bool, 4> refined{};
   const Eigen::Vector2d centre = 0.25 * (c.px[0] + c.px[1] + c.px[2] + c.px[3]);
@@ -92,8 +163,9 @@ inline int refine_quad(const ImageView& frame, GateCorners& c, const QuadRefineC
     const Eigen::Vector2d t = (b - a) / len;
     Eigen::Vector2d n(-t.y(), t.x());
     if (n.dot(0.5 * (a + b) - centre) < 0) n = -n;  // outward, from the opening towards the bar
-    const double R = std::clamp(std::max(cfg.search_px, cfg.search_fraction * len), 2.0, cfg.max_search_px);
-    const double step = 0.5;
+    constexpr double step = 0.5;
+    const double R = std::clamp(std::max(cfg.search_px, cfg.search_fraction * len), 2.0,
+                                std::clamp(cfg.max_search_px, 2.0, 0.5 * (max_steps - 1) * step));
     const int steps = std::min(max_steps, static_cast<int>(2 * R / step) + 1);
     const int np = std::clamp(cfg.profiles_per_side, 3, max_profiles);
     std::array<Eigen::Vector2d, max_profiles> pts;
@@ -102,6 +174,16 @@ inline int refine_quad(const ImageView& frame, GateCorners& c, const QuadRefineC
     for (int k = 0; k < np; ++k) {
       const double u = 0.15 + 0.7 * (k + 0.5) / np;
       const Eigen::Vector2d base = a + u * (b - a);
+      use[static_cast<std::size_t>(k)] = false;
+      if (cfg.edge == QuadEdge::front_face) {
+        const double face_s = std::max(3.0, cfg.face_offset_fraction * len);
+        if (front_face_edge(frame, base, n, face_s, R, cfg.face_tolerance,
+                            pts[static_cast<std::size_t>(k)])) {
+          use[static_cast<std::size_t>(k)] = true;
+          ++found;
+        }
+        continue;
+      }
       std::array<Eigen::Vector3d, max_steps> v;
       bool inside = true;
       for (int i = 0; i < steps; ++i) {
@@ -110,7 +192,6 @@ inline int refine_quad(const ImageView& frame, GateCorners& c, const QuadRefineC
             inside && q.x() >= 1 && q.y() >= 1 && q.x() < frame.width_px - 2 && q.y() < frame.height_px - 2;
         v[static_cast<std::size_t>(i)] = sample(frame, q.x(), q.y());
       }
-      use[static_cast<std::size_t>(k)] = false;
       if (!inside) continue;
       // Strongest colour gradient, favouring the estimate's position a little.
       int best = -1;
