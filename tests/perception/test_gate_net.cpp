@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <numbers>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -211,6 +212,105 @@ TEST_CASE("learned gate net: held-out vq2 frames at racing attitudes meet the is
           "[!mayfail][learned-targets]") {
   check_learned_targets("learned (150 held-out vq2 frames, rolled up to 100 deg)",
                         100.0 * std::numbers::pi / 180.0);
+}
+
+namespace {
+
+// Close to a gate (0.8-6 m: the last 10-35 % of each leg), where its frame's inner side faces show as
+// bands tens of pixels wide: the target gate's corners and square PnP pose on 8 random tracks the model
+// never saw, renderer seed 99, vq2 look, with the refinement `cfg` configures.
+struct CloseRangeScores {
+  int scored = 0;
+  std::vector<double> corner_px, depth_m, lateral_m, normal_deg;
+};
+
+CloseRangeScores score_close_range(dnn::GateNetConfig cfg) {
+  cfg.model_path = gate_net_model_path();
+  auto [detector, keypoints] = dnn::make_gate_net(cfg);
+  SquarePnpSolver pnp;
+  sim::RenderConfig rc;
+  rc.look = sim::Look::vq2;
+  sim::PoseSpread spread;
+  spread.along_min = 0.65;
+  spread.along_max = 0.9;
+  spread.across_m = 0.5;
+  spread.vertical_m = 0.4;
+  constexpr std::uint64_t seed = 99;
+  CloseRangeScores s;
+  std::int64_t index = 0;
+  cv::Mat img;
+  for (std::uint64_t k = 0; k < 8; ++k) {
+    const sim::Track track = sim::random_track(sim::hash_words(0x636c6f73ull, k));
+    sim::Renderer renderer(Camera::ai_grand_prix(), GateModel{}, rc, seed);
+    sim::Rng rng(sim::hash_words(seed, static_cast<std::uint64_t>(index), 0x6c6e6574ull));
+    for (int i = 0; i < 40; ++i, ++index) {
+      const std::size_t next = static_cast<std::size_t>(i) % track.gates.size();
+      const sim::FrameTruth truth = renderer.render(track, sim::pose_towards_gate(track, next, rng, spread),
+                                                    static_cast<std::uint64_t>(index), img);
+      const ImageView view = view_of(img, index);
+      const Detections d = detector.detect(view);
+      for (const sim::GateTruth& g : truth.gates) {
+        if (g.gate_id != track.gates[next].id || !g.fully_visible) continue;
+        const Detection* best = nullptr;
+        double best_iou = 0.5;
+        for (const Detection& det : d) {
+          const double u = test::iou(det.bbox, g.bbox);
+          if (u > best_iou) best_iou = u, best = &det;
+        }
+        if (best == nullptr) continue;
+        const std::optional<GateCorners> c = keypoints.locate(view, *best);
+        if (!c || !c->complete()) continue;
+        const std::optional<GatePose> none;
+        const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, none, 0.0});
+        if (!pose) continue;
+        ++s.scored;
+        const sim::ImageCorners frame_c = sim::image_ordered(g);
+        std::array<std::size_t, corner_count> src{};
+        const auto truth_px = detail::order_corners(frame_c.px, frame_c.visible, src).px;
+        for (std::size_t q = 0; q < corner_count; ++q) s.corner_px.push_back((c->px[q] - truth_px[q]).norm());
+        const Eigen::Vector3d e = pose->p_cam_gate_m - g.p_cam_gate_m;
+        s.depth_m.push_back(std::abs(e.z()));
+        s.lateral_m.push_back(std::hypot(e.x(), e.y()));
+        const double cos_n = std::abs(pose->R_cam_gate.col(2).dot(g.R_cam_gate.col(2)));
+        s.normal_deg.push_back(std::acos(std::min(1.0, cos_n)) * 180.0 / std::numbers::pi);
+      }
+    }
+  }
+  return s;
+}
+
+std::string describe_close(const CloseRangeScores& s) {
+  std::ostringstream o;
+  o << s.scored << " gates: corner median " << gate_net_quantile(s.corner_px, 0.5) << " px (p95 "
+    << gate_net_quantile(s.corner_px, 0.95) << "), depth error median " << gate_net_quantile(s.depth_m, 0.5)
+    << " m (p95 " << gate_net_quantile(s.depth_m, 0.95) << "), lateral "
+    << gate_net_quantile(s.lateral_m, 0.5) << " m (p95 " << gate_net_quantile(s.lateral_m, 0.95)
+    << "), plane normal " << gate_net_quantile(s.normal_deg, 0.5) << " deg (p95 "
+    << gate_net_quantile(s.normal_deg, 0.95) << ")";
+  return o.str();
+}
+
+}  // namespace
+
+// The corner refinement where the fixes matter most, the last metres before a gate: the front face's
+// inner edges moved onto the frame's mid-plane (the shipped GateNetConfig) against the strongest edge
+// near each side with no parallax correction (the refinement before 2026-12-25), which takes either
+// edge of a seen side face's band, whichever contrasts more. Figures: docs/perception.md.
+TEST_CASE("learned gate net: close to a gate the front-face refinement puts the corners on the mid-plane") {
+  const CloseRangeScores shipped = score_close_range({});
+  dnn::GateNetConfig strongest_cfg;
+  strongest_cfg.refine = dnn::detail::QuadRefineConfig{};
+  strongest_cfg.correct_parallax = false;
+  const CloseRangeScores strongest = score_close_range(strongest_cfg);
+  WARN("close range, front face + mid-plane (shipped): " << describe_close(shipped));
+  WARN("close range, strongest edge, no parallax correction: " << describe_close(strongest));
+  CHECK(shipped.scored >= 200);
+  CHECK(gate_net_quantile(shipped.corner_px, 0.5) <= 1.5);
+  CHECK(gate_net_quantile(shipped.depth_m, 0.5) <= 0.02);
+  CHECK(gate_net_quantile(shipped.lateral_m, 0.5) <= 0.02);
+  CHECK(gate_net_quantile(shipped.normal_deg, 0.5) <= 5.0);
+  CHECK(gate_net_quantile(shipped.corner_px, 0.5) < 0.5 * gate_net_quantile(strongest.corner_px, 0.5));
+  CHECK(gate_net_quantile(shipped.depth_m, 0.5) < 0.5 * gate_net_quantile(strongest.depth_m, 0.5));
 }
 
 // The shipped model's estimator sidecar (race_sim loads MODEL.eskf.json beside MODEL.onnx for a

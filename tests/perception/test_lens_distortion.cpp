@@ -130,10 +130,15 @@ TEST_CASE("lens distortion: the colour pipeline's corner p95 through the wide-an
 // The shipped gate network was trained on pinhole frames only (docs/perception.md): the figures through
 // each lens are printed; detection must hold within three points of the pinhole's.
 TEST_CASE("lens distortion: the learned pipeline through the lenses", "[learned-targets]") {
-  auto [detector, keypoints] = dnn::make_gate_net(
-      dnn::GateNetConfig{.model_path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx"});
-  // The network's corners do not depend on the camera (its edge refinement works in the image).
-  auto make = [&keypoints = keypoints](const Camera&) { return keypoints; };
+  const dnn::GateNetConfig config{.model_path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx"};
+  auto [detector, unused] = dnn::make_gate_net(config);
+  // The refined corners' parallax correction runs with the camera the pipeline is told (undistorted
+  // through a lens): keypoints over a network of their own, told that camera.
+  auto make = [&config](const Camera& told) {
+    dnn::GateNetConfig c = config;
+    c.camera = told;
+    return dnn::make_gate_net(c).second;
+  };
   std::vector<test::FrameScores> s;
   for (const LensCase& c : lens_cases) {
     s.push_back(

@@ -34,7 +34,10 @@ decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig&
     using Estimator = decltype(estimator);
     if (pipeline == "vision" && perception.detector == "learned") {
       cv::setNumThreads(1);  // the network's forward pass on the calling thread (one core)
-      auto [detector, keypoints] = dnn::make_gate_net(perception.gate_net);
+      dnn::GateNetConfig gate_net = perception.gate_net;
+      gate_net.camera = config.camera;  // the camera and gate the pipeline is told, as the PnP's
+      gate_net.gate = config.gate;
+      auto [detector, keypoints] = dnn::make_gate_net(std::move(gate_net));
       harness::LearnedRaceTick<Controller, Logger, Estimator> tick(
           config, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
           std::move(controller), SamdDepthRefiner(), std::move(logger), ContinuitySelector(),

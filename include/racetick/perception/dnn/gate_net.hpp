@@ -21,6 +21,11 @@
 
 #include "racetick/concepts/detector.hpp"
 #include "racetick/concepts/keypoint_model.hpp"
+#include "racetick/core/camera.hpp"
+#include "racetick/core/gate.hpp"
+#include "racetick/geometry/square_pnp.hpp"
+#include "racetick/perception/detail/line_fit.hpp"
+#include "racetick/perception/detail/parallax_correction.hpp"
 #include "racetick/perception/dnn/detail/quad_refine.hpp"
 #include "racetick/perception/dnn/yolo_common.hpp"
 
@@ -42,7 +47,26 @@ struct GateNetConfig {
   double min_box_iou = 0.3;  ///< keypoints: the candidate's box against the target's
   /// Move the network's corners onto the strongest colour edges near its sides (detail/quad_refine.hpp).
   bool refine_corners = true;
-  detail::QuadRefineConfig refine{};
+  /// The front face's inner edges (the same edge whether the frame's inner side face is seen or
+  /// not), searched up to 12 % of a side's length (40 px) from the network's (whose corners are off
+  /// by 5-30 px on a gate 100-300 px wide).
+  detail::QuadRefineConfig refine{.search_fraction = 0.12,
+                                  .max_search_px = 40.0,
+                                  .max_move_px = 30.0,
+                                  .edge = detail::QuadEdge::front_face,
+                                  .face_offset_fraction = 0.15,
+                                  .face_tolerance = 20.0};
+  /// The refined edges are the near face's; the corners' labels (and the square PnP's gate model) lie
+  /// on the frame's mid-plane, depth_m / 2 behind it. When all four sides were refined, move them
+  /// there (perception/detail/parallax_correction.hpp, as the colour corner model does) with `camera`
+  /// and `gate`, which must be the camera the frames come from and the gate flown (race_sim sets both
+  /// from its RaceTickConfig).
+  bool correct_parallax = true;
+  /// Where a refined edge lands across an inner side face the camera sees: 0 at its near edge (the
+  /// front_face search), 1 at its far edge (the opening's visible boundary).
+  double side_face_score = 0.0;
+  Camera camera = Camera::ai_grand_prix();
+  GateModel gate{};
 };
 
 /// The network and the candidates of the last frame it ran on (shared by the two stages).
@@ -210,13 +234,52 @@ class GateNetKeypoints {
   std::optional<GateCorners> locate(const ImageView& frame, const Detection& target) noexcept {
     if (frame.empty() || !net_->run(frame, true)) return std::nullopt;
     std::optional<GateCorners> c = net_->corners_for(target);
-    if (c && net_->config().refine_corners) detail::refine_quad(frame, *c, net_->config().refine);
+    const GateNetConfig& cfg = net_->config();
+    if (c && cfg.refine_corners && detail::refine_quad(frame, *c, cfg.refine) == 4 && cfg.correct_parallax)
+      to_mid_plane(*c);
     return c;
   }
   [[nodiscard]] const GateNet& net() const noexcept { return *net_; }
 
  private:
+  // Through a lens the correction runs on the undistorted corners with the pinhole camera (straight
+  // edges stay straight there), and the result is distorted back.
+  void to_mid_plane(GateCorners& c) noexcept {
+    const GateNetConfig& cfg = net_->config();
+    const Camera& camera = cfg.camera;
+    const bool lens = camera.intrinsics.has_distortion();
+    GateCorners ideal = c;
+    if (lens) {
+      for (Eigen::Vector2d& px : ideal.px) {
+        const Eigen::Vector2d n = camera.undistort_normalized(px);
+        px = pinhole_.project_pinhole(Eigen::Vector3d(n.x(), n.y(), 1.0));
+      }
+    }
+    std::array<racetick::detail::Line2, corner_count> measured;
+    for (std::size_t j = 0; j < corner_count; ++j)
+      measured[j] = racetick::detail::line_through(ideal.px[j], ideal.px[(j + 1) % corner_count]);
+    racetick::detail::correct_depth_parallax(ideal, measured, {pinhole_, cfg.gate, cfg.side_face_score},
+                                             pnp_);
+    for (std::size_t k = 0; k < corner_count; ++k) {
+      if (!lens) {
+        c.px[k] = ideal.px[k];
+        continue;
+      }
+      const Eigen::Vector2d& p = ideal.px[k];
+      const CameraIntrinsics& in = camera.intrinsics;
+      c.px[k] =
+          camera.project(Eigen::Vector3d((p.x() - in.cx_px) / in.fx_px, (p.y() - in.cy_px) / in.fy_px, 1.0));
+    }
+  }
+
+  static Camera pinhole_of(Camera camera) noexcept {
+    camera.intrinsics.distortion = {};
+    return camera;
+  }
+
   std::shared_ptr<GateNet> net_;
+  Camera pinhole_ = pinhole_of(net_->config().camera);
+  SquarePnpSolver pnp_;
 };
 
 /// The two stages over one loaded network (throws like YoloNet when the file is not a GateNet).
