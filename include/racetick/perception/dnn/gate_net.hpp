@@ -45,7 +45,9 @@ struct GateNetConfig {
   float nms_iou_threshold = 0.45f;
   float keypoint_visibility_threshold = 0.5f;
   double min_box_iou = 0.3;  ///< keypoints: the candidate's box against the target's
-  /// Move the network's corners onto the strongest colour edges near its sides (detail/quad_refine.hpp).
+  /// Move the network's corners onto colour edges near its sides (detail/quad_refine.hpp, `refine`).
+  /// A side without enough edge points keeps the network's line; with fewer than four sides refined
+  /// the corners are not moved to the mid-plane (the refined ones then sit on the near face's edges).
   bool refine_corners = true;
   /// The front face's inner edges (the same edge whether the frame's inner side face is seen or
   /// not), searched up to 12 % of a side's length (40 px) from the network's (whose corners are off
