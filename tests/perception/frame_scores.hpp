@@ -62,6 +62,25 @@ enum class CornerLabels {
   keypoint_convention,  ///< clockwise from the corner nearest the image's top-left (learned models)
 };
 
+/// The detection overlapping the gate's box most, above `min_iou`; nullptr when none does.
+inline const Detection* best_match(const Detections& d, const sim::GateTruth& g, double min_iou = 0.5) {
+  const Detection* best = nullptr;
+  double best_iou = min_iou;
+  for (const Detection& det : d) {
+    const double u = iou(det.bbox, g.bbox);
+    if (u > best_iou) best_iou = u, best = &det;
+  }
+  return best;
+}
+
+/// The gate's inner corners labelled as a learned keypoint model labels them: clockwise on screen
+/// from the corner nearest the image's top-left diagonal (perception/detail/corner_order.hpp).
+inline std::array<Eigen::Vector2d, corner_count> keypoint_convention_corners(const sim::GateTruth& g) {
+  const sim::ImageCorners frame_c = sim::image_ordered(g);
+  std::array<std::size_t, corner_count> src{};
+  return detail::order_corners(frame_c.px, frame_c.visible, src).px;
+}
+
 /// With `rolling` (the camera's motion over the frame) and a camera with a rolling readout, the corners
 /// are moved to the frame's time (geometry/rolling_shutter.hpp, as RaceTick does) before they are
 /// scored and the pose is solved again from them.
@@ -79,12 +98,7 @@ void score_frame(const ImageView& view, const sim::FrameTruth& truth, DetectorT&
   for (const sim::GateTruth& g : truth.gates) {
     if (!g.fully_visible || g.inner_width_px < 20.0) continue;
     ++s.eligible;
-    const Detection* best = nullptr;
-    double best_iou = 0.5;
-    for (const Detection& det : d) {
-      const double u = iou(det.bbox, g.bbox);
-      if (u > best_iou) best_iou = u, best = &det;
-    }
+    const Detection* best = best_match(d, g);
     if (best == nullptr) continue;
     ++s.found;
     std::optional<GateCorners> c = keypoints.locate(view, *best);
@@ -97,12 +111,9 @@ void score_frame(const ImageView& view, const sim::FrameTruth& truth, DetectorT&
       if (const auto first = pnp.solve(PoseQuery{*c, camera, GateModel{}, none, 0.0}))
         c = to_reference_time(*c, camera, GateModel{}, *first, *rolling);
     }
-    std::array<Eigen::Vector2d, corner_count> truth_px = image_ordered_corners(g);
-    if (labels == CornerLabels::keypoint_convention) {
-      const sim::ImageCorners frame_c = sim::image_ordered(g);
-      std::array<std::size_t, corner_count> src{};
-      truth_px = detail::order_corners(frame_c.px, frame_c.visible, src).px;
-    }
+    const std::array<Eigen::Vector2d, corner_count> truth_px = labels == CornerLabels::keypoint_convention
+                                                                   ? keypoint_convention_corners(g)
+                                                                   : image_ordered_corners(g);
     for (std::size_t k = 0; k < corner_count; ++k) s.corner_err.push_back((c->px[k] - truth_px[k]).norm());
     const double range_m = g.p_cam_gate_m.norm();
     const auto pose = pnp.solve(PoseQuery{*c, camera, GateModel{}, none, 0.0});

@@ -251,12 +251,7 @@ CloseRangeScores score_close_range(dnn::GateNetConfig cfg) {
       const Detections d = detector.detect(view);
       for (const sim::GateTruth& g : truth.gates) {
         if (g.gate_id != track.gates[next].id || !g.fully_visible) continue;
-        const Detection* best = nullptr;
-        double best_iou = 0.5;
-        for (const Detection& det : d) {
-          const double u = test::iou(det.bbox, g.bbox);
-          if (u > best_iou) best_iou = u, best = &det;
-        }
+        const Detection* best = test::best_match(d, g);
         if (best == nullptr) continue;
         const std::optional<GateCorners> c = keypoints.locate(view, *best);
         if (!c || !c->complete()) continue;
@@ -264,9 +259,7 @@ CloseRangeScores score_close_range(dnn::GateNetConfig cfg) {
         const auto pose = pnp.solve(PoseQuery{*c, Camera::ai_grand_prix(), GateModel{}, none, 0.0});
         if (!pose) continue;
         ++s.scored;
-        const sim::ImageCorners frame_c = sim::image_ordered(g);
-        std::array<std::size_t, corner_count> src{};
-        const auto truth_px = detail::order_corners(frame_c.px, frame_c.visible, src).px;
+        const auto truth_px = test::keypoint_convention_corners(g);
         for (std::size_t q = 0; q < corner_count; ++q) s.corner_px.push_back((c->px[q] - truth_px[q]).norm());
         const Eigen::Vector3d e = pose->p_cam_gate_m - g.p_cam_gate_m;
         s.depth_m.push_back(std::abs(e.z()));
@@ -298,10 +291,7 @@ std::string describe_close(const CloseRangeScores& s) {
 // edge of a seen side face's band, whichever contrasts more. Figures: docs/perception.md.
 TEST_CASE("learned gate net: close to a gate the front-face refinement puts the corners on the mid-plane") {
   const CloseRangeScores shipped = score_close_range({});
-  dnn::GateNetConfig strongest_cfg;
-  strongest_cfg.refine = dnn::detail::QuadRefineConfig{};
-  strongest_cfg.correct_parallax = false;
-  const CloseRangeScores strongest = score_close_range(strongest_cfg);
+  const CloseRangeScores strongest = score_close_range(dnn::with_strongest_edge_refinement({}));
   WARN("close range, front face + mid-plane (shipped): " << describe_close(shipped));
   WARN("close range, strongest edge, no parallax correction: " << describe_close(strongest));
   CHECK(shipped.scored >= 200);

@@ -36,7 +36,7 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"model", o.detector_or_look() == "learned" ? o.model : std::string()},
               {"gate_confidence", o.gate_confidence},
               {"gate_min_box_px", o.gate_min_box_px},
-              {"gate_corner_refinement", "front_face_mid_plane"},
+              {"gate_corner_refinement", front_face_refinement},
               {"use_track_map", o.map},
               {"seed", seed},
               {"pilot_config", o.pilot_config},

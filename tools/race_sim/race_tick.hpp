@@ -23,6 +23,12 @@ struct PerceptionChoice {
   dnn::GateNetConfig gate_net{};
 };
 
+/// The learned pipeline's corner refinement as meta.json's `gate_corner_refinement` names it: the
+/// one race_sim flies, and the one runs logged before the field existed flew
+/// (dnn::with_strongest_edge_refinement).
+inline constexpr const char* front_face_refinement = "front_face_mid_plane";
+inline constexpr const char* strongest_edge_refinement = "strongest_edge";
+
 /// `pipeline` is "vision" or "truth"; `truth` is read only by the truth-fed stages. With `eskf` the
 /// drone state is estimated by it (IMU-only telemetry), else the telemetry passes through.
 template <class Controller, class Logger, class Fly>

@@ -45,14 +45,12 @@ int replay_run(const Options& o) {
        .min_box_px = c.value("gate_min_box_px", defaults.min_box_px)}};
   // Runs logged before the refinement was recorded (2026-12-25) took the strongest edge near each
   // side and left the corners where they were found.
-  const std::string refinement = c.value("gate_corner_refinement", std::string("strongest_edge"));
-  if (refinement == "strongest_edge") {
-    perception.gate_net.refine = dnn::detail::QuadRefineConfig{};
-    perception.gate_net.correct_parallax = false;
-  } else if (refinement != "front_face_mid_plane") {
-    throw std::runtime_error(meta_file +
-                             ": field 'configuration.gate_corner_refinement': expected "
-                             "\"front_face_mid_plane\" or \"strongest_edge\", got \"" +
+  const std::string refinement = c.value("gate_corner_refinement", std::string(strongest_edge_refinement));
+  if (refinement == strongest_edge_refinement) {
+    perception.gate_net = dnn::with_strongest_edge_refinement(perception.gate_net);
+  } else if (refinement != front_face_refinement) {
+    throw std::runtime_error(meta_file + ": field 'configuration.gate_corner_refinement': expected \"" +
+                             front_face_refinement + "\" or \"" + strongest_edge_refinement + "\", got \"" +
                              refinement + "\"");
   }
   // An IMU-only (VQ2) run estimated its drone state: the same ESKF, from the config meta.json records.

@@ -115,6 +115,23 @@ struct Camera {
     return {x, y};
   }
 
+  /// This camera without its distortion: the pinhole its undistorted (ideal) pixels belong to.
+  [[nodiscard]] Camera pinhole() const {
+    Camera c = *this;
+    c.intrinsics.distortion = {};
+    return c;
+  }
+
+  /// The undistorted (ideal pinhole) pixel of an image pixel, and back (straight edges stay straight
+  /// in ideal pixels).
+  [[nodiscard]] Eigen::Vector2d ideal_px(const Eigen::Vector2d& px) const noexcept {
+    const Eigen::Vector2d n = undistort_normalized(px);
+    return project_pinhole(Eigen::Vector3d(n.x(), n.y(), 1.0));
+  }
+  [[nodiscard]] Eigen::Vector2d image_px(const Eigen::Vector2d& ideal) const noexcept {
+    return project(bearing_pinhole(ideal));
+  }
+
   /// Unit bearing (camera frame) through an undistorted pixel.
   [[nodiscard]] Eigen::Vector3d bearing_pinhole(const Eigen::Vector2d& px) const noexcept {
     return Eigen::Vector3d((px.x() - intrinsics.cx_px) / intrinsics.fx_px,

@@ -76,9 +76,9 @@ struct GateCornerModelConfig {
 class GateCornerModel {
  public:
   explicit GateCornerModel(GateCornerModelConfig config = {})
-      : config_(config), pinhole_(config.camera), distorted_(config.camera.intrinsics.has_distortion()) {
-    pinhole_.intrinsics.distortion = {};
-  }
+      : config_(config),
+        pinhole_(config.camera.pinhole()),
+        distorted_(config.camera.intrinsics.has_distortion()) {}
 
   [[nodiscard]] const GateCornerModelConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::size_t failure_count() const noexcept { return failures_; }
@@ -167,9 +167,9 @@ class GateCornerModel {
         px[k] = cur.a;
       } else if (undistort) {
         if (!detail::intersect(ideal_lines_[(k + 3) % 4], ideal_lines_[k], ideal[k])) return std::nullopt;
-        px[k] = to_image(ideal[k]);
+        px[k] = config_.camera.image_px(ideal[k]);
         // Far outside the image the lens polynomial may fold back: such a corner is not seen.
-        if (!((to_ideal(px[k]) - ideal[k]).norm() < 0.5)) vis[k] = false;
+        if (!((config_.camera.ideal_px(px[k]) - ideal[k]).norm() < 0.5)) vis[k] = false;
       } else if (!detail::intersect(prev.line, cur.line, px[k])) {
         return std::nullopt;
       }
@@ -205,7 +205,8 @@ class GateCornerModel {
         detail::correct_depth_parallax(
             in_model, measured,
             {undistort ? pinhole_ : config_.camera, config_.gate, config_.side_face_score}, pnp_);
-        for (std::size_t j = 0; j < 4; ++j) out.px[j] = undistort ? to_image(in_model.px[j]) : in_model.px[j];
+        for (std::size_t j = 0; j < 4; ++j)
+          out.px[j] = undistort ? config_.camera.image_px(in_model.px[j]) : in_model.px[j];
       }
     }
     const double fit = config_.refinement == CornerRefinement::edge_lines ? std::exp(-last_rms_ / 0.8) : 0.8;
@@ -230,7 +231,7 @@ class GateCornerModel {
     if (!detail::fit_line_rejecting_outliers(profiles_.points.data(), np, keep_.data(), l, rms)) return false;
     s.line = l;
     if (distorted_ && refined) {
-      for (std::size_t i = 0; i < np; ++i) ideal_points_[i] = to_ideal(profiles_.points[i]);
+      for (std::size_t i = 0; i < np; ++i) ideal_points_[i] = config_.camera.ideal_px(profiles_.points[i]);
       double ideal_rms = 0.0;
       ideal_fitted_[j] = detail::fit_line_rejecting_outliers(ideal_points_.data(), np, keep_.data(),
                                                              ideal_lines_[j], ideal_rms);
@@ -245,21 +246,12 @@ class GateCornerModel {
     for (std::size_t j = 0; j < corner_count; ++j) {
       if (ideal_fitted_[j]) continue;
       const detail::OpeningSide& s = sides_.side[j];
-      const Eigen::Vector2d a = to_ideal(detail::foot_on(s.line, s.a));
-      const Eigen::Vector2d b = to_ideal(detail::foot_on(s.line, s.b));
+      const Eigen::Vector2d a = config_.camera.ideal_px(detail::foot_on(s.line, s.a));
+      const Eigen::Vector2d b = config_.camera.ideal_px(detail::foot_on(s.line, s.b));
       if (!((b - a).norm() > 1e-6)) return false;
       ideal_lines_[j] = detail::line_through(a, b);
     }
     return true;
-  }
-
-  // Undistorted (ideal pinhole) pixels of an image pixel, and back.
-  [[nodiscard]] Eigen::Vector2d to_ideal(const Eigen::Vector2d& px) const noexcept {
-    const Eigen::Vector2d n = config_.camera.undistort_normalized(px);
-    return config_.camera.project_pinhole(Eigen::Vector3d(n.x(), n.y(), 1.0));
-  }
-  [[nodiscard]] Eigen::Vector2d to_image(const Eigen::Vector2d& ideal) const noexcept {
-    return config_.camera.project(config_.camera.bearing_pinhole(ideal));
   }
 
   static SquarePnpConfig pnp_config() noexcept {

@@ -71,6 +71,15 @@ struct GateNetConfig {
   GateModel gate{};
 };
 
+/// `config` with the corner refinement GateNet had before 2026-12-25: the strongest colour edge near
+/// each side (QuadRefineConfig's defaults), the corners left on it (no mid-plane correction). For a
+/// replay of a run flown with it, and comparisons.
+inline GateNetConfig with_strongest_edge_refinement(GateNetConfig config) {
+  config.refine = detail::QuadRefineConfig{};
+  config.correct_parallax = false;
+  return config;
+}
+
 /// The network and the candidates of the last frame it ran on (shared by the two stages).
 class GateNet {
  public:
@@ -248,39 +257,21 @@ class GateNetKeypoints {
   // edges stay straight there), and the result is distorted back.
   void to_mid_plane(GateCorners& c) noexcept {
     const GateNetConfig& cfg = net_->config();
-    const Camera& camera = cfg.camera;
-    const bool lens = camera.intrinsics.has_distortion();
+    const bool lens = cfg.camera.intrinsics.has_distortion();
     GateCorners ideal = c;
-    if (lens) {
-      for (Eigen::Vector2d& px : ideal.px) {
-        const Eigen::Vector2d n = camera.undistort_normalized(px);
-        px = pinhole_.project_pinhole(Eigen::Vector3d(n.x(), n.y(), 1.0));
-      }
-    }
+    if (lens)
+      for (Eigen::Vector2d& px : ideal.px) px = cfg.camera.ideal_px(px);
     std::array<racetick::detail::Line2, corner_count> measured;
     for (std::size_t j = 0; j < corner_count; ++j)
       measured[j] = racetick::detail::line_through(ideal.px[j], ideal.px[(j + 1) % corner_count]);
     racetick::detail::correct_depth_parallax(ideal, measured, {pinhole_, cfg.gate, cfg.side_face_score},
                                              pnp_);
-    for (std::size_t k = 0; k < corner_count; ++k) {
-      if (!lens) {
-        c.px[k] = ideal.px[k];
-        continue;
-      }
-      const Eigen::Vector2d& p = ideal.px[k];
-      const CameraIntrinsics& in = camera.intrinsics;
-      c.px[k] =
-          camera.project(Eigen::Vector3d((p.x() - in.cx_px) / in.fx_px, (p.y() - in.cy_px) / in.fy_px, 1.0));
-    }
-  }
-
-  static Camera pinhole_of(Camera camera) noexcept {
-    camera.intrinsics.distortion = {};
-    return camera;
+    for (std::size_t k = 0; k < corner_count; ++k)
+      c.px[k] = lens ? cfg.camera.image_px(ideal.px[k]) : ideal.px[k];
   }
 
   std::shared_ptr<GateNet> net_;
-  Camera pinhole_ = pinhole_of(net_->config().camera);
+  Camera pinhole_ = net_->config().camera.pinhole();
   SquarePnpSolver pnp_;
 };
 
