@@ -219,8 +219,12 @@ int main(int argc, char** argv) {
   }
   // --- EskfEstimator (VQ2: camera + IMU only): IMU at 55 Hz (propagation + drag update per sample),
   // a gate fix per camera frame (30 Hz) from the true camera-to-gate pose with PnP-like noise; the
-  // drone flies at 8 m/s towards circuit's first gate, 15 m to 5 m away, weaving.
-  {
+  // drone flies at 8 m/s towards circuit's first gate, 15 m to 5 m away, weaving. Twice: as
+  // shipped, and without the outer-frame hypothesis (EskfConfig::outer_frame_ratio), whose second
+  // association runs when a gate stands near 1.8 x the fix's range (here gate 1, in line, 24 m).
+  for (const bool outer_frames : {true, false}) {
+    EskfConfig config;
+    if (!outer_frames) config.outer_frame_ratio = 0.0;
     const TrackMap map = load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/circuit.json");
     const TrackGate& g0 = map.gates.front();
     const Eigen::Matrix3d R_wg = g0.R_world_gate();
@@ -234,7 +238,7 @@ int main(int argc, char** argv) {
     const Eigen::Quaterniond q_wb(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
     const double speed = 8.0;
     const Eigen::Vector3d v_wb = speed * Eigen::Vector3d(through.x(), through.y(), 0.0).normalized();
-    EskfEstimator est(EskfConfig{}, map);
+    EskfEstimator est(config, map);
     double t = 0.0;
     Eigen::Vector3d p_wb = g0.p_world_ned_m - 15.0 * v_wb / speed;
     est.initialise_at(t, q_wb, p_wb, v_wb);
@@ -294,8 +298,9 @@ int main(int argc, char** argv) {
     char note[96];
     std::snprintf(note, sizeof note, "%d%% of %d fixes accepted (map gate 0, 5-15 m)",
                   fixes > 0 ? 100 * accepted / fixes : 0, fixes);
-    row("ESKF propagate+drag (per IMU)", summarise(imu_us, imu_alloc), 20.0);
-    row("ESKF gate fix", summarise(fix_us, fix_alloc), 20.0, note);
+    if (outer_frames) row("ESKF propagate+drag (per IMU)", summarise(imu_us, imu_alloc), 20.0);
+    row(outer_frames ? "ESKF gate fix" : "ESKF gate fix, no outer frames", summarise(fix_us, fix_alloc), 20.0,
+        note);
   }
   std::printf(
       "\nbudget = the estimation target (a tenth of the seed design's stage budget or better; "

@@ -162,6 +162,83 @@ TEST_CASE("ESKF: a far gate seen through a near one is associated with the far g
   }
 }
 
+TEST_CASE("ESKF: a far gate's outer frame boxed as an opening is dropped, not taken for the near gate") {
+  // What the learned detector does at a race start (circuit, vq2 look): gate 1's outer frame, seen
+  // through gate 0's opening, boxed and cornered as an opening. Its square PnP puts "an opening" at
+  // 1.5 / 2.7 of gate 1's range, near gate 0, and with the learned model's fix noise gate 0 takes it.
+  const Camera cam = Camera::ai_grand_prix();
+  const Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  const Eigen::Vector3d p(0.0, 0.0, -2.0);
+  TrackMap map;
+  map.gates = {gate_at(0, {10.0, 0.0, -2.0}, 0.0), gate_at(1, {20.0, 0.0, -2.0}, 0.0)};
+  EskfConfig learned;  // data/models/gate_net.eskf.json
+  learned.fix.lateral_sigma_per_m = 0.01;
+  learned.fix.depth_sigma_per_m = 0.05;
+  learned.fix.rotation_sigma_rad = 0.1;
+  learned.fix.rotation_sigma_per_m = 0.03;
+  GatePose outer_seen = seen(cam, map.gates[1], q, p);
+  outer_seen.p_cam_gate_m /= GateModel{}.outer_size_m / GateModel{}.inner_size_m;  // at 11.1 m
+  auto fly = [&](const EskfConfig& config, const GatePose& m, int fixes) {
+    return fixed_at_rest(config, map, cam, q, p, m, fixes);
+  };
+
+  SECTION("without the outer-frame hypothesis gate 0 takes it and the position moves ~1 m back") {
+    EskfConfig off = learned;
+    off.outer_frame_ratio = 0.0;
+    const EskfEstimator est = fly(off, outer_seen, 10);
+    CHECK(est.last_fix().result == GateFixInfo::Result::accepted);
+    CHECK(est.last_fix().gate == 0);
+    CHECK(est.state().p_world_ned_m.x() < p.x() - 0.5);
+  }
+  SECTION("with it (the default) the fix is dropped as gate 1's outer frame, the state unchanged") {
+    const EskfEstimator est = fly(learned, outer_seen, 10);
+    CHECK(est.last_fix().result == GateFixInfo::Result::outer_frame);
+    CHECK(est.last_fix().gate == 1);
+    CHECK(est.last_fix().mahalanobis2 < 1e-6);
+    CHECK(est.outer_frame_fixes() == 10);
+    CHECK(est.state().fixes_accepted == 0);
+    CHECK(est.state().fixes_rejected == 0);
+    CHECK((est.state().p_world_ned_m - p).norm() < 1e-3);
+  }
+  SECTION("its rotation flipped by the planar ambiguity, its centre alone still says outer frame") {
+    GatePose flipped = outer_seen;
+    flipped.R_cam_gate =
+        flipped.R_cam_gate * Eigen::AngleAxisd(deg(50.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
+    EskfConfig sharp = learned;  // rotation trusted as the colour pipeline's: 50 deg fails the gate
+    sharp.fix.rotation_sigma_per_m = 0.006;
+    EskfConfig off = sharp;
+    off.outer_frame_ratio = 0.0;
+    CHECK(fly(off, flipped, 1).last_fix().result == GateFixInfo::Result::accepted_position);
+    const EskfEstimator est = fly(sharp, flipped, 10);
+    CHECK(est.last_fix().result == GateFixInfo::Result::outer_frame);
+    CHECK(est.last_fix().gate == 1);
+    CHECK((est.state().p_world_ned_m - p).norm() < 1e-3);
+  }
+  SECTION("gate 0's own opening, the estimate a metre ahead, is taken for gate 0") {
+    const Eigen::Vector3d p_ahead = p + Eigen::Vector3d(1.0, 0.0, 0.0);
+    const GatePose near_seen = seen(cam, map.gates[0], q, p);
+    TrackMap apart = map;  // gate 1 at 30 m: nowhere near 1.8 x 10 m
+    apart.gates[1].p_world_ned_m.x() = 30.0;
+    const EskfEstimator est = fixed_at_rest(learned, apart, cam, q, p_ahead, near_seen, 10);
+    CHECK(est.last_fix().result == GateFixInfo::Result::accepted);
+    CHECK(est.last_fix().gate == 0);
+    CHECK(est.outer_frame_fixes() == 0);
+    CHECK(est.state().p_world_ned_m.x() < p_ahead.x() - 0.5);
+    // The price (EskfConfig::outer_frame_penalty): with gate 1 at 20 m, the opening as an outer
+    // frame is a gate at 18 m, a metre from where the estimate puts gate 1 (19 m): as near as the
+    // opening is to gate 0, with a range noise 1.8 times as wide, so the likelier explanation, and
+    // the fix is dropped. A penalty of 4 keeps it.
+    CHECK(fixed_at_rest(learned, map, cam, q, p_ahead, near_seen, 1).last_fix().result ==
+          GateFixInfo::Result::outer_frame);
+    EskfConfig penalised = learned;
+    penalised.outer_frame_penalty = 4.0;
+    const EskfEstimator kept = fixed_at_rest(penalised, map, cam, q, p_ahead, near_seen, 10);
+    CHECK(kept.last_fix().result == GateFixInfo::Result::accepted);
+    CHECK(kept.last_fix().gate == 0);
+    CHECK(kept.state().p_world_ned_m.x() < p_ahead.x() - 0.5);
+  }
+}
+
 TEST_CASE("ESKF: gyro and accelerometer biases converge at rest with gate fixes") {
   const Camera cam = Camera::ai_grand_prix();
   TrackMap map;
@@ -385,7 +462,7 @@ TEST_CASE("ESKF: the pruned gate association picks what trying every gate and la
   std::normal_distribution<double> n(0.0, 1.0);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const Eigen::Matrix3d flip = Eigen::AngleAxisd(pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  int evaluated = 0, matched = 0;
+  int evaluated = 0, matched = 0, bounded = 0;
   for (int trial = 0; trial < 400; ++trial) {
     std::vector<TrackGate> gates;
     for (int i = 0; i < 8; ++i)
@@ -445,8 +522,28 @@ TEST_CASE("ESKF: the pruned gate association picks what trying every gate and la
       CHECK((pruned.r - brute.r).norm() < 1e-12);
     }
     matched += pruned.gate == brute.gate ? 1 : 0;
+    // The centre bound (detail::CentreBound, for the outer-frame association) only skips gates that
+    // cannot be within its distance: whatever is within it is still found, by both associations.
+    for (const double m2_max : {3.0, 22.5, 100.0}) {
+      const detail::GateFixCandidate near =
+          detail::associate_gate(P, R_wb, p_wb, cam.T_body_cam, gates, meas, noise, m2_max);
+      if (brute.gate >= 0 && brute.mahalanobis2 < m2_max) {
+        CHECK(near.gate == brute.gate);
+        CHECK(std::abs(near.mahalanobis2 - brute.mahalanobis2) <= 1e-9 * (1.0 + brute.mahalanobis2));
+        bounded += 1;
+      }
+      const detail::GatePositionCandidate all =
+          detail::associate_gate_position(P, R_wb, p_wb, cam.T_body_cam, gates, meas, noise);
+      const detail::GatePositionCandidate within =
+          detail::associate_gate_position(P, R_wb, p_wb, cam.T_body_cam, gates, meas, noise, m2_max);
+      if (all.gate >= 0 && all.mahalanobis2 < m2_max) {
+        CHECK(within.gate == all.gate);
+        CHECK(within.mahalanobis2 == all.mahalanobis2);
+      }
+    }
   }
   CHECK(matched == evaluated);
+  CHECK(bounded >= 100);  // the bound was tested where it matters, not only on hopeless fixes
 }
 
 TEST_CASE("ESKF: a fix whose rotation the planar ambiguity flipped still gives the gate's centre") {

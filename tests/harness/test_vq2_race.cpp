@@ -4,6 +4,9 @@
 // every gate in order, no collision, and the estimator's error against the simulator's truth
 // within the issue's targets (attitude p95 <= 2 deg, position p95 <= 0.5 m, velocity p95 <= 0.5 m/s);
 // and through a 1.5 s camera outage (no frames, IMU only) the position error grows by less than 1 m.
+// The same host on the vq2 look (plain gates among distractors, the learned GateNet perception and
+// its gate-fix noise): split_s, whose start shows gate 1 through gate 0 (its outer frame boxed as an
+// opening), flown by the PID pilot with the estimator's outer-frame reading.
 // Heavy (rendering): named vision_race: like the other rendered races (skipped under the sanitizers).
 #include <algorithm>
 #include <numbers>
@@ -14,6 +17,9 @@
 #include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
+#include "racetick/io/config_json.hpp"
+#include "racetick/io/json_fields.hpp"
+#include "racetick/perception/dnn/gate_net.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick;
@@ -92,4 +98,37 @@ TEST_CASE("vision_race: VQ2 telemetry - through a 1.5 s camera outage the positi
   CHECK(speed_at_start_mps > 2.0);  // it was flying, not hovering
   CHECK(worst_in_outage_m - error_at_start_m < 1.0);
   CHECK(r.collisions == 0);
+}
+
+TEST_CASE("vision_race: vq2 look, learned perception, VQ2 telemetry - PID pilot flies split_s, seed 7") {
+  // Without the outer-frame reading (EskfConfig::outer_frame_ratio 0) this race hits gate 0: from
+  // the start gate 1's outer frame, seen through gate 0, was taken for gate 0 and the estimate pulled
+  // 2.4 m back in 1.4 s (docs/estimation.md, "Outer frames").
+  sim::SimConfig sc = test::vq2_host_config(7);
+  sc.render.look = sim::Look::vq2;
+  sim::Simulator simulator(sc, racetick::load_track_map(track_file("split_s")));
+  const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
+  EskfConfig eskf = harness::eskf_config_for(simulator);
+  const std::string sidecar = std::string(RACETICK_DATA_DIR) + "/models/gate_net.eskf.json";
+  config_from_json(json_fields::load_file(sidecar), json_fields::Source(sidecar), "", eskf, /*strict=*/true);
+  cv::setNumThreads(1);
+  auto [detector, keypoints] =
+      dnn::make_gate_net({.model_path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx",
+                          .camera = cfg.camera,
+                          .gate = cfg.gate});
+  harness::LearnedRaceTick<PidPilot, NullLogger, EskfEstimator> tick(
+      cfg, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
+      PidPilot(test::shipped_pid_config(simulator)), SamdDepthRefiner(), NullLogger(), ContinuitySelector(),
+      EskfEstimator(eskf, cfg.track_map));
+  harness::RaceRunOptions opt;
+  opt.vq1_telemetry = false;
+  const harness::RaceResult r = harness::run_race(simulator, tick, opt);
+  INFO(describe(r));
+  CHECK(r.success);
+  CHECK(r.collisions == 0);
+  REQUIRE(r.estimate);
+  INFO("position p95 " << r.estimate->position_m.p95 << " m, outer frames dropped "
+                       << tick.estimator().outer_frame_fixes());
+  CHECK(r.estimate->position_m.p95 <= 0.5);
+  CHECK(tick.estimator().outer_frame_fixes() >= 5);  // the start's outer frames, dropped
 }

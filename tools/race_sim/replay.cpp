@@ -57,6 +57,9 @@ int replay_run(const Options& o) {
   std::optional<EskfEstimator> eskf;
   if (c.contains("eskf")) {
     EskfConfig ec;
+    // Runs logged before the estimator read fixes as outer frames too (2026-12-25) took every fix
+    // as an opening.
+    if (!c["eskf"].contains("outer_frame_ratio")) ec.outer_frame_ratio = 0.0;
     config_from_json(c["eskf"], json_fields::Source(meta_file), "configuration.eskf", ec, /*strict=*/true);
     eskf.emplace(ec, cfg.track_map);
   } else if (c.value("telemetry", "vq1") == "vq2") {

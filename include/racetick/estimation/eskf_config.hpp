@@ -35,6 +35,20 @@ struct EskfConfig {
   /// passes this gate (chi-square, 3 dof; 16.3 ~ 99.9 %): the learned corners' PnP rotations are
   /// often flipped by the planar ambiguity while their centres are good. <= 0: off.
   double fix_position_chi2 = 16.3;
+  /// The gate's outer side over its opening's (GateModel: 2.7 m / 1.5 m;
+  /// harness::eskf_config_for sets it from the simulated gate). A far gate seen through a
+  /// near one's opening is often boxed by its outer frame (the learned detector at a race start), and
+  /// its square PnP pose then says "an opening at 1 / ratio of that gate's range": a wrong fix of
+  /// whichever gate is near that point. A fix the map explains better with its position scaled by
+  /// this ratio (it passes fix_gate_chi2, or fix_position_chi2 for its centre, at a Mahalanobis
+  /// distance^2 below the opening's by more than outer_frame_penalty) is dropped, counted, and
+  /// neither updates nor relocalises the filter. <= 1: off.
+  double outer_frame_ratio = 2.7 / 1.5;
+  /// 0: the likelier explanation wins. Its price: a fix of the near gate whose estimate is off, with
+  /// a gate standing near `ratio` times its range, can be dropped (1 in ~1,500 in three races). A
+  /// positive penalty keeps more of those, and takes more outer frames: in the vq2-look races
+  /// 1 flew as 0, 2-4 lost 1-2 of 30 (docs/estimation.md, "Outer frames").
+  double outer_frame_penalty = 0.0;
   double min_fix_confidence = 0.3;  ///< detections below this confidence are not used
   double max_imu_dt_s = 0.2;        ///< a longer gap between samples is propagated at this step
   /// Impacts: a specific force above this (8 g; flight gives at most thrust plus drag, ~5 g at
@@ -88,6 +102,8 @@ void fields(V& v, EskfConfig& c) {
   v.group("fix", c.fix);
   v.field("fix_gate_chi2", c.fix_gate_chi2);
   v.field("fix_position_chi2", c.fix_position_chi2);
+  v.field("outer_frame_ratio", c.outer_frame_ratio);
+  v.field("outer_frame_penalty", c.outer_frame_penalty);
   v.field("min_fix_confidence", c.min_fix_confidence);
   v.field("max_imu_dt_s", c.max_imu_dt_s);
   v.field("impact_accel_mps2", c.impact_accel_mps2);

@@ -53,6 +53,8 @@ class EskfEstimator {
   [[nodiscard]] std::uint64_t relative_updates() const noexcept { return memory_.relative_accepted; }
   /// Fixes taken for the gate centre alone (their rotation failed the gate; EskfConfig::fix_position_chi2).
   [[nodiscard]] std::uint64_t position_fixes() const noexcept { return memory_.position_accepted; }
+  /// Fixes dropped as a gate's outer frame seen as an opening (EskfConfig::outer_frame_ratio).
+  [[nodiscard]] std::uint64_t outer_frame_fixes() const noexcept { return memory_.outer_frame; }
   /// Relocalisations: fixes accepted after the uncertainty was widened (see EskfConfig).
   [[nodiscard]] std::uint64_t relocalisations() const noexcept { return memory_.relocalisations; }
   /// Late fixes taken at their capture time, and late fixes dropped (older than the history or than
@@ -214,6 +216,7 @@ class EskfEstimator {
     const Mat3 R_wb = q_wb_.toRotationMatrix();
     detail::GateFixCandidate c =
         detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
+    if (explained_as_outer_frame(R_wb, fix, c)) return;
     if ((c.gate < 0 || !(c.mahalanobis2 < config_.fix_gate_chi2)) && fix.expected_gate >= 0 &&
         config_.relocalise_after_rejections > 0 &&
         memory_.consecutive_rejected + 1 >= config_.relocalise_after_rejections) {
@@ -252,6 +255,48 @@ class EskfEstimator {
     memory_.last_fix_gate = c.gate;
     memory_.last_fix_t_s = fix.t_s;
     ++memory_.accepted;
+  }
+
+  // True (and the fix recorded as dropped) when the map explains the fix better as a gate's outer
+  // frame seen as an opening: the pose with its position scaled by EskfConfig::outer_frame_ratio
+  // passes the 6-dof gate closer than `inner` does by outer_frame_penalty, or, `inner` failing that
+  // gate, its centre passes the position gate closer than the unscaled centre by as much. The
+  // rotation is the same either way.
+  bool explained_as_outer_frame(const Mat3& R_wb, const GateFix& fix,
+                                const detail::GateFixCandidate& inner) noexcept {
+    const double k = config_.outer_frame_ratio;
+    if (!(k > 1.0) || !std::isfinite(k)) return false;
+    GatePose outer = fix.pose_cam;
+    outer.p_cam_gate_m *= k;
+    // Most fixes are openings, and no gate stands where their outer-frame reading puts one: gates
+    // whose centre cannot pass the gates are not tried (detail::CentreBound).
+    const double m2_max = std::max(config_.fix_gate_chi2, config_.fix_position_chi2);
+    int gate = -1;
+    double m2 = 0.0;
+    const detail::GateFixCandidate o =
+        detail::associate_gate(P_, R_wb, p_, fix.T_body_cam, map_->gates, outer, config_.fix, m2_max);
+    const bool inner_passes = inner.gate >= 0 && inner.mahalanobis2 < config_.fix_gate_chi2;
+    if (o.gate >= 0 && o.mahalanobis2 < config_.fix_gate_chi2 &&
+        o.mahalanobis2 + config_.outer_frame_penalty < inner.mahalanobis2) {
+      gate = o.gate;
+      m2 = o.mahalanobis2;
+    } else if (!inner_passes && config_.fix_position_chi2 > 0.0) {
+      const detail::GatePositionCandidate po = detail::associate_gate_position(
+          P_, R_wb, p_, fix.T_body_cam, map_->gates, outer, config_.fix, m2_max);
+      if (po.gate < 0 || !(po.mahalanobis2 < config_.fix_position_chi2)) return false;
+      const detail::GatePositionCandidate pi = detail::associate_gate_position(
+          P_, R_wb, p_, fix.T_body_cam, map_->gates, fix.pose_cam, config_.fix);
+      if (!(po.mahalanobis2 + config_.outer_frame_penalty < pi.mahalanobis2)) return false;
+      gate = po.gate;
+      m2 = po.mahalanobis2;
+    } else {
+      return false;
+    }
+    last_fix_.result = GateFixInfo::Result::outer_frame;
+    last_fix_.gate = gate;
+    last_fix_.mahalanobis2 = m2;
+    ++memory_.outer_frame;
+    return true;
   }
 
   // The fix's gate centre alone (its rotation dropped), against the map gate nearest in position:

@@ -58,6 +58,8 @@ inline EskfConfig eskf_config_for(const sim::Simulator& sim) {
   // The body drag is per axis; the filter's model is one horizontal coefficient (x and y alike).
   c.drag_linear_per_s = 0.5 * (q.drag_linear.x() + q.drag_linear.y()) / q.mass_kg;
   c.drag_cubic_s_per_m2 = 0.5 * (q.drag_cubic.x() + q.drag_cubic.y()) / q.mass_kg;
+  const GateModel& g = sim.config().gate;
+  c.outer_frame_ratio = g.outer_size_m / g.inner_size_m;
   return c;
 }
 

@@ -30,6 +30,7 @@ struct EskfUpdateMemory {
   std::uint64_t accepted = 0;           ///< fixes taken (position-only ones included)
   std::uint64_t position_accepted = 0;  ///< of those, taken for the gate centre alone
   std::uint64_t rejected = 0;
+  std::uint64_t outer_frame = 0;  ///< dropped as a gate's outer frame (EskfConfig::outer_frame_ratio)
   std::uint64_t relative_accepted = 0;
   std::uint64_t relocalisations = 0;
 };

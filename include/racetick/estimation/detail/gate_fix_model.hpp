@@ -59,8 +59,9 @@ void fields(V& v, GateFixNoise& c) {
 /// filter's time (EskfConfig::max_fix_delay_s) or before the filter's history.
 struct GateFixInfo {
   /// accepted_position: the pose failed the gate but its position alone passed and was taken
-  /// (EskfConfig::fix_position_chi2).
-  enum class Result { none, accepted, accepted_position, rejected, invalid, late_dropped };
+  /// (EskfConfig::fix_position_chi2). outer_frame: the map explains the corners better as a gate's
+  /// outer frame than as an opening (EskfConfig::outer_frame_ratio); dropped.
+  enum class Result { none, accepted, accepted_position, rejected, outer_frame, invalid, late_dropped };
   Result result = Result::none;
   int gate = -1;  ///< the associated map gate (also when rejected: the nearest)
   double mahalanobis2 = 0.0;
@@ -150,15 +151,41 @@ inline const std::array<Eigen::Matrix3d, 8>& square_gate_symmetries() {
   return s;
 }
 
+/// A lower bound of a gate centre's Mahalanobis distance^2 that needs no Jacobian, to skip gates
+/// that cannot be within `m2_max` of a measured centre: m2 >= |r|^2 / trace(S), and trace(S) <=
+/// (|p_body| sqrt(tr P_att) + sqrt(tr P_pos))^2 + trace(Rn) (H's attitude block R_bc^T [p_body]x has
+/// spectral norm |p_body|, its position block is a rotation; Minkowski). The 6-dof distance is at
+/// least its position part's. m2_max infinite: every gate may be.
+struct CentreBound {
+  double s_att = 0.0, s_pos = 0.0, trace_noise = 0.0;
+  double m2_max = std::numeric_limits<double>::infinity();
+
+  CentreBound(const EskfMatrix& P, const GatePose& meas, const GateFixNoise& noise, double m2) noexcept
+      : m2_max(m2) {
+    const GateFixNoise::Sigmas sig = noise.at_range(meas.p_cam_gate_m.norm());
+    trace_noise = 2.0 * sig.lateral_m * sig.lateral_m + sig.depth_m * sig.depth_m;
+    s_att = std::sqrt(std::max(0.0, P.block<3, 3>(0, 0).trace()));
+    s_pos = std::sqrt(std::max(0.0, P.block<3, 3>(6, 6).trace()));
+  }
+  [[nodiscard]] bool may_be_within(const Eigen::Vector3d& p_body, const Eigen::Vector3d& p_cam_pred,
+                                   const Eigen::Vector3d& p_cam_meas) const noexcept {
+    if (!std::isfinite(m2_max)) return true;
+    const double s = p_body.norm() * s_att + s_pos;
+    return (p_cam_meas - p_cam_pred).squaredNorm() < m2_max * (s * s + trace_noise);
+  }
+};
+
 /// The map gate (and labelling, square_gate_symmetries) nearest the prediction in Mahalanobis
 /// distance; gate -1 when no gate is in front of the camera. Exact, but cheap on a many-gate map:
 /// the candidate of least rotation bound (gate_trace_threshold) is evaluated first, and every other
 /// only where its bound is below the best distance so far (a labelling a quarter turn or more from
-/// the prediction almost never is), compared as traces (gate_trace_threshold).
-inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
-                                       const Eigen::Vector3d& p_wb, const Eigen::Isometry3d& T_bc,
-                                       std::span<const TrackGate> gates, const GatePose& meas,
-                                       const GateFixNoise& noise) noexcept {
+/// the prediction almost never is), compared as traces (gate_trace_threshold). With a finite
+/// `centre_m2_max`, gates whose centre cannot be within it (CentreBound) are not tried: an
+/// association by position, which the rotation bound does not prune (EskfConfig::outer_frame_ratio).
+inline GateFixCandidate associate_gate(
+    const EskfMatrix& P, const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_wb,
+    const Eigen::Isometry3d& T_bc, std::span<const TrackGate> gates, const GatePose& meas,
+    const GateFixNoise& noise, double centre_m2_max = std::numeric_limits<double>::infinity()) noexcept {
   constexpr std::size_t labellings = 8;
   GateFixCandidate best;
   GateFixCandidate c;
@@ -167,11 +194,13 @@ inline GateFixCandidate associate_gate(const EskfMatrix& P, const Eigen::Matrix3
   const Eigen::Matrix3d R_cw = T_bc.linear().transpose() * R_wb.transpose();
   const double sigma_rot = noise.at_range(std::max(meas.p_cam_gate_m.norm(), 0.0)).rotation_rad;
   const double denom = P.block<3, 3>(0, 0).trace() + 3.0 * sigma_rot * sigma_rot;
+  const CentreBound bound(P, meas, noise, centre_m2_max);
   // trace((R_cam S)^T R_meas) = sum(S .* (R_cam^T R_meas)) for each labelling S of gate i, or
-  // false when the gate is behind the camera (not what it saw).
+  // false when the gate is behind the camera (not what it saw) or its centre out of the bound.
   auto traces = [&](std::size_t i, std::array<double, labellings>& tr) {
-    const Eigen::Vector3d p_cam = T_cb * (R_wb.transpose() * (gates[i].p_world_ned_m - p_wb));
-    if (!(p_cam.z() > 0.0)) return false;
+    const Eigen::Vector3d p_body = R_wb.transpose() * (gates[i].p_world_ned_m - p_wb);
+    const Eigen::Vector3d p_cam = T_cb * p_body;
+    if (!(p_cam.z() > 0.0) || !bound.may_be_within(p_body, p_cam, meas.p_cam_gate_m)) return false;
     const Eigen::Matrix3d A = (R_cw * gates[i].R_world_gate()).transpose() * meas.R_cam_gate;
     for (std::size_t k = 0; k < labellings; ++k) tr[k] = sym[k].cwiseProduct(A).sum();
     return true;
@@ -226,15 +255,21 @@ struct GatePositionCandidate {
 /// set of corners is the weak part of the pose (the planar two-fold ambiguity flips it by tens of
 /// degrees at range), while its centre stays good; a fix whose rotation fails the 6-dof gate can
 /// still give position. The centre does not depend on which side of the gate was seen, so one
-/// evaluation per gate. Only for fixes the 6-dof gate rejected: not pruned.
-inline GatePositionCandidate associate_gate_position(const EskfMatrix& P, const Eigen::Matrix3d& R_wb,
-                                                     const Eigen::Vector3d& p_wb,
-                                                     const Eigen::Isometry3d& T_bc,
-                                                     std::span<const TrackGate> gates, const GatePose& meas,
-                                                     const GateFixNoise& noise) noexcept {
+/// evaluation per gate. Only for fixes the 6-dof gate rejected: not pruned, unless `centre_m2_max`
+/// is finite (CentreBound, as in associate_gate).
+inline GatePositionCandidate associate_gate_position(
+    const EskfMatrix& P, const Eigen::Matrix3d& R_wb, const Eigen::Vector3d& p_wb,
+    const Eigen::Isometry3d& T_bc, std::span<const TrackGate> gates, const GatePose& meas,
+    const GateFixNoise& noise, double centre_m2_max = std::numeric_limits<double>::infinity()) noexcept {
   GatePositionCandidate best;
   GateFixCandidate c;
+  const CentreBound bound(P, meas, noise, centre_m2_max);
+  const Eigen::Isometry3d T_cb = T_bc.inverse();
   for (std::size_t i = 0; i < gates.size(); ++i) {
+    if (std::isfinite(centre_m2_max)) {
+      const Eigen::Vector3d p_body = R_wb.transpose() * (gates[i].p_world_ned_m - p_wb);
+      if (!bound.may_be_within(p_body, T_cb * p_body, meas.p_cam_gate_m)) continue;
+    }
     gate_residual(R_wb, p_wb, T_bc, gates[i].R_world_gate(), gates[i].p_world_ned_m, meas, noise, c);
     if (!(meas.p_cam_gate_m.z() - c.r.z() > 0.0)) continue;  // the predicted centre is behind the camera
     const Eigen::Vector3d r = c.r.head<3>();
