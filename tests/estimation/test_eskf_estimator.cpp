@@ -6,12 +6,15 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "gate_scenario.hpp"
 #include "racetick/core/camera.hpp"
 #include "racetick/core/track_map.hpp"
 #include "racetick/estimation/eskf_estimator.hpp"
+#include "racetick/io/config_json.hpp"
+#include "racetick/io/json_fields.hpp"
 #include "support/catch.hpp"
 
 using namespace racetick;
@@ -171,11 +174,11 @@ TEST_CASE("ESKF: a far gate's outer frame boxed as an opening is dropped, not ta
   const Eigen::Vector3d p(0.0, 0.0, -2.0);
   TrackMap map;
   map.gates = {gate_at(0, {10.0, 0.0, -2.0}, 0.0), gate_at(1, {20.0, 0.0, -2.0}, 0.0)};
-  EskfConfig learned;  // data/models/gate_net.eskf.json
-  learned.fix.lateral_sigma_per_m = 0.01;
-  learned.fix.depth_sigma_per_m = 0.05;
-  learned.fix.rotation_sigma_rad = 0.1;
-  learned.fix.rotation_sigma_per_m = 0.03;
+  EskfConfig learned;  // the learned model's fix noise, as race_sim reads it beside the model
+  const std::string sidecar = std::string(RACETICK_DATA_DIR) + "/models/gate_net.eskf.json";
+  config_from_json(json_fields::load_file(sidecar), json_fields::Source(sidecar), "", learned,
+                   /*strict=*/true);
+  REQUIRE(learned.fix.depth_sigma_per_m > 3.0 * EskfConfig{}.fix.depth_sigma_per_m);  // why gate 0 takes it
   GatePose outer_seen = seen(cam, map.gates[1], q, p);
   outer_seen.p_cam_gate_m /= GateModel{}.outer_size_m / GateModel{}.inner_size_m;  // at 11.1 m
   auto fly = [&](const EskfConfig& config, const GatePose& m, int fixes) {

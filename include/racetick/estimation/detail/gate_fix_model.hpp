@@ -162,6 +162,7 @@ struct CentreBound {
 
   CentreBound(const EskfMatrix& P, const GatePose& meas, const GateFixNoise& noise, double m2) noexcept
       : m2_max(m2) {
+    if (!std::isfinite(m2_max)) return;  // unbounded (every association but the outer frame's)
     const GateFixNoise::Sigmas sig = noise.at_range(meas.p_cam_gate_m.norm());
     trace_noise = 2.0 * sig.lateral_m * sig.lateral_m + sig.depth_m * sig.depth_m;
     s_att = std::sqrt(std::max(0.0, P.block<3, 3>(0, 0).trace()));
