@@ -31,13 +31,16 @@ using namespace racetick;
 
 namespace {
 
-// A 320x192 GateNet-layout model [1, 17, 3] whose output is `rows` (17 rows of 3 anchors).
+// A 320x192 GateNet-layout model [1, rows, N] whose output is `rows` (17 rows of N anchors each).
 std::string write_gate_net_model(const std::string& name, const std::vector<std::vector<float>>& rows) {
   const std::string path = std::string(RACETICK_TEST_OUTPUT_DIR) + "/" + name;
   std::vector<float> flat;
   for (const auto& r : rows) flat.insert(flat.end(), r.begin(), r.end());
   test::onnx::write_file(path, test::onnx::constant_output_model(
-                                   192, 320, {1, static_cast<std::int64_t>(rows.size()), 3}, flat));
+                                   192, 320,
+                                   {1, static_cast<std::int64_t>(rows.size()),
+                                    static_cast<std::int64_t>(rows.empty() ? 0 : rows.front().size())},
+                                   flat));
   return path;
 }
 
@@ -58,6 +61,8 @@ dnn::GateNetConfig held_out_thresholds() {
     cfg.confidence_threshold = std::stof(c);
   if (const char* m = std::getenv("RACETICK_GATE_NET_MIN_BOX"); m != nullptr && *m != '\0')
     cfg.min_box_px = std::stod(m);
+  if (const char* r = std::getenv("RACETICK_GATE_NET_DUPLICATE_RATIO"); r != nullptr && *r != '\0')
+    cfg.duplicate_size_ratio = std::stod(r);
   return cfg;
 }
 
@@ -144,6 +149,27 @@ TEST_CASE("gate net layout: boxes in frame pixels, NMS, the target's corners fro
   }
 }
 
+TEST_CASE("gate net layout: duplicate_size_ratio drops overlapping boxes of a similar size only") {
+  // Net-pixel boxes (frame = 2 x net, 6 px padding): A 40x40 at (160, 96), conf 0.9; B the same size
+  // 25 px to its right (IoU 0.23: NMS keeps it), 0.8; C 16x16 inside A (2.5x smaller), 0.7; D 40x40
+  // apart from all, 0.6.
+  const std::vector<float> cx{160, 185, 160, 260}, cy{96, 96, 96, 96}, side{40, 40, 16, 40},
+      conf{0.9f, 0.8f, 0.7f, 0.6f};
+  std::vector<std::vector<float>> rows{cx, cy, side, side, conf};
+  for (int k = 0; k < 4; ++k) rows.insert(rows.end(), {cx, cy, std::vector<float>(4, 0.9f)});
+  const std::string path = write_gate_net_model("gate_net_duplicates.onnx", rows);
+  const cv::Mat img(360, 640, CV_8UC3, cv::Scalar(60, 90, 120));
+  const auto confidences = [&](double ratio) {
+    auto [detector, unused] = dnn::make_gate_net({.model_path = path, .duplicate_size_ratio = ratio});
+    std::vector<float> c;
+    for (const Detection& d : detector.detect(view_of(img, 1))) c.push_back(static_cast<float>(d.confidence));
+    return c;
+  };
+  CHECK(confidences(0.0) == std::vector<float>{0.9f, 0.8f, 0.7f, 0.6f});  // off: what NMS keeps
+  CHECK(confidences(1.5) == std::vector<float>{0.9f, 0.7f, 0.6f});        // B is A's duplicate
+  CHECK(confidences(3.0) == std::vector<float>{0.9f, 0.6f});              // C within 3x of A too
+}
+
 TEST_CASE("gate net layout: a model of another layout is rejected at load time") {
   const std::vector<std::vector<float>> five(5, std::vector<float>{1.0f, 2.0f, 3.0f});
   const std::string path = write_gate_net_model("gate_net_detect_layout.onnx", five);
@@ -167,7 +193,7 @@ void check_learned_targets(const char* what, double extra_roll_rad) {
   LearnedScores raw;
   const dnn::GateNetConfig thresholds = held_out_thresholds();
   WARN(what << ": confidence threshold " << thresholds.confidence_threshold << ", min box "
-            << thresholds.min_box_px << " px");
+            << thresholds.min_box_px << " px, duplicate size ratio " << thresholds.duplicate_size_ratio);
   score_gate_net(tracks, 30, 4242, false, raw, extra_roll_rad, thresholds);
   WARN(what << ", network corners (no edge refinement): corner median "
             << gate_net_quantile(raw.corner_err, 0.5) << " px, p95 "
@@ -318,24 +344,29 @@ TEST_CASE("gate net: the shipped model's estimator sidecar is EskfConfig fields 
   CHECK(learned.fix_gate_chi2 == colour.fix_gate_chi2);  // only the noise model differs
 }
 
-// Opt-in study: what the detector's two thresholds buy on a validation set (4 other random tracks and
-// height_turns, renderer seed 777, level and banked views), to choose an operating point before it is
-// measured once on the held-out set above. `test_perception '[gate-net-operating-points]' -s`.
+// Opt-in study: what the detector's two thresholds and the duplicate drop buy on a validation set (4
+// other random tracks and height_turns, renderer seed 777, level and banked views), to choose an
+// operating point before it is measured once on the held-out set above.
+// `test_perception '[gate-net-operating-points]' -s` (~20 min).
 TEST_CASE("learned gate net: operating points on the validation set", "[.][gate-net-operating-points]") {
   std::vector<sim::Track> tracks;
   for (std::uint64_t k = 0; k < 4; ++k)
     tracks.push_back(sim::random_track(sim::hash_words(0x76616c69ull, k)));
   tracks.push_back(load_track_map(std::string(RACETICK_DATA_DIR) + "/tracks/height_turns.json"));
-  for (const float confidence : {0.4f, 0.5f, 0.55f, 0.58f, 0.6f, 0.65f, 0.7f}) {
-    for (const double min_box : {0.0, 16.0, 20.0, 24.0}) {
-      dnn::GateNetConfig cfg;
-      cfg.confidence_threshold = confidence;
-      cfg.min_box_px = min_box;
-      LearnedScores level, banked;
-      score_gate_net(tracks, 30, 777, true, level, 0.0, cfg);
-      score_gate_net(tracks, 30, 777, true, banked, 100.0 * std::numbers::pi / 180.0, cfg);
-      WARN("confidence " << confidence << ", min box " << min_box << " px: level " << test::describe(level)
-                         << "; banked " << test::describe(banked));
+  for (const double duplicate_ratio : {0.0, 1.5}) {
+    for (const float confidence : {0.4f, 0.5f, 0.55f, 0.58f, 0.6f, 0.65f, 0.7f}) {
+      for (const double min_box : {0.0, 16.0, 20.0, 24.0}) {
+        dnn::GateNetConfig cfg;
+        cfg.confidence_threshold = confidence;
+        cfg.min_box_px = min_box;
+        cfg.duplicate_size_ratio = duplicate_ratio;
+        LearnedScores level, banked;
+        score_gate_net(tracks, 30, 777, true, level, 0.0, cfg);
+        score_gate_net(tracks, 30, 777, true, banked, 100.0 * std::numbers::pi / 180.0, cfg);
+        WARN("duplicate ratio " << duplicate_ratio << ", confidence " << confidence << ", min box " << min_box
+                                << " px: level " << test::describe(level) << "; banked "
+                                << test::describe(banked));
+      }
     }
   }
 }

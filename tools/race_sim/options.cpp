@@ -22,6 +22,7 @@ namespace {
          "[--sim-config FILE]\n"
       << "                [--detector color|learned] [--model ONNX]   (learned: default for --look vq2)\n"
       << "                [--gate-confidence C] [--gate-min-box PX]   (the learned detector's thresholds)\n"
+      << "                [--gate-duplicate-ratio R]   (the learned detector's duplicate drop; 0 off)\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -68,6 +69,11 @@ Options parse_options(int argc, char** argv) {
       o.gate_min_box_px = std::stod(value());
       if (!(o.gate_min_box_px >= 0.0 && o.gate_min_box_px < 1000.0))
         usage("--gate-min-box must be in [0, 1000) px");
+    } else if (a == "--gate-duplicate-ratio") {
+      o.gate_duplicate_ratio = std::stod(value());
+      if (!(o.gate_duplicate_ratio == 0.0 ||
+            (o.gate_duplicate_ratio > 1.0 && o.gate_duplicate_ratio < 100.0)))
+        usage("--gate-duplicate-ratio must be 0 (off) or in (1, 100)");
     } else if (a == "--seed") {
       o.seed = std::stoull(value());
     } else if (a == "--seeds") {

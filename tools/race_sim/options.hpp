@@ -26,6 +26,7 @@ struct Options {
   /// The learned detector's operating point (GateNetConfig; docs/perception.md, "Operating points").
   float gate_confidence = dnn::GateNetConfig{}.confidence_threshold;
   double gate_min_box_px = dnn::GateNetConfig{}.min_box_px;
+  double gate_duplicate_ratio = dnn::GateNetConfig{}.duplicate_size_ratio;
   bool map = true;
   std::uint64_t seed = 1;
   int seeds = 1;

@@ -36,6 +36,7 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"model", o.detector_or_look() == "learned" ? o.model : std::string()},
               {"gate_confidence", o.gate_confidence},
               {"gate_min_box_px", o.gate_min_box_px},
+              {"gate_duplicate_ratio", o.gate_duplicate_ratio},
               {"gate_corner_refinement", front_face_refinement},
               {"use_track_map", o.map},
               {"seed", seed},
@@ -161,7 +162,10 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
   auto fly_tick = [&](auto& tick) { return fly(o, simulator, tick, report); };
   const PerceptionChoice perception{
       o.detector_or_look(),
-      {.model_path = o.model, .confidence_threshold = o.gate_confidence, .min_box_px = o.gate_min_box_px}};
+      {.model_path = o.model,
+       .confidence_threshold = o.gate_confidence,
+       .min_box_px = o.gate_min_box_px,
+       .duplicate_size_ratio = o.gate_duplicate_ratio}};
   if (!write_log)
     return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, perception,
                           fly_tick);

@@ -42,7 +42,9 @@ int replay_run(const Options& o) {
       c.value("detector", std::string("color")),
       {.model_path = c.value("model", std::string()),
        .confidence_threshold = c.value("gate_confidence", defaults.confidence_threshold),
-       .min_box_px = c.value("gate_min_box_px", defaults.min_box_px)}};
+       .min_box_px = c.value("gate_min_box_px", defaults.min_box_px),
+       // Runs logged before the duplicate drop (2026-12-25) kept every box NMS kept.
+       .duplicate_size_ratio = c.value("gate_duplicate_ratio", 0.0)}};
   // Runs logged before the refinement was recorded (2026-12-25) took the strongest edge near each
   // side and left the corners where they were found.
   const std::string refinement = c.value("gate_corner_refinement", std::string(strongest_edge_refinement));

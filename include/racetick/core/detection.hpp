@@ -18,6 +18,22 @@ struct BBoxNorm {
   double h = 0.0;
 };
 
+/// Area of the overlap of two boxes (in normalised units: a fraction of the image's area); 0 when
+/// they do not overlap.
+[[nodiscard]] inline double box_intersection(const BBoxNorm& a, const BBoxNorm& b) noexcept {
+  const double left = a.cx - 0.5 * a.w > b.cx - 0.5 * b.w ? a.cx - 0.5 * a.w : b.cx - 0.5 * b.w;
+  const double right = a.cx + 0.5 * a.w < b.cx + 0.5 * b.w ? a.cx + 0.5 * a.w : b.cx + 0.5 * b.w;
+  const double top = a.cy - 0.5 * a.h > b.cy - 0.5 * b.h ? a.cy - 0.5 * a.h : b.cy - 0.5 * b.h;
+  const double bottom = a.cy + 0.5 * a.h < b.cy + 0.5 * b.h ? a.cy + 0.5 * a.h : b.cy + 0.5 * b.h;
+  return right > left && bottom > top ? (right - left) * (bottom - top) : 0.0;
+}
+
+/// Intersection over union of two boxes; 0 when they do not overlap.
+[[nodiscard]] inline double box_iou(const BBoxNorm& a, const BBoxNorm& b) noexcept {
+  const double inter = box_intersection(a, b);
+  return inter > 0.0 ? inter / (a.w * a.h + b.w * b.h - inter) : 0.0;
+}
+
 struct Detection {
   BBoxNorm bbox;
   double confidence = 0.0;  ///< [0, 1]

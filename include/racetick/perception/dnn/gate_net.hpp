@@ -43,6 +43,13 @@ struct GateNetConfig {
   /// points").
   double min_box_px = 0.0;
   float nms_iou_threshold = 0.45f;
+  /// After NMS, drop a box that overlaps a more confident kept box at all when their sizes (square
+  /// root of the area ratio) are within this factor; 0: off. NMS keeps such a pair whenever its IoU
+  /// is under nms_iou_threshold, which for the 6-30 px boxes of a far gate is most misplaced
+  /// duplicates (a 4 px offset on a 12 px box is IoU 0.3). At 1.5: held-out precision 0.78 -> 0.83
+  /// (level) and 0.85 -> 0.90 (banked) at the same recall. Off by default: no flight got better
+  /// (docs/perception.md, "Overlapping duplicates").
+  double duplicate_size_ratio = 0.0;
   float keypoint_visibility_threshold = 0.5f;
   double min_box_iou = 0.3;  ///< keypoints: the candidate's box against the target's
   /// Move the network's corners onto colour edges near its sides (detail/quad_refine.hpp, `refine`).
@@ -147,15 +154,6 @@ class GateNet {
     return c;
   }
 
-  static double box_iou(const BBoxNorm& a, const BBoxNorm& b) noexcept {
-    const double ix =
-        std::min(a.cx + 0.5 * a.w, b.cx + 0.5 * b.w) - std::max(a.cx - 0.5 * a.w, b.cx - 0.5 * b.w);
-    const double iy =
-        std::min(a.cy + 0.5 * a.h, b.cy + 0.5 * b.h) - std::max(a.cy - 0.5 * a.h, b.cy - 0.5 * b.h);
-    if (ix <= 0.0 || iy <= 0.0) return 0.0;
-    return ix * iy / (a.w * a.h + b.w * b.h - ix * iy);
-  }
-
  private:
   struct Candidate {
     Detection detection;
@@ -188,9 +186,11 @@ class GateNet {
       const double x0 = std::clamp(b.x, 0.0, W), x1 = std::clamp(b.x + b.width, 0.0, W);
       const double y0 = std::clamp(b.y, 0.0, H), y1 = std::clamp(b.y + b.height, 0.0, H);
       if (x1 <= x0 || y1 <= y0 || std::max(b.width, b.height) < config_.min_box_px) continue;
+      const BBoxNorm box{0.5 * (x0 + x1) / W, 0.5 * (y0 + y1) / H, (x1 - x0) / W, (y1 - y0) / H};
+      if (duplicates_kept_box(box, W, H)) continue;
       Candidate& c = candidates_[count_];
       c.detection = Detection{};
-      c.detection.bbox = BBoxNorm{0.5 * (x0 + x1) / W, 0.5 * (y0 + y1) / H, (x1 - x0) / W, (y1 - y0) / H};
+      c.detection.bbox = box;
       c.detection.confidence = scores_[kk];
       const std::size_t i = index_[kk];
       int visible = 0;
@@ -205,6 +205,21 @@ class GateNet {
           std::clamp(static_cast<double>(scores_[kk]), 0.0, 1.0) * (visible == 4 ? 1.0 : 0.6);
       ++count_;
     }
+  }
+
+  // True when `box` overlaps one of the candidates kept so far (all more confident: NMS returns
+  // them in that order) whose size is within config_.duplicate_size_ratio of its own.
+  [[nodiscard]] bool duplicates_kept_box(const BBoxNorm& box, double W, double H) const noexcept {
+    const double ratio = config_.duplicate_size_ratio;
+    if (!(ratio > 1.0)) return false;
+    const double area = box.w * W * box.h * H;
+    for (std::size_t k = 0; k < count_; ++k) {
+      const BBoxNorm& kept = candidates_[k].detection.bbox;
+      if (!(box_intersection(box, kept) > 0.0)) continue;
+      const double kept_area = kept.w * W * kept.h * H;
+      if (std::max(area, kept_area) < ratio * ratio * std::min(area, kept_area)) return true;
+    }
+    return false;
   }
 
   GateNetConfig config_;

@@ -60,10 +60,7 @@ class YoloPoseKeypoints {
       if (at(4, i) < config_.confidence_threshold) continue;
       const double w = at(2, i) / lb.scale / W, h = at(3, i) / lb.scale / H;
       const double cx = lb.to_image_x(at(0, i)) / W, cy = lb.to_image_y(at(1, i)) / H;
-      const double ix = std::min(cx + 0.5 * w, t.cx + 0.5 * t.w) - std::max(cx - 0.5 * w, t.cx - 0.5 * t.w);
-      const double iy = std::min(cy + 0.5 * h, t.cy + 0.5 * t.h) - std::max(cy - 0.5 * h, t.cy - 0.5 * t.h);
-      if (ix <= 0.0 || iy <= 0.0) continue;
-      const double iou = ix * iy / (w * h + t.w * t.h - ix * iy);
+      const double iou = box_iou(BBoxNorm{cx, cy, w, h}, t);
       if (iou > best_iou) best_iou = iou, best = static_cast<int>(i);
     }
     if (best < 0) return std::nullopt;
