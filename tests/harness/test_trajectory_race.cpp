@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "harness/learned_rig.hpp"
 #include "harness/race_checks.hpp"
 #include "racetick/control/trajectory_pilot.hpp"
 #include "racetick/estimation/eskf_estimator.hpp"
@@ -120,7 +121,49 @@ harness::RaceResult fly_trajectory_vq2_race(const std::string& track, std::uint6
   return harness::run_race(simulator, tick, opt);
 }
 
+/// The real VQ2 host's conditions: the vq2 look, the learned gate network and its estimator noise
+/// (data/models/gate_net.eskf.json), IMU only; `selector` configures the target selector. As
+/// `race_sim --track FILE --look vq2 --controller trajectory --seed N`.
+harness::RaceResult fly_trajectory_learned_vq2_race(const std::string& track_path, std::uint64_t seed,
+                                                    ContinuitySelectorConfig selector) {
+  sim::SimConfig sc = racetick::test::vq2_host_config(seed);
+  sc.render.look = sim::Look::vq2;
+  sim::Simulator simulator(sc, racetick::load_track_map(track_path));
+  const TrajectoryPilotConfig tc = shipped_trajectory_config(sc);
+  RaceTickConfig cfg = harness::race_tick_config_for(simulator, true);
+  harness::fit_to_trajectory_pilot(cfg, tc);
+  const EskfConfig eskf = racetick::test::learned_eskf_config_for(simulator);
+  auto [detector, keypoints] = racetick::test::shipped_gate_net(cfg);
+  harness::LearnedRaceTick<TrajectoryPilot, NullLogger, EskfEstimator> tick(
+      cfg, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
+      TrajectoryPilot(tc, cfg.track_map, cfg.limits, PidPilot(racetick::test::shipped_pid_config(simulator))),
+      SamdDepthRefiner(), NullLogger(), ContinuitySelector(selector), EskfEstimator(eskf, cfg.track_map));
+  harness::RaceRunOptions opt;
+  opt.vq1_telemetry = false;
+  return harness::run_race(simulator, tick, opt);
+}
+
 }  // namespace
+
+TEST_CASE(
+    "trajectory race: vq2 look, learned perception, VQ2 telemetry, heldout_1 seed 1 - the next gate, 3.3 m "
+    "on, "
+    "is the target right after the pass") {
+  // Gate 1 stands 3.3 m past gate 0: from the pass on it is large or cut by the image border. The
+  // seed's selector rule refuses such boxes for 8 frames, the drone crosses gate 1 without a fix and
+  // the estimate, 0.46 m off, hits gate 2's frame; the track's exception (ContinuitySelectorConfig::
+  // track_vouches_after_pass) takes gate 1 where the fused track expects it (docs/estimation.md,
+  // "Target selection").
+  const std::string heldout_1 = std::string(RACETICK_DATA_DIR) + "/tracks_heldout/heldout_1.json";
+  const harness::RaceResult with_track = fly_trajectory_learned_vq2_race(heldout_1, 1, {});
+  INFO("track's exception: " << racetick::test::describe(with_track));
+  CHECK(with_track.success);
+  CHECK(with_track.collisions == 0);
+  const harness::RaceResult seed_rule =
+      fly_trajectory_learned_vq2_race(heldout_1, 1, {.track_vouches_after_pass = false});
+  INFO("seed's rule: " << racetick::test::describe(seed_rule));
+  CHECK_FALSE(seed_rule.success);
+}
 
 TEST_CASE(
     "trajectory race: VQ2 telemetry, split_s seed 4 - the flips need the pilot's 110 deg excursion limit, "

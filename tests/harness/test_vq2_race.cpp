@@ -12,13 +12,12 @@
 #include <numbers>
 #include <string>
 
+#include "harness/learned_rig.hpp"
 #include "harness/race_checks.hpp"
 #include "racetick/control/pid_pilot.hpp"
 #include "racetick/estimation/eskf_estimator.hpp"
 #include "racetick/harness/pipelines.hpp"
 #include "racetick/harness/race_loop.hpp"
-#include "racetick/io/config_json.hpp"
-#include "racetick/io/json_fields.hpp"
 #include "racetick/perception/dnn/gate_net.hpp"
 #include "support/catch.hpp"
 
@@ -108,14 +107,8 @@ TEST_CASE("vision_race: vq2 look, learned perception, VQ2 telemetry - PID pilot 
   sc.render.look = sim::Look::vq2;
   sim::Simulator simulator(sc, racetick::load_track_map(track_file("split_s")));
   const RaceTickConfig cfg = harness::race_tick_config_for(simulator);
-  EskfConfig eskf = harness::eskf_config_for(simulator);
-  const std::string sidecar = std::string(RACETICK_DATA_DIR) + "/models/gate_net.eskf.json";
-  config_from_json(json_fields::load_file(sidecar), json_fields::Source(sidecar), "", eskf, /*strict=*/true);
-  cv::setNumThreads(1);
-  auto [detector, keypoints] =
-      dnn::make_gate_net({.model_path = std::string(RACETICK_DATA_DIR) + "/models/gate_net.onnx",
-                          .camera = cfg.camera,
-                          .gate = cfg.gate});
+  const EskfConfig eskf = test::learned_eskf_config_for(simulator);
+  auto [detector, keypoints] = test::shipped_gate_net(cfg);
   harness::LearnedRaceTick<PidPilot, NullLogger, EskfEstimator> tick(
       cfg, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
       PidPilot(test::shipped_pid_config(simulator)), SamdDepthRefiner(), NullLogger(), ContinuitySelector(),

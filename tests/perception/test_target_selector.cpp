@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <limits>
 #include "racetick/perception/target_selector.hpp"
 
@@ -126,6 +127,50 @@ TEST_CASE("right after a pass a border-cut box is not the new target, then later
     CHECK_FALSE(later.select(d, SelectionContext{none, cam, 1, -1}).has_value());
   }
   CHECK(later.select(d, SelectionContext{none, cam, 1, -1}) == std::optional<std::size_t>(0));
+}
+
+TEST_CASE("right after a pass a large box is the new target where the fused track expects the next gate") {
+  // A short leg: the next gate 2 m ahead (240 px, 0.67 of the frame's height) from the pass on.
+  const Camera cam;
+  FusedGate fused;
+  fused.valid = true;
+  fused.p_body_gate_m = cam.T_body_cam * Eigen::Vector3d(0.0, 0.0, 2.0);
+  fused.P_position_m2 = Eigen::Matrix3d::Identity() * 0.04;
+  const double side_px = cam.intrinsics.fx_px * 1.5 / 2.0;
+  const Detection next_gate{{0.5, 0.5, side_px / 640.0, side_px / 360.0}, 0.8, 0, -1};
+  REQUIRE(std::max(next_gate.bbox.w, next_gate.bbox.h) > ContinuitySelectorConfig{}.max_box_after_pass);
+  ContinuitySelector s;
+  s.on_gate_passed();
+  Detections d;
+  d.push_back(Detection{{0.05, 0.5, 0.1, 0.9}, 0.9, 0, -1});  // the passed gate's frame at the border
+  d.push_back(next_gate);
+  CHECK(s.select(d, SelectionContext{fused, cam, 1, -1}) == std::optional<std::size_t>(1));
+  // The remnant alone, where the track does not expect the gate: still not taken.
+  ContinuitySelector remnant_only;
+  remnant_only.on_gate_passed();
+  Detections remnant;
+  remnant.push_back(d[0]);
+  CHECK_FALSE(remnant_only.select(remnant, SelectionContext{fused, cam, 1, -1}).has_value());
+  // Twice the size the track allows at its range (a nearer frame in the same place): not taken.
+  ContinuitySelector too_big;
+  too_big.on_gate_passed();
+  Detections big;
+  big.push_back(Detection{{0.5, 0.5, 0.99, 0.99}, 0.9, 0, -1});
+  CHECK_FALSE(too_big.select(big, SelectionContext{fused, cam, 1, -1}).has_value());
+  // Cut by the border where the track expects the gate (the next gate partly out of view): taken.
+  ContinuitySelector cut;
+  cut.on_gate_passed();
+  Detections cut_box;
+  cut_box.push_back(Detection{{0.5, 0.5 * 0.6, side_px / 640.0, 0.6}, 0.9, 0, -1});
+  CHECK(cut.select(cut_box, SelectionContext{fused, cam, 1, -1}) == std::optional<std::size_t>(0));
+  // The seed's rule alone waits out the window whatever the track says.
+  ContinuitySelector seed_rule(ContinuitySelectorConfig{.track_vouches_after_pass = false});
+  seed_rule.on_gate_passed();
+  CHECK_FALSE(seed_rule.select(d, SelectionContext{fused, cam, 1, -1}).has_value());
+  // Without a track the window holds too.
+  ContinuitySelector no_track;
+  no_track.on_gate_passed();
+  CHECK_FALSE(no_track.select(d, SelectionContext{FusedGate{}, cam, 1, -1}).has_value());
 }
 
 TEST_CASE("while the fused track is valid, a lost target is not swapped for another gate") {

@@ -23,6 +23,7 @@ namespace {
       << "                [--detector color|learned] [--model ONNX]   (learned: default for --look vq2)\n"
       << "                [--gate-confidence C] [--gate-min-box PX]   (the learned detector's thresholds)\n"
       << "                [--gate-duplicate-ratio R]   (the learned detector's duplicate drop; 0 off)\n"
+      << "                [--selector-after-pass track|seed]   (large boxes right after a pass)\n"
       << "       race_sim --replay RUN [--csv FILE]   (re-run the vision pipeline on a logged run, diff)\n";
   std::exit(2);
 }
@@ -69,6 +70,10 @@ Options parse_options(int argc, char** argv) {
       o.gate_min_box_px = std::stod(value());
       if (!(o.gate_min_box_px >= 0.0 && o.gate_min_box_px < 1000.0))
         usage("--gate-min-box must be in [0, 1000) px");
+    } else if (a == "--selector-after-pass") {
+      o.selector_after_pass = value();
+      if (o.selector_after_pass != "track" && o.selector_after_pass != "seed")
+        usage("--selector-after-pass must be track or seed");
     } else if (a == "--gate-duplicate-ratio") {
       o.gate_duplicate_ratio = std::stod(value());
       if (!(o.gate_duplicate_ratio == 0.0 ||

@@ -27,6 +27,7 @@ struct Options {
   float gate_confidence = dnn::GateNetConfig{}.confidence_threshold;
   double gate_min_box_px = dnn::GateNetConfig{}.min_box_px;
   double gate_duplicate_ratio = dnn::GateNetConfig{}.duplicate_size_ratio;
+  std::string selector_after_pass = "track";  ///< "track" or "seed" (race_tick.hpp)
   bool map = true;
   std::uint64_t seed = 1;
   int seeds = 1;

@@ -38,6 +38,7 @@ json host_facts(const Options& o, const std::string& track_file, std::uint64_t s
               {"gate_min_box_px", o.gate_min_box_px},
               {"gate_duplicate_ratio", o.gate_duplicate_ratio},
               {"gate_corner_refinement", front_face_refinement},
+              {"selector_after_pass", o.selector_after_pass},
               {"use_track_map", o.map},
               {"seed", seed},
               {"pilot_config", o.pilot_config},
@@ -165,7 +166,8 @@ harness::RaceResult fly_with(const Options& o, const sim::Track& track, const si
       {.model_path = o.model,
        .confidence_threshold = o.gate_confidence,
        .min_box_px = o.gate_min_box_px,
-       .duplicate_size_ratio = o.gate_duplicate_ratio}};
+       .duplicate_size_ratio = o.gate_duplicate_ratio},
+      {.track_vouches_after_pass = o.selector_after_pass == selector_after_pass_track}};
   if (!write_log)
     return with_race_tick(o.pipeline, cfg, &truth, std::move(controller), NullLogger(), eskf, perception,
                           fly_tick);

@@ -21,7 +21,14 @@ namespace racetick::race_sim {
 struct PerceptionChoice {
   std::string detector = "color";
   dnn::GateNetConfig gate_net{};
+  ContinuitySelectorConfig selector{};  ///< every pipeline's target selector
 };
+
+/// meta.json's `selector_after_pass`: how the selector treats large or border-cut boxes right after
+/// a pass. "track": taken when the fused track expects the target there (the default since
+/// 2026-12-25); "seed": never (the seed's rule; runs logged before the field existed flew it).
+inline constexpr const char* selector_after_pass_track = "track";
+inline constexpr const char* selector_after_pass_seed = "seed";
 
 /// The learned pipeline's corner refinement as meta.json's `gate_corner_refinement` names it: the
 /// one race_sim flies, and the one runs logged before the field existed flew
@@ -46,21 +53,21 @@ decltype(auto) with_race_tick(const std::string& pipeline, const RaceTickConfig&
       auto [detector, keypoints] = dnn::make_gate_net(std::move(gate_net));
       harness::LearnedRaceTick<Controller, Logger, Estimator> tick(
           config, std::move(detector), std::move(keypoints), SquarePnpSolver(), IgppFuser(),
-          std::move(controller), SamdDepthRefiner(), std::move(logger), ContinuitySelector(),
-          std::move(estimator));
+          std::move(controller), SamdDepthRefiner(), std::move(logger),
+          ContinuitySelector(perception.selector), std::move(estimator));
       return fly(tick);
     }
     if (pipeline == "vision") {
       harness::VisionRaceTick<Controller, Logger, Estimator> tick(
           config, ColorGateDetector(), GateCornerModel(harness::corner_model_config_for(config)),
           SquarePnpSolver(), IgppFuser(), std::move(controller), SamdDepthRefiner(), std::move(logger),
-          ContinuitySelector(), std::move(estimator));
+          ContinuitySelector(perception.selector), std::move(estimator));
       return fly(tick);
     }
     harness::TruthRaceTick<Controller, SquarePnpSolver, Logger, Estimator> tick(
         config, harness::TruthDetector(truth), harness::TruthKeypoints(truth), SquarePnpSolver(),
         harness::TruthFuser(truth), std::move(controller), NullDepthRefiner(), std::move(logger),
-        ContinuitySelector(), std::move(estimator));
+        ContinuitySelector(perception.selector), std::move(estimator));
     return fly(tick);
   };
   if (eskf) return with_estimator(*eskf);

@@ -55,6 +55,14 @@ int replay_run(const Options& o) {
                              front_face_refinement + "\" or \"" + strongest_edge_refinement + "\", got \"" +
                              refinement + "\"");
   }
+  // Runs logged before the selector's rule was recorded (2026-12-25) flew the seed's.
+  const std::string after_pass = c.value("selector_after_pass", std::string(selector_after_pass_seed));
+  if (after_pass != selector_after_pass_track && after_pass != selector_after_pass_seed) {
+    throw std::runtime_error(meta_file + ": field 'configuration.selector_after_pass': expected \"" +
+                             selector_after_pass_track + "\" or \"" + selector_after_pass_seed +
+                             "\", got \"" + after_pass + "\"");
+  }
+  perception.selector.track_vouches_after_pass = after_pass == selector_after_pass_track;
   // An IMU-only (VQ2) run estimated its drone state: the same ESKF, from the config meta.json records.
   std::optional<EskfEstimator> eskf;
   if (c.contains("eskf")) {

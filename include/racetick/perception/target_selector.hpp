@@ -19,8 +19,16 @@ struct ContinuitySelectorConfig {
   double continuity_gate_boxes = 1.5;
   int frames_after_pass = 8;         ///< window in which large or border-cut boxes are not taken
   double max_box_after_pass = 0.55;  ///< normalised box side above which they are skipped
-  double border_margin = 0.01;       ///< a box edge this close (normalised) to the border is "cut"
-  double gate_size_m = 1.5;          ///< the opening's side, for the predicted box size
+  /// In that window, take such a box anyway when the fused track expects the new target there: it
+  /// overlaps the predicted box (clipped to the image) by at least after_pass_min_iou and has the
+  /// size the track's range allows. On a short leg the next gate is large or border-cut from the
+  /// pass on: at 12 m/s the 8 frames are the whole of a 3 m leg, its closest views. The passed
+  /// gate's remnant (at the border, beside where the next gate is) does not overlap the prediction.
+  /// False: the seed's rule alone (docs/estimation.md, "Target selection", for what each flies).
+  bool track_vouches_after_pass = true;
+  double after_pass_min_iou = 0.3;
+  double border_margin = 0.01;  ///< a box edge this close (normalised) to the border is "cut"
+  double gate_size_m = 1.5;     ///< the opening's side, for the predicted box size
   /// Frames the target may go undetected (without a fused track) before any candidate may become
   /// the new target; the last box is the continuity reference meanwhile.
   int max_missed_frames = 3;
@@ -40,7 +48,8 @@ struct ContinuitySelectorConfig {
 ///   with gate ids, the current target's id wins outright.
 /// - Never re-targets the gate just passed: detections carrying its id are skipped, and for a few
 ///   frames after a pass a box that is still huge or cut by the image border (the passed gate's
-///   frame beside the drone) is not taken as the new target.
+///   frame beside the drone) is not taken as the new target, unless the fused track expects the
+///   next gate just there (a short leg).
 /// - A new target is the next gate in sequence when detections carry ids, else the most
 ///   prominent candidate (largest box weighted by confidence): in a race the next gate is the
 ///   nearest one ahead.
@@ -72,7 +81,7 @@ class ContinuitySelector {
     double best_score = -std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < detections.size(); ++i) {
       const Detection& d = detections[i];
-      if (!eligible(d, context)) continue;
+      if (!eligible(d, context, prediction)) continue;
       double score = 0.0;
       if (target_id_ >= 0 && d.gate_id >= 0) {
         // Ids known: identity is continuity; otherwise the next gate in sequence.
@@ -125,11 +134,20 @@ class ContinuitySelector {
   [[nodiscard]] int target_id() const noexcept { return target_id_; }
 
  private:
+  struct Prediction {
+    bool in_view = false;      ///< the fused target projects into the image: box is its expected box
+    bool out_of_view = false;  ///< the fused target is in front but outside the image
+    BBoxNorm box;
+    double side_min_px = 0.0;  ///< expected opening side at the far end of the range uncertainty
+    double side_max_px = 0.0;  ///< ... and at the near end
+  };
+
   [[nodiscard]] static double prominence(const Detection& d) noexcept {
     return std::sqrt(std::max(0.0, d.bbox.w * d.bbox.h)) * d.confidence;
   }
 
-  [[nodiscard]] bool eligible(const Detection& d, const SelectionContext& context) const noexcept {
+  [[nodiscard]] bool eligible(const Detection& d, const SelectionContext& context,
+                              const Prediction& prediction) const noexcept {
     if (!(d.confidence >= config_.min_confidence)) return false;
     if (!std::isfinite(d.bbox.cx) || !std::isfinite(d.bbox.cy) || !std::isfinite(d.bbox.w) ||
         !std::isfinite(d.bbox.h)) {
@@ -141,7 +159,8 @@ class ContinuitySelector {
       // huge or cut by the border. A gate id that says otherwise is believed.
       const bool known_other = d.gate_id >= 0 && context.prev_gate_id >= 0;
       if (!known_other &&
-          (std::max(d.bbox.w, d.bbox.h) > config_.max_box_after_pass || touches_border(d.bbox))) {
+          (std::max(d.bbox.w, d.bbox.h) > config_.max_box_after_pass || touches_border(d.bbox)) &&
+          !(config_.track_vouches_after_pass && track_expects(d.bbox, prediction, context.camera))) {
         return false;
       }
     }
@@ -153,14 +172,6 @@ class ContinuitySelector {
     return b.cx - 0.5 * b.w < m || b.cy - 0.5 * b.h < m || b.cx + 0.5 * b.w > 1.0 - m ||
            b.cy + 0.5 * b.h > 1.0 - m;
   }
-
-  struct Prediction {
-    bool in_view = false;      ///< the fused target projects into the image: box is its expected box
-    bool out_of_view = false;  ///< the fused target is in front but outside the image
-    BBoxNorm box;
-    double side_min_px = 0.0;  ///< expected opening side at the far end of the range uncertainty
-    double side_max_px = 0.0;  ///< ... and at the near end
-  };
 
   // Where the fused estimate says the target is in the image, with its expected size. Behind or
   // very close (the blind spot of a pass) there is no prediction and no veto.
@@ -192,6 +203,18 @@ class ContinuitySelector {
     out.side_min_px = side_px * (r / r_far) / config_.size_tolerance_small;
     out.side_max_px = side_px * (r / r_near) * config_.size_tolerance_large;
     return out;
+  }
+
+  // The fused track expects the target at `b`: its prediction is in view, overlaps `b` (clipped to
+  // the image, as the detector's boxes are) and allows its size.
+  [[nodiscard]] bool track_expects(const BBoxNorm& b, const Prediction& p,
+                                   const Camera& camera) const noexcept {
+    if (!p.in_view) return false;
+    const double x0 = std::max(0.0, p.box.cx - 0.5 * p.box.w), x1 = std::min(1.0, p.box.cx + 0.5 * p.box.w);
+    const double y0 = std::max(0.0, p.box.cy - 0.5 * p.box.h), y1 = std::min(1.0, p.box.cy + 0.5 * p.box.h);
+    if (x1 <= x0 || y1 <= y0) return false;
+    const BBoxNorm clipped{0.5 * (x0 + x1), 0.5 * (y0 + y1), x1 - x0, y1 - y0};
+    return box_iou(b, clipped) >= config_.after_pass_min_iou && size_consistent(b, p, camera);
   }
 
   // A box cut by the border may be smaller than expected, never larger.
