@@ -151,7 +151,7 @@ FastPassResult fly_legs(double speed_mps, double readout_s, bool map_prior) {
     for (const sim::GateTruth& g : truth.gates) {
       if (g.gate_id != track.gates[next].id || !g.fully_visible || g.inner_width_px < 20.0) continue;
       ++r.in_view;
-      if (rec.target_index && test::iou(rec.detections[*rec.target_index].bbox, g.bbox) > 0.5) {
+      if (rec.target_index && box_iou(rec.detections[*rec.target_index].bbox, g.bbox) > 0.5) {
         ++r.held;
       } else if (std::getenv("RACETICK_DEBUG_PASS") != nullptr) {
         std::fprintf(stderr, "frame %d next %zu state %d dets %zu target %d width %.1f passes %d\n", frame,

@@ -67,7 +67,7 @@ inline const Detection* best_match(const Detections& d, const sim::GateTruth& g,
   const Detection* best = nullptr;
   double best_iou = min_iou;
   for (const Detection& det : d) {
-    const double u = iou(det.bbox, g.bbox);
+    const double u = box_iou(det.bbox, g.bbox);
     if (u > best_iou) best_iou = u, best = &det;
   }
   return best;
@@ -92,7 +92,8 @@ void score_frame(const ImageView& view, const sim::FrameTruth& truth, DetectorT&
   s.detections += static_cast<int>(d.size());
   for (const Detection& det : d) {
     bool matches_gate = false;
-    for (const sim::GateTruth& g : truth.gates) matches_gate = matches_gate || iou(det.bbox, g.bbox) > 0.3;
+    for (const sim::GateTruth& g : truth.gates)
+      matches_gate = matches_gate || box_iou(det.bbox, g.bbox) > 0.3;
     if (!matches_gate) ++s.false_dets;
   }
   for (const sim::GateTruth& g : truth.gates) {

@@ -67,14 +67,4 @@ inline std::array<Eigen::Vector2d, 4> image_ordered_corners(const sim::GateTruth
   return {c[1], c[0], c[3], c[2]};
 }
 
-inline double iou(const BBoxNorm& a, const BBoxNorm& b) {
-  const double ix =
-      std::min(a.cx + 0.5 * a.w, b.cx + 0.5 * b.w) - std::max(a.cx - 0.5 * a.w, b.cx - 0.5 * b.w);
-  const double iy =
-      std::min(a.cy + 0.5 * a.h, b.cy + 0.5 * b.h) - std::max(a.cy - 0.5 * a.h, b.cy - 0.5 * b.h);
-  if (ix <= 0.0 || iy <= 0.0) return 0.0;
-  const double inter = ix * iy;
-  return inter / (a.w * a.h + b.w * b.h - inter);
-}
-
 }  // namespace racetick::test

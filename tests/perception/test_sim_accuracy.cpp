@@ -107,7 +107,7 @@ TEST_CASE("corner model on close, off-axis gates: the depth-parallax model puts 
       if (!g.fully_visible || g.p_cam_gate_m.norm() > 6.0) continue;
       const Detection* best = nullptr;
       for (const Detection& det : d) {
-        if (test::iou(det.bbox, g.bbox) > 0.5) best = &det;
+        if (box_iou(det.bbox, g.bbox) > 0.5) best = &det;
       }
       if (best == nullptr) continue;
       const auto a = with_model.locate(f.view(), *best);
@@ -190,7 +190,7 @@ TEST_CASE(
   flat.depth_over_hole = 0.0;  // as if the frame had no depth
   const Detections d_flat = ColorGateDetector(flat).detect(f.view());
   REQUIRE(d_flat.size() == 1);
-  const double iou = test::iou(d[0].bbox, g.bbox), iou_flat = test::iou(d_flat[0].bbox, g.bbox);
+  const double iou = box_iou(d[0].bbox, g.bbox), iou_flat = box_iou(d_flat[0].bbox, g.bbox);
   INFO("box IoU with the mid-plane opening " << iou << ", without the depth model " << iou_flat);
   CHECK(iou >= 0.8);
   CHECK(iou_flat <= iou - 0.1);

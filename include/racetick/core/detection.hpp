@@ -2,6 +2,7 @@
 // container so the hot path never allocates.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -21,11 +22,11 @@ struct BBoxNorm {
 /// Area of the overlap of two boxes (in normalised units: a fraction of the image's area); 0 when
 /// they do not overlap.
 [[nodiscard]] inline double box_intersection(const BBoxNorm& a, const BBoxNorm& b) noexcept {
-  const double left = a.cx - 0.5 * a.w > b.cx - 0.5 * b.w ? a.cx - 0.5 * a.w : b.cx - 0.5 * b.w;
-  const double right = a.cx + 0.5 * a.w < b.cx + 0.5 * b.w ? a.cx + 0.5 * a.w : b.cx + 0.5 * b.w;
-  const double top = a.cy - 0.5 * a.h > b.cy - 0.5 * b.h ? a.cy - 0.5 * a.h : b.cy - 0.5 * b.h;
-  const double bottom = a.cy + 0.5 * a.h < b.cy + 0.5 * b.h ? a.cy + 0.5 * a.h : b.cy + 0.5 * b.h;
-  return right > left && bottom > top ? (right - left) * (bottom - top) : 0.0;
+  const double ix =
+      std::min(a.cx + 0.5 * a.w, b.cx + 0.5 * b.w) - std::max(a.cx - 0.5 * a.w, b.cx - 0.5 * b.w);
+  const double iy =
+      std::min(a.cy + 0.5 * a.h, b.cy + 0.5 * b.h) - std::max(a.cy - 0.5 * a.h, b.cy - 0.5 * b.h);
+  return ix > 0.0 && iy > 0.0 ? ix * iy : 0.0;
 }
 
 /// Intersection over union of two boxes; 0 when they do not overlap.

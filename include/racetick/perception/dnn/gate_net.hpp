@@ -187,7 +187,7 @@ class GateNet {
       const double y0 = std::clamp(b.y, 0.0, H), y1 = std::clamp(b.y + b.height, 0.0, H);
       if (x1 <= x0 || y1 <= y0 || std::max(b.width, b.height) < config_.min_box_px) continue;
       const BBoxNorm box{0.5 * (x0 + x1) / W, 0.5 * (y0 + y1) / H, (x1 - x0) / W, (y1 - y0) / H};
-      if (duplicates_kept_box(box, W, H)) continue;
+      if (duplicates_kept_box(box)) continue;
       Candidate& c = candidates_[count_];
       c.detection = Detection{};
       c.detection.bbox = box;
@@ -208,15 +208,16 @@ class GateNet {
   }
 
   // True when `box` overlaps one of the candidates kept so far (all more confident: NMS returns
-  // them in that order) whose size is within config_.duplicate_size_ratio of its own.
-  [[nodiscard]] bool duplicates_kept_box(const BBoxNorm& box, double W, double H) const noexcept {
+  // them in that order) whose size is within config_.duplicate_size_ratio of its own. The area
+  // ratio is the same in normalised units as in pixels.
+  [[nodiscard]] bool duplicates_kept_box(const BBoxNorm& box) const noexcept {
     const double ratio = config_.duplicate_size_ratio;
     if (!(ratio > 1.0)) return false;
-    const double area = box.w * W * box.h * H;
+    const double area = box.w * box.h;
     for (std::size_t k = 0; k < count_; ++k) {
       const BBoxNorm& kept = candidates_[k].detection.bbox;
       if (!(box_intersection(box, kept) > 0.0)) continue;
-      const double kept_area = kept.w * W * kept.h * H;
+      const double kept_area = kept.w * kept.h;
       if (std::max(area, kept_area) < ratio * ratio * std::min(area, kept_area)) return true;
     }
     return false;
